@@ -1,0 +1,28 @@
+//! `shsdem bench`: speed benchmarks written as CSV.
+
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Target {
+    /// SHS sampler: trial moves per second and time to equilibrate.
+    Shs,
+    /// DEM: ns per particle-step and per bond evaluation, 1 and 2 threads.
+    Dem,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// What to benchmark.
+    pub target: Target,
+    /// CSV file for the results.
+    #[arg(long, default_value = "bench.csv")]
+    pub out: PathBuf,
+    /// A shorter run (smoke test, numbers not for quoting).
+    #[arg(long)]
+    pub quick: bool,
+}
+
+pub fn run(_a: BenchArgs) -> anyhow::Result<()> {
+    anyhow::bail!("benchmarks are not implemented yet")
+}

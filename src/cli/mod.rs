@@ -1,0 +1,5 @@
+//! Subcommands of the `shsdem` binary.
+
+pub mod bench;
+pub mod pack;
+pub mod scene;

@@ -1,0 +1,1 @@
+//! The bonded discrete element solver (in progress).

@@ -1,0 +1,58 @@
+//! Typed errors of the library. The CLI adds context with `anyhow`.
+
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Everything the library can refuse or fail at.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A parameter outside its valid range. `range` is written for a human, e.g. "(0, 0.5]".
+    #[error("invalid parameter `{name}` = {value}: must be in {range}")]
+    InvalidParameter {
+        name: &'static str,
+        value: String,
+        range: String,
+    },
+    /// A file that exists but is not what it claims to be.
+    #[error("{path}: {reason}")]
+    Format { path: PathBuf, reason: String },
+    /// I/O with the path it concerned.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A simulation that stopped because a stability check fired.
+    #[error("simulation unstable at step {step}: {check}. {advice}")]
+    Unstable {
+        step: u64,
+        check: String,
+        advice: String,
+    },
+    /// Anything else with a message (kept rare).
+    #[error("{0}")]
+    Other(String),
+}
+
+/// Result alias of the library.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(name: &'static str, value: impl ToString, range: impl Into<String>) -> Self {
+        Error::InvalidParameter {
+            name,
+            value: value.to_string(),
+            range: range.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::Io`].
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! # shsdem
+//!
+//! Sticky-hard-sphere packings and a bonded discrete element method for loose
+//! cohesive granular matter, after Gaume, Löwe, Tan & Tsang, Phys. Rev. E 96,
+//! 032914 (2017).
+//!
+//! Data flows one way; each arrow hands on a plain value or a file:
+//!
+//! ```text
+//! packing (shs: SHS Monte Carlo, or a file)
+//!   -> scene (walls, periodic box, bonds from gaps, material parameters)
+//!   -> solver loop (dem: neighbour search -> contact/bond laws -> integrator -> walls)
+//!   -> probes (wall stress, strain, coordination, bond stresses, energies, events)
+//!   -> analysis (E, sigma_c, lambda, fits) -> reports and plots
+//! ```
+//!
+//! SI units throughout (m, kg, s, N, Pa); state in `f64`.
+
+pub mod dem;
+pub mod error;
+pub mod io;
+pub mod shs;
+pub mod space;
+
+pub use error::{Error, Result};

@@ -1,0 +1,39 @@
+//! `shsdem`: the command line. Subcommands parse arguments and call the
+//! library; no physics lives here.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "shsdem", version, about = "Sticky-hard-sphere packings and bonded DEM compression (Gaume et al. 2017)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Sample a sticky-hard-sphere packing (Baxter's ensemble, bond-state Monte Carlo).
+    Pack(cli::pack::PackArgs),
+    /// Percus-Yevick predictions and phase-diagram warnings at a state point.
+    Py(cli::pack::PyArgs),
+    /// Run a custom DEM scene from a JSON file.
+    Scene(cli::scene::SceneArgs),
+    /// Speed benchmarks, written as CSV.
+    Bench(cli::bench::BenchArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Pack(a) => cli::pack::run(a),
+        Command::Py(a) => cli::pack::run_py(a),
+        Command::Scene(a) => cli::scene::run(a),
+        Command::Bench(a) => cli::bench::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

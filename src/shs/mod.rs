@@ -1,0 +1,9 @@
+//! Baxter's sticky hard spheres: closed forms ([`py`]), the Monte Carlo
+//! sampler ([`monte_carlo`]) and the packing file ([`packing`]).
+
+pub mod monte_carlo;
+pub mod packing;
+pub mod py;
+
+pub use monte_carlo::{Sample, SamplerConfig, sample};
+pub use packing::Packing;
