@@ -6,7 +6,11 @@ mod cli;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "shsdem", version, about = "Sticky-hard-sphere packings and bonded DEM compression (Gaume et al. 2017)")]
+#[command(
+    name = "shsdem",
+    version,
+    about = "Sticky-hard-sphere packings and bonded DEM compression (Gaume et al. 2017)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -23,6 +23,10 @@ pub struct BenchArgs {
     pub quick: bool,
 }
 
-pub fn run(_a: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("benchmarks are not implemented yet")
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    match a.target {
+        Target::Shs => shsdem::shs::bench::run(&a.out, a.quick)?,
+        Target::Dem => shsdem::dem::bench::run(&a.out, a.quick)?,
+    }
+    Ok(())
 }

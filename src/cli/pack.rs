@@ -117,7 +117,12 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
             ),
             None => println!("  z_c = {:.4}   z_PY = none (no PY solution)", packing.z_c),
         }
-        println!("  {:.2} s; wrote {} and {}", seconds, a.out.display(), diag.display());
+        println!(
+            "  {:.2} s; wrote {} and {}",
+            seconds,
+            a.out.display(),
+            diag.display()
+        );
     }
     Ok(())
 }

@@ -1,1 +1,2 @@
 //! The bonded discrete element solver (in progress).
+pub mod bench;

@@ -1,6 +1,7 @@
 //! Baxter's sticky hard spheres: closed forms ([`py`]), the Monte Carlo
 //! sampler ([`monte_carlo`]) and the packing file ([`packing`]).
 
+pub mod bench;
 pub mod monte_carlo;
 pub mod packing;
 pub mod py;

@@ -87,5 +87,7 @@ pub struct Sample {
 /// Run the sampler. `on_pass` is called after every pass (progress output).
 pub fn sample(cfg: &SamplerConfig, _on_pass: impl FnMut(&PassDiagnostics)) -> Result<Sample> {
     cfg.validate()?;
-    Err(Error::Other("the SHS sampler is not implemented yet".into()))
+    Err(Error::Other(
+        "the SHS sampler is not implemented yet".into(),
+    ))
 }

@@ -109,8 +109,8 @@ impl Packing {
                 )));
             }
         }
-        let p: Packing = serde_json::from_value(value)
-            .map_err(|e| fmt(format!("malformed packing: {e}")))?;
+        let p: Packing =
+            serde_json::from_value(value).map_err(|e| fmt(format!("malformed packing: {e}")))?;
         if p.version != VERSION {
             return Err(fmt(format!(
                 "packing version {} is not supported (this program reads {VERSION})",
@@ -125,7 +125,10 @@ impl Packing {
             )));
         }
         if let Some(c) = p.contacts.iter().find(|c| c[0] >= p.n || c[1] >= p.n) {
-            return Err(fmt(format!("contact {c:?} names a sphere beyond n = {}", p.n)));
+            return Err(fmt(format!(
+                "contact {c:?} names a sphere beyond n = {}",
+                p.n
+            )));
         }
         if !(p.radius > 0.0) || p.box_lengths.iter().any(|&l| !(l > 0.0)) {
             return Err(fmt("radius and box sides must be positive".into()));

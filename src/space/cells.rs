@@ -190,14 +190,24 @@ mod tests {
     #[test]
     fn finds_every_neighbour_periodic_and_open() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for (periodic, l) in [([true; 3], 1.0), ([true, true, false], 1.0), ([true; 3], 0.25)] {
+        for (periodic, l) in [
+            ([true; 3], 1.0),
+            ([true, true, false], 1.0),
+            ([true; 3], 0.25),
+        ] {
             let bx = PeriodicBox {
                 lengths: [l; 3],
                 periodic,
             };
             let rc = 0.1;
             let mut pos: Vec<Vector3<f64>> = (0..300)
-                .map(|_| Vector3::new(rng.random::<f64>() * l, rng.random::<f64>() * l, rng.random::<f64>() * l))
+                .map(|_| {
+                    Vector3::new(
+                        rng.random::<f64>() * l,
+                        rng.random::<f64>() * l,
+                        rng.random::<f64>() * l,
+                    )
+                })
                 .collect();
             let mut cl = CellList::new(&bx, rc, [0.0; 3], [l; 3]);
             cl.rebuild(&pos);
