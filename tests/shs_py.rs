@@ -35,8 +35,8 @@ fn percolation_line_is_where_z_equals_two() {
         let z = py::coordination_number(phi, tau).unwrap().unwrap();
         assert!((z - 2.0).abs() < 1e-9, "phi = {phi}: z(tau_perc) = {z}");
         // stickier than the line means more contacts
-        let z_sticky = py::coordination_number(phi, 0.9 * tau).unwrap().unwrap();
-        assert!(z_sticky > 2.0);
+        let z_sticky = py::coordination_number(phi, 0.98 * tau).unwrap().unwrap();
+        assert!(z_sticky > 2.0, "phi = {phi}: z(0.98 tau_perc) = {z_sticky}");
     }
 }
 
