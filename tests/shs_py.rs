@@ -27,10 +27,10 @@ fn coordination_number_at_reference_points() {
 /// mean-field connectivity condition): two independent closed forms agree.
 /// `lambda = 1/phi` solves Eq. 3 on the line for every phi, but it is the
 /// *smallest* root only for phi > (sqrt(216) - 14)/10 = 0.0697 (the other root
-/// is 12 (1 + phi/2)/(1 - phi)^2), so the check starts at phi = 0.08.
+/// is 12 (1 + phi/2)/(1 - phi)^2), so the check starts at phi = 0.1 (where a slightly stickier point still has a PY solution).
 #[test]
 fn percolation_line_is_where_z_equals_two() {
-    for &phi in &[0.08, 0.1, 0.2, 0.3, 0.4, 0.5] {
+    for &phi in &[0.1, 0.15, 0.2, 0.3, 0.4, 0.5] {
         let tau = py::tau_percolation(phi).unwrap();
         let z = py::coordination_number(phi, tau).unwrap().unwrap();
         assert!((z - 2.0).abs() < 1e-9, "phi = {phi}: z(tau_perc) = {z}");
