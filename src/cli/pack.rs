@@ -26,6 +26,15 @@ pub struct PackArgs {
     /// Side of the cubic periodic box (m).
     #[arg(long, default_value_t = SamplerConfig::default().box_side)]
     pub box_side: f64,
+    /// Sweeps of local (contact-preserving) moves after each pass; 0 = off.
+    #[arg(long, default_value_t = SamplerConfig::default().local_sweeps)]
+    pub local_sweeps: u32,
+    /// Local-move step in units of the diameter, in (0, 1].
+    #[arg(long, default_value_t = SamplerConfig::default().local_step)]
+    pub local_step: f64,
+    /// Hard-sphere Metropolis shuffle sweeps of the lattice start.
+    #[arg(long, default_value_t = SamplerConfig::default().init_sweeps)]
+    pub init_sweeps: u32,
     /// Packing file to write (JSON). The per-pass diagnostics go beside it as `<stem>.passes.csv`.
     #[arg(long, default_value = "packing.json")]
     pub out: PathBuf,
@@ -51,6 +60,9 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
         seed: a.seed,
         passes: a.passes,
         box_side: a.box_side,
+        local_sweeps: a.local_sweeps,
+        local_step: a.local_step,
+        init_sweeps: a.init_sweeps,
     };
     cfg.validate()?;
     let state = py::check_state_point(cfg.phi, cfg.tau)?;

@@ -2,9 +2,10 @@
 //! sampler ([`monte_carlo`]) and the packing file ([`packing`]).
 
 pub mod bench;
+pub(crate) mod mc;
 pub mod monte_carlo;
 pub mod packing;
 pub mod py;
 
-pub use monte_carlo::{Sample, SamplerConfig, sample};
+pub use monte_carlo::{PassDiagnostics, Sample, SamplerConfig, sample};
 pub use packing::Packing;

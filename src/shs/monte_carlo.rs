@@ -1,16 +1,144 @@
-//! Bond-state Monte Carlo sampler of Baxter's SHS ensemble (STUB: API only,
-//! the implementation lands with the sampler work).
+//! Bond-state Monte Carlo sampler of Baxter's sticky-hard-sphere (SHS) ensemble
+//! (Kranendonk & Frenkel; Seaton & Glandt; the paper's Sec. II C).
+//!
+//! # Ensemble
+//!
+//! `N` spheres of diameter `d` in a cubic periodic box of side `L`,
+//! `phi = N pi d^3 / (6 L^3)`. The pair Boltzmann factor of the `delta -> 0`
+//! limit of the paper's Eq. (1) is
+//!
+//! ```text
+//! e(r) = theta(r - d) + w delta(r - d),     w = d / (12 tau)   (m)
+//! ```
+//!
+//! so the configuration measure is `prod_{i<j} e(r_ij)`: bonds are exact
+//! contacts, each worth a factor `w` times the surface measure of the constraint.
+//!
+//! # The bond-state move (exact heat bath of one particle)
+//!
+//! Fix every particle but `k`. Expanding `prod_j e(r_kj)` over which partners
+//! `k` touches, the conditional measure of `k`'s position is
+//!
+//! ```text
+//! pi(x | rest) ∝ 1[no overlap] * ( dx  +  w sum_j dS_j  +  w^2 sum_{i<j} dC_ij  +  w^3 sum_{i<j<l} dP_ijl + ... )
+//! ```
+//!
+//! where `dS_j` is the area measure on the sphere of radius `d` about `j`,
+//! `dC_ij = delta(|x-x_i|-d) delta(|x-x_j|-d) d^3x` the double-contact measure
+//! and `dP_ijl` the triple one (four or more simultaneous contacts of `k` have
+//! zero measure given generic positions of the others). The co-area formula
+//! ([`super::mc::geometry`]) gives their totals:
+//!
+//! * `V_0 = L^3` (position uniform in the box);
+//! * `V_1 = w (N-1) 4 pi d^2` (partner uniform, position uniform on its sphere);
+//! * `V_2 = w^2 sum_{pairs, s_ij < 2d} 2 pi d^2 / s_ij`: the measure of the
+//!   circle is its length `2 pi rho` divided by `|n_i x n_j| = s rho / d^2`,
+//!   **not** the circumference `2 pi rho` of some book descriptions; the
+//!   Jacobian is constant along the circle, so the position is uniform on it;
+//! * `V_3 = w^3 sum_{triplets} 2 d^3 / (h |a x b|)`: the sum over the two
+//!   intersection points of `1 / |det(n_i, n_j, n_l)|`, both points equally
+//!   likely.
+//!
+//! The move draws `alpha` with probability `V_alpha / V_tot`, then the partner
+//! (particle, pair, triplet) with probability proportional to its measure, then
+//! the position on the manifold as above. Its proposal density (as a measure)
+//! is therefore `q(x') = mu(x') / V_tot`, where `mu` is the overlap-blind
+//! measure in the bracket above and `V_tot = sum V_alpha` depends only on the
+//! other particles. Since `pi(x' | rest) = 1[no overlap](x') mu(x') / Z_k`,
+//!
+//! ```text
+//! pi(x) q(x') = 1[x ok] 1[x' ok] mu(x) mu(x') / (Z_k V_tot) = pi(x') q(x)   when both are overlap-free,
+//! ```
+//!
+//! so detailed balance holds with acceptance probability one for overlap-free
+//! targets and zero otherwise: the move is an independence sampler whose
+//! acceptance is "no overlap". Particles with more than three contacts are
+//! skipped (counted as rejected): such states are never proposed, so the
+//! move can neither enter nor leave them, and skipping is the identity on that
+//! class, which keeps detailed balance. Those particles are freed when a
+//! partner moves away.
+//!
+//! After acceptance `k`'s old contacts are broken and its new ones are exactly
+//! the chosen partners: positions are computed on the manifold to round-off,
+//! and a proposal that comes within the contact tolerance (`| |r| - d | <
+//! 1e-9 d`) of any other sphere is refused, like an overlap (a set of
+//! relative measure ~1e-9, symmetric between forward and reverse moves).
+//!
+//! # Local moves (optional, on by default)
+//!
+//! The global move's acceptance is small in dense states (about 4 % at
+//! `phi = 0.3`). After the bond-state moves of each pass, `local_sweeps`
+//! sweeps of contact-set preserving moves visit every particle in index order:
+//!
+//! * no contact: translation by a vector uniform in a cube of half-side
+//!   `local_step d` (symmetric);
+//! * one contact with `j`: the direction `n` from `j` becomes
+//!   `normalise(n + local_step * g)`, `g` uniform in the unit ball; the law of
+//!   the new direction is invariant under rotations about `n`, so its density
+//!   on the sphere is a function of the angle only: symmetric;
+//! * two contacts `i, j`: rotation about the axis `i-j` by an angle uniform in
+//!   `[-psi_m, psi_m]`, `psi_m = local_step d / rho` (symmetric; the target
+//!   density along the circle is constant);
+//! * three or more contacts: no local move (the position is fixed given the others).
+//!
+//! Each keeps `k` on the same contact manifold (whose target measure is the
+//! uniform one used by the proposal), proposes symmetrically and is accepted
+//! iff the new position overlaps nothing and makes no new contact; detailed
+//! balance is exact. The chain is the composition of moves each of which
+//! leaves the SHS measure invariant (a systematic-scan sampler: invariance, not
+//! detailed balance of the composite).
+//!
+//! # Bookkeeping
+//!
+//! Neighbour lists within `2d` (cell list of side `>= 2d`) carry the pair
+//! measures; per-particle sums `P_i` (pairs containing `i`) and `T_i`
+//! (triplets containing `i`) live in Fenwick trees, with integer counts of
+//! pairs and triplets. `V_2(k) = w^2 (S_2 - P_k)`, `V_3(k) = w^3 (S_3 - T_k)`;
+//! the counts decide exactly whether they are zero. A pair is drawn by drawing
+//! `i ∝ P_i`, then a neighbour `j ∝ 2 pi d^2 / s_ij` (so a pair has probability
+//! `∝` its measure, reachable from both ends), redrawing if it contains `k`;
+//! a triplet by drawing `i ∝ T_i` and one of `i`'s triplets `∝` its measure,
+//! redrawing if it contains `k`. After 64 failed redraws the partner is drawn
+//! by exact enumeration (rejection then fallback is still exact). An accepted
+//! move updates only what touches the moved particle; the sums are recomputed
+//! from scratch every [`REFRESH_PASSES`] passes and the tree prefix sums every
+//! pass, against round-off drift. Overlap checks use a second cell list of side
+//! `>= d`. Minimum image is unique because `L >= 4d` is required (partners are
+//! within `2d` of each other).
+//!
+//! # Start and passes
+//!
+//! A lattice (simple, body- or face-centred cubic, whichever has the largest
+//! spacing; `N` of its sites drawn at random), then `init_sweeps` sweeps of
+//! hard-sphere Metropolis shuffling (as in the paper), then `passes` passes.
+//! One pass = `N` bond-state trial moves, particles in index order, then the
+//! local sweeps. Everything is drawn from one `ChaCha8Rng` seeded with `seed`.
 
+use super::mc::state::{CONTACT_TOL, State};
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+
+/// Passes between full recomputations of the pair and triplet sums.
+pub const REFRESH_PASSES: u64 = 20;
+
+fn default_local_sweeps() -> u32 {
+    1
+}
+fn default_local_step() -> f64 {
+    0.1
+}
+fn default_init_sweeps() -> u32 {
+    50
+}
 
 /// What to sample and how. Lengths in metres.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SamplerConfig {
     /// Number of spheres, 2..=65536.
     pub n: usize,
-    /// Volume fraction `N pi d^3 / (6 L^3)`, in (0, 0.5].
+    /// Volume fraction `N pi d^3 / (6 L^3)`, in (0, 0.5] and at most
+    /// `n pi / 384` (box side at least 4 diameters).
     pub phi: f64,
     /// Baxter stickiness, > 0.
     pub tau: f64,
@@ -20,6 +148,16 @@ pub struct SamplerConfig {
     pub passes: u64,
     /// Side of the cubic periodic box (m).
     pub box_side: f64,
+    /// Sweeps of local (contact-preserving) moves after each pass; 0 = off.
+    #[serde(default = "default_local_sweeps")]
+    pub local_sweeps: u32,
+    /// Local-move step in units of d (translation half-width, rolling scale,
+    /// arc length along the contact circle), in (0, 1].
+    #[serde(default = "default_local_step")]
+    pub local_step: f64,
+    /// Hard-sphere Metropolis shuffle sweeps of the lattice start.
+    #[serde(default = "default_init_sweeps")]
+    pub init_sweeps: u32,
 }
 
 impl Default for SamplerConfig {
@@ -29,8 +167,11 @@ impl Default for SamplerConfig {
             phi: 0.3,
             tau: 0.13,
             seed: 1,
-            passes: 2000,
+            passes: 1000,
             box_side: 1.0,
+            local_sweeps: default_local_sweeps(),
+            local_step: default_local_step(),
+            init_sweeps: default_init_sweeps(),
         }
     }
 }
@@ -41,6 +182,11 @@ impl SamplerConfig {
         (6.0 * self.phi * self.box_side.powi(3) / (std::f64::consts::PI * self.n as f64)).cbrt()
     }
 
+    /// Largest `phi` for `n` spheres with a box of at least 4 diameters.
+    pub fn max_phi(n: usize) -> f64 {
+        (n as f64 * std::f64::consts::PI / 384.0).min(0.5)
+    }
+
     /// Refuse what the sampler cannot do, naming the parameter and its range.
     pub fn validate(&self) -> Result<()> {
         if !(2..=65536).contains(&self.n) {
@@ -49,11 +195,26 @@ impl SamplerConfig {
         if !(self.phi > 0.0 && self.phi <= 0.5) {
             return Err(Error::invalid("phi", self.phi, "(0, 0.5]"));
         }
+        let pmax = Self::max_phi(self.n);
+        if self.phi > pmax {
+            return Err(Error::invalid(
+                "phi",
+                self.phi,
+                format!(
+                    "(0, {pmax:.6}] for n = {}: the box side must be at least 4 diameters \
+                     (phi <= n pi / 384); use more spheres or a lower phi",
+                    self.n
+                ),
+            ));
+        }
         if !(self.tau > 0.0 && self.tau.is_finite()) {
             return Err(Error::invalid("tau", self.tau, "(0, inf)"));
         }
         if !(self.box_side > 0.0 && self.box_side.is_finite()) {
             return Err(Error::invalid("box_side", self.box_side, "(0, inf) m"));
+        }
+        if !(self.local_step > 0.0 && self.local_step <= 1.0) {
+            return Err(Error::invalid("local_step", self.local_step, "(0, 1]"));
         }
         Ok(())
     }
@@ -65,8 +226,20 @@ pub struct PassDiagnostics {
     pub pass: u64,
     /// Mean number of exact contacts per sphere after the pass.
     pub z_c: f64,
-    /// Accepted / attempted bond-state moves in the pass.
+    /// Accepted / attempted bond-state moves in the pass (skipped ones count as rejected).
     pub acceptance: f64,
+    /// Accepted / attempted local moves in the pass (0 when none was attempted).
+    pub local_acceptance: f64,
+    /// Local moves attempted in the pass.
+    pub local_attempts: u64,
+    /// Bond-state moves skipped because the particle had more than 3 contacts.
+    pub skipped: u64,
+    /// Fractions of spheres with 0, 1, 2, 3 and at least 4 contacts after the pass.
+    pub frac_0: f64,
+    pub frac_1: f64,
+    pub frac_2: f64,
+    pub frac_3: f64,
+    pub frac_4plus: f64,
 }
 
 /// A sampled configuration.
@@ -84,10 +257,121 @@ pub struct Sample {
     pub settings: serde_json::Value,
 }
 
-/// Run the sampler. `on_pass` is called after every pass (progress output).
-pub fn sample(cfg: &SamplerConfig, _on_pass: impl FnMut(&PassDiagnostics)) -> Result<Sample> {
+/// Build the start state (crate-internal: the benchmark times passes itself).
+pub(crate) fn initial_state(cfg: &SamplerConfig) -> Result<State> {
     cfg.validate()?;
-    Err(Error::Other(
-        "the SHS sampler is not implemented yet".into(),
-    ))
+    let d = cfg.diameter();
+    let w = d / (12.0 * cfg.tau);
+    State::new(
+        cfg.n,
+        cfg.box_side,
+        d,
+        w,
+        cfg.seed,
+        cfg.init_sweeps,
+        cfg.local_step,
+    )
+    .map_err(|reason| Error::invalid("phi", cfg.phi, format!("a value with a lattice start ({reason})")))
+}
+
+/// One pass: `N` bond-state moves in index order, then the local sweeps.
+pub(crate) fn run_pass(st: &mut State, cfg: &SamplerConfig, pass: u64) -> PassDiagnostics {
+    let n = st.n();
+    if pass % REFRESH_PASSES == 0 {
+        st.refresh_sums();
+    } else {
+        st.rebuild_trees();
+    }
+    let c0 = st.counters;
+    for k in 0..n {
+        st.bond_move(k);
+    }
+    for _ in 0..cfg.local_sweeps {
+        for k in 0..n {
+            st.local_move(k);
+        }
+    }
+    let c1 = st.counters;
+    let la = c1.local_attempts - c0.local_attempts;
+    let f = st.bond_state_fractions();
+    PassDiagnostics {
+        pass: pass + 1,
+        z_c: st.z_c(),
+        acceptance: (c1.bond_accepted - c0.bond_accepted) as f64
+            / (c1.bond_attempts - c0.bond_attempts).max(1) as f64,
+        local_acceptance: if la > 0 {
+            (c1.local_accepted - c0.local_accepted) as f64 / la as f64
+        } else {
+            0.0
+        },
+        local_attempts: la,
+        skipped: c1.bond_skipped - c0.bond_skipped,
+        frac_0: f[0],
+        frac_1: f[1],
+        frac_2: f[2],
+        frac_3: f[3],
+        frac_4plus: f[4],
+    }
+}
+
+/// The protocol, as recorded in the packing file.
+pub(crate) fn settings_json(cfg: &SamplerConfig, st: &State) -> serde_json::Value {
+    let c = st.counters;
+    serde_json::json!({
+        "algorithm": "bond-state heat-bath Monte Carlo of Baxter SHS (Kranendonk-Frenkel \
+                      effective volumes V0 = L^3, V1 = w(N-1)4 pi d^2, \
+                      V2 = w^2 sum 2 pi d^2/s, V3 = w^3 sum 2 d^3/(h |a x b|)); \
+                      acceptance = no overlap; particles with > 3 contacts skipped",
+        "config": cfg,
+        "contact_weight_w_over_d": 1.0 / (12.0 * cfg.tau),
+        "contact_tolerance": CONTACT_TOL,
+        "pass_order": "per pass: N bond-state moves, particles in index order 0..N-1; \
+                       then local_sweeps sweeps of local moves in index order",
+        "local_moves": {
+            "sweeps_per_pass": cfg.local_sweeps,
+            "step_over_d": cfg.local_step,
+            "free": "translation uniform in a cube of half-side step*d",
+            "one_contact": "roll on the partner sphere: n -> normalise(n + step*g), g uniform in the unit ball",
+            "two_contacts": "rotation about the partner axis by U(-step*d/rho, step*d/rho)",
+            "three_or_more": "none",
+        },
+        "initialisation": {
+            "lattice": st.init.lattice,
+            "spacing_over_d": st.init.spacing_over_d,
+            "sites": "N lattice sites drawn at random",
+            "hard_sphere_shuffle_sweeps": st.init.sweeps,
+            "shuffle_final_step_over_d": st.init.final_step_over_d,
+            "shuffle_final_acceptance": st.init.final_acceptance,
+        },
+        "refresh_passes": REFRESH_PASSES,
+        "rng": "rand_chacha::ChaCha8Rng::seed_from_u64(seed)",
+        "totals": {
+            "bond_attempts": c.bond_attempts,
+            "bond_accepted": c.bond_accepted,
+            "bond_skipped": c.bond_skipped,
+            "proposed_by_alpha": c.proposed,
+            "accepted_by_alpha": c.accepted,
+            "local_attempts": c.local_attempts,
+            "local_accepted": c.local_accepted,
+            "partner_draw_fallbacks": c.fallbacks,
+        },
+    })
+}
+
+/// Run the sampler. `on_pass` is called after every pass (progress output).
+pub fn sample(cfg: &SamplerConfig, mut on_pass: impl FnMut(&PassDiagnostics)) -> Result<Sample> {
+    let mut st = initial_state(cfg)?;
+    let mut diagnostics = Vec::with_capacity(cfg.passes as usize);
+    for pass in 0..cfg.passes {
+        let dg = run_pass(&mut st, cfg, pass);
+        on_pass(&dg);
+        diagnostics.push(dg);
+    }
+    Ok(Sample {
+        positions: st.pos.clone(),
+        diameter: st.d,
+        contacts: st.contact_list(),
+        diagnostics,
+        settings: settings_json(cfg, &st),
+    })
 }

@@ -1,0 +1,771 @@
+//! The Markov chain state of the bond-state sampler and its moves. See
+//! [`crate::shs::monte_carlo`] for the ensemble and the detailed-balance proof.
+
+use super::geometry::{
+    circle_point, pair_measure, perpendicular_basis, triplet_measure, triplet_point, unit_vector,
+};
+use super::sumtree::SumTree;
+use crate::space::{CellList, PeriodicBox};
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+/// Relative tolerance of an exact contact: `| |r| - d | < TOL d`.
+pub(crate) const CONTACT_TOL: f64 = 1e-9;
+/// Failed rejection redraws of a partner pair/triplet before the exact enumeration.
+const MAX_REDRAWS: usize = 64;
+
+/// Move counters (reset by the caller whenever it likes).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Counters {
+    /// Bond-state trial moves (skipped ones included).
+    pub bond_attempts: u64,
+    pub bond_accepted: u64,
+    /// Bond-state moves skipped because the particle had more than 3 contacts.
+    pub bond_skipped: u64,
+    /// Proposed / accepted bond states alpha = 0..3.
+    pub proposed: [u64; 4],
+    pub accepted: [u64; 4],
+    /// Local moves attempted (particles with 0, 1 or 2 contacts) and accepted.
+    pub local_attempts: u64,
+    pub local_accepted: u64,
+    /// Exact-enumeration fallbacks of the partner draw.
+    pub fallbacks: u64,
+}
+
+/// Which lattice the start used (recorded in the settings).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct InitReport {
+    pub lattice: &'static str,
+    pub spacing_over_d: f64,
+    pub sweeps: u32,
+    pub final_step_over_d: f64,
+    pub final_acceptance: f64,
+}
+
+/// Sampler state: positions, exact contacts, pair/triplet bookkeeping.
+pub(crate) struct State {
+    pub bx: PeriodicBox,
+    pub l: f64,
+    pub d: f64,
+    /// Contact weight `w = d / (12 tau)` (m).
+    pub w: f64,
+    pub pos: Vec<Vector3<f64>>,
+    /// Exact contacts of each particle.
+    pub contacts: Vec<Vec<u32>>,
+    near: CellList,
+    far: CellList,
+    /// Neighbours within 2d with the pair measure `2 pi d^2 / s`.
+    nbr: Vec<Vec<(u32, f64)>>,
+    /// `P_i`: sum of the pair measures of the pairs containing i.
+    pair_tree: SumTree,
+    /// `T_i`: sum of the triplet measures of the triplets containing i.
+    trip_tree: SumTree,
+    trip_count: Vec<u32>,
+    n_pairs: u64,
+    n_trips: u64,
+    pub rng: ChaCha8Rng,
+    pub counters: Counters,
+    /// Local-move step (units of d).
+    pub local_step: f64,
+    pub init: InitReport,
+    // scratch
+    s_delta: Vec<Vector3<f64>>,
+    s_trip: Vec<(u32, u32, f64)>,
+    s_pairs: Vec<(u32, f64)>,
+    s_partners: Vec<u32>,
+}
+
+fn ceil_root(n: usize, k: u32) -> usize {
+    let mut m = (n as f64).powf(1.0 / k as f64).ceil() as usize;
+    while m.pow(k) < n {
+        m += 1;
+    }
+    while m > 1 && (m - 1).pow(k) >= n {
+        m -= 1;
+    }
+    m.max(1)
+}
+
+impl State {
+    /// Non-overlapping start (lattice + hard-sphere Metropolis shuffle), then
+    /// the bookkeeping. `Err` with a reason when no lattice fits.
+    pub(crate) fn new(
+        n: usize,
+        l: f64,
+        d: f64,
+        w: f64,
+        seed: u64,
+        init_sweeps: u32,
+        local_step: f64,
+    ) -> Result<Self, String> {
+        let bx = PeriodicBox::cube(l);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Lattice with the largest nearest-neighbour spacing holding n sites.
+        let sc = ceil_root(n, 3);
+        let bcc = ceil_root(n.div_ceil(2), 3);
+        let fcc = ceil_root(n.div_ceil(4), 3);
+        let options = [
+            ("simple cubic", sc, l / sc as f64, vec![[0.0, 0.0, 0.0]]),
+            (
+                "body-centred cubic",
+                bcc,
+                l / bcc as f64 * 3f64.sqrt() / 2.0,
+                vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]],
+            ),
+            (
+                "face-centred cubic",
+                fcc,
+                l / fcc as f64 / 2f64.sqrt(),
+                vec![
+                    [0.0, 0.0, 0.0],
+                    [0.5, 0.5, 0.0],
+                    [0.5, 0.0, 0.5],
+                    [0.0, 0.5, 0.5],
+                ],
+            ),
+        ];
+        let (name, m, spacing, basis) = options
+            .into_iter()
+            .max_by(|a, b| a.2.total_cmp(&b.2))
+            .expect("three options");
+        if spacing < d * (1.0 + 1e-6) {
+            return Err(format!(
+                "no lattice start fits: best spacing {spacing:.6e} m < d = {d:.6e} m"
+            ));
+        }
+        let a = l / m as f64;
+        let mut sites = Vec::with_capacity(m * m * m * basis.len());
+        for z in 0..m {
+            for y in 0..m {
+                for x in 0..m {
+                    for bb in &basis {
+                        sites.push(Vector3::new(
+                            (x as f64 + bb[0] + 0.25) * a,
+                            (y as f64 + bb[1] + 0.25) * a,
+                            (z as f64 + bb[2] + 0.25) * a,
+                        ));
+                    }
+                }
+            }
+        }
+        // n sites drawn at random (partial Fisher-Yates).
+        for i in 0..n {
+            let j = rng.random_range(i..sites.len());
+            sites.swap(i, j);
+        }
+        sites.truncate(n);
+        let pos: Vec<Vector3<f64>> = sites.into_iter().map(|p| bx.wrap(p)).collect();
+
+        let mut near = CellList::new(&bx, d, [0.0; 3], [l; 3]);
+        let mut far = CellList::new(&bx, 2.0 * d, [0.0; 3], [l; 3]);
+        near.rebuild(&pos);
+        far.rebuild(&pos);
+        let mut st = Self {
+            bx,
+            l,
+            d,
+            w,
+            pos,
+            contacts: vec![Vec::new(); n],
+            near,
+            far,
+            nbr: vec![Vec::new(); n],
+            pair_tree: SumTree::new(n),
+            trip_tree: SumTree::new(n),
+            trip_count: vec![0; n],
+            n_pairs: 0,
+            n_trips: 0,
+            rng,
+            counters: Counters::default(),
+            local_step,
+            init: InitReport {
+                lattice: name,
+                spacing_over_d: spacing / d,
+                sweeps: init_sweeps,
+                final_step_over_d: 0.0,
+                final_acceptance: 0.0,
+            },
+            s_delta: Vec::new(),
+            s_trip: Vec::new(),
+            s_pairs: Vec::new(),
+            s_partners: Vec::new(),
+        };
+        st.shuffle(init_sweeps);
+        st.build_bookkeeping();
+        Ok(st)
+    }
+
+    pub(crate) fn n(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Hard-sphere Metropolis shuffle of the lattice start (no contacts are
+    /// made: moves that come within the contact tolerance are refused). The
+    /// step is adapted between sweeps; this only prepares the start.
+    fn shuffle(&mut self, sweeps: u32) {
+        let n = self.n();
+        let mut step = 0.5 * self.d;
+        let mut acc_frac = 0.0;
+        for _ in 0..sweeps {
+            let mut acc = 0usize;
+            for k in 0..n {
+                let dx = Vector3::new(
+                    self.rng.random::<f64>() - 0.5,
+                    self.rng.random::<f64>() - 0.5,
+                    self.rng.random::<f64>() - 0.5,
+                ) * (2.0 * step);
+                let x = self.bx.wrap(self.pos[k] + dx);
+                if self.clear(k, &x, &[]) {
+                    self.pos[k] = x;
+                    self.near.move_particle(k, &x);
+                    self.far.move_particle(k, &x);
+                    acc += 1;
+                }
+            }
+            acc_frac = acc as f64 / n as f64;
+            if acc_frac < 0.3 {
+                step *= 0.7;
+            } else if acc_frac > 0.5 {
+                step = (step * 1.3).min(self.d);
+            }
+            step = step.max(1e-4 * self.d);
+        }
+        self.init.final_step_over_d = step / self.d;
+        self.init.final_acceptance = acc_frac;
+    }
+
+    /// True when `x` (for particle k) overlaps nothing and touches exactly
+    /// `partners` (within the contact tolerance) and nothing else.
+    #[inline]
+    fn clear(&self, k: usize, x: &Vector3<f64>, partners: &[u32]) -> bool {
+        let lo = self.d * (1.0 - CONTACT_TOL);
+        let hi = self.d * (1.0 + CONTACT_TOL);
+        let (lo2, hi2) = (lo * lo, hi * hi);
+        let mut ok = true;
+        let pos = &self.pos;
+        let bx = &self.bx;
+        self.near.for_each_near(x, |j| {
+            if !ok || j == k {
+                return;
+            }
+            let r2 = bx.delta(x, &pos[j]).norm_squared();
+            if r2 < hi2 && !(r2 > lo2 && partners.contains(&(j as u32))) {
+                ok = false;
+            }
+        });
+        ok
+    }
+
+    /// Triplets `{i, j, l}` containing i whose three d-spheres meet, with their measure.
+    fn collect_triplets(&mut self, i: usize) {
+        let d = self.d;
+        let four_d2 = 4.0 * d * d;
+        self.s_trip.clear();
+        self.s_delta.clear();
+        let xi = self.pos[i];
+        for &(j, _) in &self.nbr[i] {
+            self.s_delta.push(self.bx.delta(&xi, &self.pos[j as usize]));
+        }
+        let nb = &self.nbr[i];
+        for a in 0..nb.len() {
+            let da = self.s_delta[a];
+            for b in (a + 1)..nb.len() {
+                let db = self.s_delta[b];
+                if (db - da).norm_squared() >= four_d2 {
+                    continue;
+                }
+                if let Some(m) = triplet_measure(&da, &db, d) {
+                    self.s_trip.push((nb[a].0, nb[b].0, m));
+                }
+            }
+        }
+    }
+
+    /// Recompute the pair and triplet sums from scratch (removes round-off drift).
+    pub(crate) fn build_bookkeeping(&mut self) {
+        let n = self.n();
+        let d = self.d;
+        for l in &mut self.nbr {
+            l.clear();
+        }
+        for i in 0..n {
+            let xi = self.pos[i];
+            let pos = &self.pos;
+            let bx = &self.bx;
+            let buf = &mut self.s_pairs;
+            buf.clear();
+            self.far.for_each_near(&xi, |j| {
+                if j > i {
+                    let s = bx.delta(&xi, &pos[j]).norm();
+                    if s < 2.0 * d {
+                        buf.push((j as u32, pair_measure(d, s)));
+                    }
+                }
+            });
+            for &(j, m) in &self.s_pairs {
+                self.nbr[i].push((j, m));
+                self.nbr[j as usize].push((i as u32, m));
+            }
+        }
+        self.refresh_sums();
+    }
+
+    /// Recompute `P_i`, `T_i` and the totals from the (exact) neighbour lists.
+    pub(crate) fn refresh_sums(&mut self) {
+        let n = self.n();
+        self.n_pairs = self.nbr.iter().map(|l| l.len() as u64).sum::<u64>() / 2;
+        let pv: Vec<f64> = self
+            .nbr
+            .iter()
+            .map(|l| l.iter().map(|e| e.1).sum())
+            .collect();
+        self.pair_tree.rebuild_from(pv.into_iter());
+        let mut tv = vec![0.0; n];
+        self.trip_count.iter_mut().for_each(|c| *c = 0);
+        let mut total = 0u64;
+        for i in 0..n {
+            self.collect_triplets(i);
+            for &(j, l, m) in &self.s_trip {
+                let (j, l) = (j as usize, l as usize);
+                if j > i && l > i {
+                    tv[i] += m;
+                    tv[j] += m;
+                    tv[l] += m;
+                    self.trip_count[i] += 1;
+                    self.trip_count[j] += 1;
+                    self.trip_count[l] += 1;
+                    total += 1;
+                }
+            }
+        }
+        self.n_trips = total;
+        self.trip_tree.rebuild_from(tv.into_iter());
+    }
+
+    /// Rebuild the prefix sums only (cheap, once per pass).
+    pub(crate) fn rebuild_trees(&mut self) {
+        self.pair_tree.rebuild();
+        self.trip_tree.rebuild();
+    }
+
+    /// Move k to `x` with exactly the contacts `partners`; update everything touching k.
+    fn relocate(&mut self, k: usize, x: Vector3<f64>, partners: &[u32]) {
+        let d = self.d;
+        // 1. old triplets of k
+        self.collect_triplets(k);
+        for &(j, l, m) in &self.s_trip {
+            for q in [j as usize, l as usize] {
+                self.trip_count[q] -= 1;
+                if self.trip_count[q] == 0 {
+                    self.trip_tree.set(q, 0.0);
+                } else {
+                    self.trip_tree.add(q, -m);
+                }
+            }
+        }
+        self.n_trips -= self.s_trip.len() as u64;
+        self.trip_count[k] = 0;
+        self.trip_tree.set(k, 0.0);
+        // 2. old pairs of k
+        let old = std::mem::take(&mut self.nbr[k]);
+        for &(j, m) in &old {
+            let lj = &mut self.nbr[j as usize];
+            if let Some(p) = lj.iter().position(|e| e.0 as usize == k) {
+                lj.swap_remove(p);
+            }
+            if lj.is_empty() {
+                self.pair_tree.set(j as usize, 0.0);
+            } else {
+                self.pair_tree.add(j as usize, -m);
+            }
+        }
+        self.n_pairs -= old.len() as u64;
+        self.pair_tree.set(k, 0.0);
+        let mut mine = old;
+        mine.clear();
+        // 3. contacts
+        let oldc = std::mem::take(&mut self.contacts[k]);
+        for &j in &oldc {
+            let cj = &mut self.contacts[j as usize];
+            if let Some(p) = cj.iter().position(|&e| e as usize == k) {
+                cj.swap_remove(p);
+            }
+        }
+        let mut newc = oldc;
+        newc.clear();
+        newc.extend_from_slice(partners);
+        for &j in partners {
+            self.contacts[j as usize].push(k as u32);
+        }
+        self.contacts[k] = newc;
+        // 4. move
+        let x = self.bx.wrap(x);
+        self.pos[k] = x;
+        self.near.move_particle(k, &x);
+        self.far.move_particle(k, &x);
+        // 5. new pairs
+        {
+            let pos = &self.pos;
+            let bx = &self.bx;
+            let buf = &mut self.s_pairs;
+            buf.clear();
+            self.far.for_each_near(&x, |j| {
+                if j != k {
+                    let s = bx.delta(&x, &pos[j]).norm();
+                    if s < 2.0 * d {
+                        buf.push((j as u32, pair_measure(d, s)));
+                    }
+                }
+            });
+        }
+        let mut pk = 0.0;
+        for &(j, m) in &self.s_pairs {
+            mine.push((j, m));
+            self.nbr[j as usize].push((k as u32, m));
+            self.pair_tree.add(j as usize, m);
+            pk += m;
+        }
+        self.n_pairs += mine.len() as u64;
+        self.nbr[k] = mine;
+        self.pair_tree.set(k, pk);
+        // 6. new triplets
+        self.collect_triplets(k);
+        let mut tk = 0.0;
+        for &(j, l, m) in &self.s_trip {
+            for q in [j as usize, l as usize] {
+                self.trip_count[q] += 1;
+                self.trip_tree.add(q, m);
+            }
+            tk += m;
+        }
+        self.n_trips += self.s_trip.len() as u64;
+        self.trip_count[k] = self.s_trip.len() as u32;
+        self.trip_tree.set(k, tk);
+    }
+
+    /// Draw an index `i != k` with probability proportional to the tree weights.
+    #[inline]
+    fn draw_owner(rng: &mut ChaCha8Rng, tree: &SumTree, k: usize) -> Option<usize> {
+        let t = tree.total();
+        if t <= 0.0 {
+            return None;
+        }
+        let i = tree.find(rng.random::<f64>() * t);
+        (i != k && tree.value(i) > 0.0).then_some(i)
+    }
+
+    /// A pair `{i, j}` not containing k with probability proportional to its measure.
+    fn draw_pair(&mut self, k: usize) -> (usize, usize) {
+        for _ in 0..MAX_REDRAWS {
+            let Some(i) = Self::draw_owner(&mut self.rng, &self.pair_tree, k) else {
+                continue;
+            };
+            let nb = &self.nbr[i];
+            let tot: f64 = nb.iter().map(|e| e.1).sum();
+            let mut u = self.rng.random::<f64>() * tot;
+            let mut pick = nb.len() - 1;
+            for (q, e) in nb.iter().enumerate() {
+                if u < e.1 {
+                    pick = q;
+                    break;
+                }
+                u -= e.1;
+            }
+            let j = nb[pick].0 as usize;
+            if j != k {
+                return (i, j);
+            }
+        }
+        // exact enumeration (rare: only when most of the pair measure touches k)
+        self.counters.fallbacks += 1;
+        let mut tot = 0.0;
+        for (i, nb) in self.nbr.iter().enumerate() {
+            if i == k {
+                continue;
+            }
+            for &(j, m) in nb {
+                if j as usize > i && j as usize != k {
+                    tot += m;
+                }
+            }
+        }
+        let mut u = self.rng.random::<f64>() * tot;
+        let mut last = (0, 0);
+        for (i, nb) in self.nbr.iter().enumerate() {
+            if i == k {
+                continue;
+            }
+            for &(j, m) in nb {
+                if j as usize > i && j as usize != k {
+                    last = (i, j as usize);
+                    if u < m {
+                        return last;
+                    }
+                    u -= m;
+                }
+            }
+        }
+        last
+    }
+
+    /// A triplet not containing k with probability proportional to its measure.
+    fn draw_triplet(&mut self, k: usize) -> (usize, usize, usize) {
+        for _ in 0..MAX_REDRAWS {
+            let Some(i) = Self::draw_owner(&mut self.rng, &self.trip_tree, k) else {
+                continue;
+            };
+            self.collect_triplets(i);
+            if self.s_trip.is_empty() {
+                continue;
+            }
+            let tot: f64 = self.s_trip.iter().map(|e| e.2).sum();
+            let mut u = self.rng.random::<f64>() * tot;
+            let mut pick = self.s_trip.len() - 1;
+            for (q, e) in self.s_trip.iter().enumerate() {
+                if u < e.2 {
+                    pick = q;
+                    break;
+                }
+                u -= e.2;
+            }
+            let (j, l, _) = self.s_trip[pick];
+            if j as usize != k && l as usize != k {
+                return (i, j as usize, l as usize);
+            }
+        }
+        self.counters.fallbacks += 1;
+        // exact enumeration: each triplet once, from its smallest member
+        let n = self.n();
+        let mut tot = 0.0;
+        for i in 0..n {
+            if i == k {
+                continue;
+            }
+            self.collect_triplets(i);
+            for &(j, l, m) in &self.s_trip {
+                let (j, l) = (j as usize, l as usize);
+                if j > i && l > i && j != k && l != k {
+                    tot += m;
+                }
+            }
+        }
+        let mut u = self.rng.random::<f64>() * tot;
+        let mut last = (0, 0, 0);
+        for i in 0..n {
+            if i == k {
+                continue;
+            }
+            self.collect_triplets(i);
+            for &(j, l, m) in &self.s_trip {
+                let (j, l) = (j as usize, l as usize);
+                if j > i && l > i && j != k && l != k {
+                    last = (i, j, l);
+                    if u < m {
+                        return last;
+                    }
+                    u -= m;
+                }
+            }
+        }
+        last
+    }
+
+    /// Effective volumes `V_alpha(k)`, alpha = 0..3 (m^3).
+    pub(crate) fn effective_volumes(&self, k: usize) -> [f64; 4] {
+        let n = self.n();
+        let d = self.d;
+        let w = self.w;
+        let v0 = self.l * self.l * self.l;
+        let v1 = w * (n - 1) as f64 * 4.0 * PI * d * d;
+        let v2 = if self.n_pairs > self.nbr[k].len() as u64 {
+            w * w * (0.5 * self.pair_tree.total() - self.pair_tree.value(k)).max(0.0)
+        } else {
+            0.0
+        };
+        let v3 = if self.n_trips > self.trip_count[k] as u64 {
+            w * w * w * (self.trip_tree.total() / 3.0 - self.trip_tree.value(k)).max(0.0)
+        } else {
+            0.0
+        };
+        [v0, v1, v2, v3]
+    }
+
+    /// One bond-state (heat-bath) trial move of particle k. Returns whether it was accepted.
+    pub(crate) fn bond_move(&mut self, k: usize) -> bool {
+        self.counters.bond_attempts += 1;
+        if self.contacts[k].len() > 3 {
+            self.counters.bond_skipped += 1;
+            return false;
+        }
+        let v = self.effective_volumes(k);
+        let vt = v[0] + v[1] + v[2] + v[3];
+        let mut u = self.rng.random::<f64>() * vt;
+        let mut alpha = 3;
+        for (a, &va) in v.iter().enumerate() {
+            if u < va {
+                alpha = a;
+                break;
+            }
+            u -= va;
+        }
+        // guard against round-off landing on an empty state
+        while v[alpha] <= 0.0 {
+            alpha -= 1;
+        }
+        self.counters.proposed[alpha] += 1;
+        let d = self.d;
+        let mut partners = std::mem::take(&mut self.s_partners);
+        partners.clear();
+        let x = match alpha {
+            0 => Vector3::new(
+                self.rng.random::<f64>(),
+                self.rng.random::<f64>(),
+                self.rng.random::<f64>(),
+            ) * self.l,
+            1 => {
+                let mut j = self.rng.random_range(0..self.n() - 1);
+                if j >= k {
+                    j += 1;
+                }
+                partners.push(j as u32);
+                let e = unit_vector(self.rng.random::<f64>(), self.rng.random::<f64>());
+                self.pos[j] + e * d
+            }
+            2 => {
+                let (i, j) = self.draw_pair(k);
+                partners.extend([i as u32, j as u32]);
+                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
+                let psi = 2.0 * PI * self.rng.random::<f64>();
+                self.pos[i] + circle_point(&a, d, psi)
+            }
+            _ => {
+                let (i, j, l) = self.draw_triplet(k);
+                partners.extend([i as u32, j as u32, l as u32]);
+                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
+                let b = self.bx.delta(&self.pos[i], &self.pos[l]);
+                let up = self.rng.random::<f64>() < 0.5;
+                match triplet_point(&a, &b, d, up) {
+                    Some(p) => self.pos[i] + p,
+                    None => {
+                        // cannot happen for a triplet from the lists; refuse safely
+                        self.s_partners = partners;
+                        return false;
+                    }
+                }
+            }
+        };
+        let x = self.bx.wrap(x);
+        let ok = self.clear(k, &x, &partners);
+        if ok {
+            self.relocate(k, x, &partners);
+            self.counters.bond_accepted += 1;
+            self.counters.accepted[alpha] += 1;
+        }
+        self.s_partners = partners;
+        ok
+    }
+
+    /// One local move of particle k, keeping its contact set: free particles
+    /// translate, single-contact ones roll on the partner's sphere,
+    /// double-contact ones slide along the contact circle. Returns
+    /// `None` when k has 3 or more contacts (no local move exists).
+    pub(crate) fn local_move(&mut self, k: usize) -> Option<bool> {
+        let nc = self.contacts[k].len();
+        if nc > 2 {
+            return None;
+        }
+        let d = self.d;
+        let delta = self.local_step;
+        let mut partners = std::mem::take(&mut self.s_partners);
+        partners.clear();
+        partners.extend_from_slice(&self.contacts[k]);
+        let x = match nc {
+            0 => {
+                self.pos[k]
+                    + Vector3::new(
+                        self.rng.random::<f64>() - 0.5,
+                        self.rng.random::<f64>() - 0.5,
+                        self.rng.random::<f64>() - 0.5,
+                    ) * (2.0 * delta * d)
+            }
+            1 => {
+                let j = partners[0] as usize;
+                let n0 = self.bx.delta(&self.pos[j], &self.pos[k]) / d;
+                // isotropic perturbation (uniform in the unit ball): the
+                // density of the new direction depends only on its angle to n0
+                let g = loop {
+                    let g = Vector3::new(
+                        2.0 * self.rng.random::<f64>() - 1.0,
+                        2.0 * self.rng.random::<f64>() - 1.0,
+                        2.0 * self.rng.random::<f64>() - 1.0,
+                    );
+                    if g.norm_squared() <= 1.0 {
+                        break g;
+                    }
+                };
+                let n1 = (n0 + g * delta.min(0.5)).normalize();
+                self.pos[j] + n1 * d
+            }
+            _ => {
+                let (i, j) = (partners[0] as usize, partners[1] as usize);
+                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
+                let s = a.norm();
+                let e = a / s;
+                let rho = (d * d - 0.25 * s * s).max(0.0).sqrt();
+                let c = self.pos[i] + a * 0.5;
+                let v = self.bx.delta(&c, &self.pos[k]);
+                let vp = v - e * v.dot(&e);
+                let dpsi = (delta * d / rho.max(1e-300)).min(PI);
+                let psi = dpsi * (2.0 * self.rng.random::<f64>() - 1.0);
+                let r = vp * psi.cos() + e.cross(&vp) * psi.sin();
+                let nr = r.norm();
+                let r = if nr > 0.0 {
+                    r * (rho / nr)
+                } else {
+                    perpendicular_basis(&e).0 * rho
+                };
+                c + r
+            }
+        };
+        self.counters.local_attempts += 1;
+        let x = self.bx.wrap(x);
+        let ok = self.clear(k, &x, &partners);
+        if ok {
+            self.relocate(k, x, &partners);
+            self.counters.local_accepted += 1;
+        }
+        self.s_partners = partners;
+        Some(ok)
+    }
+
+    /// Contacts `i < j`, sorted.
+    pub(crate) fn contact_list(&self) -> Vec<[usize; 2]> {
+        let mut out = Vec::new();
+        for (i, c) in self.contacts.iter().enumerate() {
+            for &j in c {
+                if (j as usize) > i {
+                    out.push([i, j as usize]);
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// `z_c = 2 * contacts / N`.
+    pub(crate) fn z_c(&self) -> f64 {
+        self.contacts.iter().map(|c| c.len()).sum::<usize>() as f64 / self.n() as f64
+    }
+
+    /// Fractions of particles with 0, 1, 2, 3 and >= 4 contacts.
+    pub(crate) fn bond_state_fractions(&self) -> [f64; 5] {
+        let mut h = [0usize; 5];
+        for c in &self.contacts {
+            h[c.len().min(4)] += 1;
+        }
+        let n = self.n() as f64;
+        h.map(|x| x as f64 / n)
+    }
+}
