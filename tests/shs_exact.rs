@@ -1,0 +1,173 @@
+//! Exact small systems: the sampled frequencies of the bond states against
+//! partition functions computed by hand. These pin the weights of the
+//! bond-state move (including the `2 pi d^2 / s` double-contact measure and
+//! the `1/|det|` triple-contact measure).
+//!
+//! Derivations (sphere 1 fixed by translation invariance, `e = theta + w delta`,
+//! `V = 4 pi d^3 / 3`, box side `L >= 4d` so no sphere meets its own image):
+//!
+//! * N = 2: `Z = (L^3 - V) + w 4 pi d^2`.
+//! * N = 3: `Z = Z0 + 3 Z1 + 3 Z2 + Z3` with
+//!   - `Z3 = w^3 4 pi d^2 2 pi d` (triangle: sphere 2 on sphere 1, sphere 3 on
+//!     the contact circle whose measure is `2 pi d^2 / s` at `s = d`);
+//!   - `Z2 = w^2 (4 pi d^2)^2 3/4` (chain: both ends on the centre's sphere,
+//!     more than `d` apart, i.e. outside a 60-degree cap of area fraction 1/4);
+//!   - `Z1 = w 4 pi d^2 (L^3 - 9 pi d^3 / 4)` (the union of two touching
+//!     exclusion spheres is `2V - V_lens(d) = 9 pi d^3 / 4`);
+//!   - `Z0 = (L^3 - V)(L^3 - 2V) + int_d^{2d} V_lens(s) 4 pi s^2 ds`,
+//!     `V_lens(s) = pi (4d + s)(2d - s)^2 / 12`; the integral is `17 pi^2 d^6 / 18`
+//!     (checked here against a numerical quadrature).
+//! * N = 4 (triple-bond weight): the tetrahedron (6 contacts) and the
+//!   tetrahedron less one edge (5 contacts) have
+//!   `Z6 = w^6 4 pi d^2 2 pi d 2 sqrt 2` (two apex points, each `1/|det| = sqrt 2`) and
+//!   `Z5 = 6 w^5 4 pi d^2 2 pi d 2 pi d (1 - psi0/pi)`, `psi0 = 2 asin(1/sqrt 3)`
+//!   (both free spheres on the same contact circle of radius `sqrt(3) d / 2`,
+//!   at least `d` apart). Only the ratio `P6/P5 = Z6/Z5` is exact (the full N = 4
+//!   partition function is not computed); the tetrahedron is reachable only
+//!   through the triple-bond move, so the ratio tests `V_3`.
+//!
+//! Errors are from block averages (blocks much longer than the correlation
+//! time); each test also checks that its run is precise enough to matter.
+
+use shsdem::shs::{SamplerConfig, sample};
+use std::f64::consts::PI;
+
+/// Per-pass contact counts of a run.
+fn contact_series(n: usize, l_over_d: f64, tau: f64, passes: u64, seed: u64, local: u32) -> Vec<usize> {
+    let cfg = SamplerConfig {
+        n,
+        phi: n as f64 * PI / (6.0 * l_over_d.powi(3)),
+        tau,
+        seed,
+        passes,
+        box_side: 1.0,
+        local_sweeps: local,
+        local_step: 0.3,
+        init_sweeps: 10,
+    };
+    let mut out = Vec::with_capacity(passes as usize);
+    sample(&cfg, |d| out.push((d.z_c * n as f64 / 2.0).round() as usize)).expect("valid config");
+    out
+}
+
+/// Frequency of `state` and its block-average standard error.
+fn freq(series: &[usize], state: usize, blocks: usize) -> (f64, f64) {
+    let b = series.len() / blocks;
+    let means: Vec<f64> = (0..blocks)
+        .map(|k| series[k * b..(k + 1) * b].iter().filter(|&&s| s == state).count() as f64 / b as f64)
+        .collect();
+    let m = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    (m, (var / blocks as f64).sqrt())
+}
+
+fn check(label: &str, series: &[usize], exact: &[f64]) {
+    for (s, &p) in exact.iter().enumerate() {
+        let (m, se) = freq(series, s, 200);
+        let z = (m - p) / se;
+        eprintln!("{label}: state {s} bonds: sampled {m:.5} +- {se:.5}, exact {p:.5}, z = {z:+.2}");
+        assert!(z.abs() < 4.5, "{label}: state {s}: {m} +- {se} vs exact {p} (z = {z:.2})");
+        assert!(se < 0.05 * p.max(0.02), "{label}: state {s}: run too short (se {se})");
+    }
+}
+
+fn n2_exact(l: f64, w: f64) -> f64 {
+    let v = 4.0 * PI / 3.0;
+    let z1 = w * 4.0 * PI;
+    z1 / (l.powi(3) - v + z1)
+}
+
+/// (P0, P1, P2, P3) of N = 3 (d = 1); `circle` is the double-contact measure at s = d.
+fn n3_exact(l: f64, w: f64, circle: f64) -> [f64; 4] {
+    let v = 4.0 * PI / 3.0;
+    let l3 = l.powi(3);
+    let lens_int = 17.0 * PI * PI / 18.0;
+    let z0 = (l3 - v) * (l3 - 2.0 * v) + lens_int;
+    let z1 = w * 4.0 * PI * (l3 - 9.0 * PI / 4.0);
+    let z2 = w * w * (4.0 * PI).powi(2) * 0.75;
+    let z3 = w.powi(3) * 4.0 * PI * circle;
+    let z = z0 + 3.0 * z1 + 3.0 * z2 + z3;
+    [z0 / z, 3.0 * z1 / z, 3.0 * z2 / z, z3 / z]
+}
+
+#[test]
+fn lens_integral_and_union_volume() {
+    // int_1^2 V_lens(s) 4 pi s^2 ds by composite Simpson vs 17 pi^2 / 18
+    let f = |s: f64| PI * (4.0 + s) * (2.0 - s).powi(2) / 12.0 * 4.0 * PI * s * s;
+    let m = 2000;
+    let h = 1.0 / m as f64;
+    let mut acc = f(1.0) + f(2.0);
+    for i in 1..m {
+        acc += f(1.0 + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    let num = acc * h / 3.0;
+    assert!((num - 17.0 * PI * PI / 18.0).abs() < 1e-10, "{num}");
+    // two touching unit-diameter exclusion spheres: 2V - V_lens(1) = 9 pi / 4
+    let v_lens = PI * 5.0 * 1.0 / 12.0;
+    assert!((2.0 * 4.0 * PI / 3.0 - v_lens - 9.0 * PI / 4.0).abs() < 1e-12);
+}
+
+#[test]
+fn two_spheres_bond_probability() {
+    let (l, tau) = (5.0, 0.01);
+    let w = 1.0 / (12.0 * tau);
+    let p = n2_exact(l, w);
+    for local in [0, 1] {
+        let s = contact_series(2, l, tau, 400_000, 11 + local as u64, local);
+        check(&format!("N=2 local={local}"), &s, &[1.0 - p, p]);
+    }
+}
+
+#[test]
+fn three_spheres_bond_states() {
+    let (l, tau) = (5.0, 1.0 / 36.0);
+    let w = 1.0 / (12.0 * tau);
+    let exact = n3_exact(l, w, 2.0 * PI);
+    // the "circumference" weight 2 pi rho (rho = sqrt(3)/2) of some book descriptions
+    let wrong = n3_exact(l, w, 2.0 * PI * 3f64.sqrt() / 2.0);
+    for local in [0, 1] {
+        let s = contact_series(3, l, tau, 600_000, 21 + local as u64, local);
+        check(&format!("N=3 local={local}"), &s, &exact);
+        let (m, se) = freq(&s, 3, 200);
+        let z_wrong = (m - wrong[3]) / se;
+        eprintln!("N=3 local={local}: triangle vs the circumference weight: z = {z_wrong:+.1}");
+        assert!(z_wrong.abs() > 6.0, "the run cannot tell the circumference weight apart");
+    }
+}
+
+#[test]
+fn four_spheres_tetrahedron_ratio() {
+    let (l, tau) = (4.5, 0.01);
+    let w = 1.0 / (12.0 * tau);
+    let psi0 = 2.0 * (1.0 / 3f64.sqrt()).asin();
+    let ratio = w * 2.0 * 2f64.sqrt() / (6.0 * 2.0 * PI * (1.0 - psi0 / PI));
+    for local in [0, 1] {
+        let s = contact_series(4, l, tau, 600_000, 31 + local as u64, local);
+        // ratio estimator per block, error from the spread of block ratios
+        let blocks = 200;
+        let b = s.len() / blocks;
+        let rs: Vec<f64> = (0..blocks)
+            .map(|k| {
+                let c = &s[k * b..(k + 1) * b];
+                let n6 = c.iter().filter(|&&x| x == 6).count() as f64;
+                let n5 = c.iter().filter(|&&x| x == 5).count() as f64;
+                n6 / n5.max(1.0)
+            })
+            .collect();
+        let n6 = s.iter().filter(|&&x| x == 6).count() as f64;
+        let n5 = s.iter().filter(|&&x| x == 5).count() as f64;
+        let r = n6 / n5;
+        let mean = rs.iter().sum::<f64>() / blocks as f64;
+        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64
+            / blocks as f64)
+            .sqrt();
+        let z = (r - ratio) / se;
+        eprintln!(
+            "N=4 local={local}: P6/P5 sampled {r:.4} +- {se:.4} (P5 = {:.4}, P6 = {:.4}), exact {ratio:.4}, z = {z:+.2}",
+            n5 / s.len() as f64,
+            n6 / s.len() as f64
+        );
+        assert!(z.abs() < 4.5, "P6/P5 = {r} +- {se} vs {ratio}");
+        assert!(se < 0.05 * ratio, "run too short: se {se}");
+    }
+}
