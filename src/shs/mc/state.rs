@@ -75,6 +75,25 @@ pub(crate) struct State {
     s_trip: Vec<(u32, u32, f64)>,
     s_pairs: Vec<(u32, f64)>,
     s_partners: Vec<u32>,
+    s_touched: Vec<u32>,
+    acc_p: Vec<f64>,
+    acc_t: Vec<f64>,
+}
+
+/// Minimum image of `b - a` for points already wrapped into `[0, l)^3`
+/// (branches instead of `round`, which is a libm call on baseline x86-64).
+#[inline(always)]
+fn mi(l: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let h = 0.5 * l;
+    let mut d = b - a;
+    for c in 0..3 {
+        if d[c] > h {
+            d[c] -= l;
+        } else if d[c] < -h {
+            d[c] += l;
+        }
+    }
+    d
 }
 
 fn ceil_root(n: usize, k: u32) -> usize {
@@ -191,6 +210,9 @@ impl State {
             s_trip: Vec::new(),
             s_pairs: Vec::new(),
             s_partners: Vec::new(),
+            s_touched: Vec::new(),
+            acc_p: vec![0.0; n],
+            acc_t: vec![0.0; n],
         };
         st.shuffle(init_sweeps);
         st.build_bookkeeping();
@@ -245,12 +267,12 @@ impl State {
         let (lo2, hi2) = (lo * lo, hi * hi);
         let mut ok = true;
         let pos = &self.pos;
-        let bx = &self.bx;
+        let l = self.l;
         self.near.for_each_near(x, |j| {
             if !ok || j == k {
                 return;
             }
-            let r2 = bx.delta(x, &pos[j]).norm_squared();
+            let r2 = mi(l, x, &pos[j]).norm_squared();
             if r2 < hi2 && !(r2 > lo2 && partners.contains(&(j as u32))) {
                 ok = false;
             }
@@ -266,7 +288,7 @@ impl State {
         self.s_delta.clear();
         let xi = self.pos[i];
         for &(j, _) in &self.nbr[i] {
-            self.s_delta.push(self.bx.delta(&xi, &self.pos[j as usize]));
+            self.s_delta.push(mi(self.l, &xi, &self.pos[j as usize]));
         }
         let nb = &self.nbr[i];
         for a in 0..nb.len() {
@@ -293,12 +315,12 @@ impl State {
         for i in 0..n {
             let xi = self.pos[i];
             let pos = &self.pos;
-            let bx = &self.bx;
+            let l = self.l;
             let buf = &mut self.s_pairs;
             buf.clear();
             self.far.for_each_near(&xi, |j| {
                 if j > i {
-                    let s = bx.delta(&xi, &pos[j]).norm();
+                    let s = mi(l, &xi, &pos[j]).norm();
                     if s < 2.0 * d {
                         buf.push((j as u32, pair_measure(d, s)));
                     }
@@ -353,38 +375,32 @@ impl State {
     /// Move k to `x` with exactly the contacts `partners`; update everything touching k.
     fn relocate(&mut self, k: usize, x: Vector3<f64>, partners: &[u32]) {
         let d = self.d;
+        // Changes of P_j and T_j are accumulated per particle (all of them
+        // neighbours of k, old or new) and applied to the trees once each.
         // 1. old triplets of k
         self.collect_triplets(k);
         for &(j, l, m) in &self.s_trip {
             for q in [j as usize, l as usize] {
                 self.trip_count[q] -= 1;
-                if self.trip_count[q] == 0 {
-                    self.trip_tree.set(q, 0.0);
-                } else {
-                    self.trip_tree.add(q, -m);
-                }
+                self.acc_t[q] -= m;
             }
         }
         self.n_trips -= self.s_trip.len() as u64;
         self.trip_count[k] = 0;
         self.trip_tree.set(k, 0.0);
         // 2. old pairs of k
-        let old = std::mem::take(&mut self.nbr[k]);
+        let mut old = std::mem::take(&mut self.nbr[k]);
+        self.s_touched.clear();
         for &(j, m) in &old {
+            self.s_touched.push(j);
             let lj = &mut self.nbr[j as usize];
             if let Some(p) = lj.iter().position(|e| e.0 as usize == k) {
                 lj.swap_remove(p);
             }
-            if lj.is_empty() {
-                self.pair_tree.set(j as usize, 0.0);
-            } else {
-                self.pair_tree.add(j as usize, -m);
-            }
+            self.acc_p[j as usize] -= m;
         }
         self.n_pairs -= old.len() as u64;
         self.pair_tree.set(k, 0.0);
-        let mut mine = old;
-        mine.clear();
         // 3. contacts
         let oldc = std::mem::take(&mut self.contacts[k]);
         for &j in &oldc {
@@ -406,28 +422,31 @@ impl State {
         self.near.move_particle(k, &x);
         self.far.move_particle(k, &x);
         // 5. new pairs
+        let mut mine = std::mem::take(&mut self.s_pairs);
+        mine.clear();
         {
             let pos = &self.pos;
-            let bx = &self.bx;
-            let buf = &mut self.s_pairs;
-            buf.clear();
+            let l = self.l;
             self.far.for_each_near(&x, |j| {
                 if j != k {
-                    let s = bx.delta(&x, &pos[j]).norm();
+                    let s = mi(l, &x, &pos[j]).norm();
                     if s < 2.0 * d {
-                        buf.push((j as u32, pair_measure(d, s)));
+                        mine.push((j as u32, pair_measure(d, s)));
                     }
                 }
             });
         }
         let mut pk = 0.0;
-        for &(j, m) in &self.s_pairs {
-            mine.push((j, m));
+        for &(j, m) in &mine {
+            self.s_touched.push(j);
             self.nbr[j as usize].push((k as u32, m));
-            self.pair_tree.add(j as usize, m);
+            self.acc_p[j as usize] += m;
             pk += m;
         }
         self.n_pairs += mine.len() as u64;
+        // the old list's allocation becomes the scratch buffer
+        old.clear();
+        self.s_pairs = old;
         self.nbr[k] = mine;
         self.pair_tree.set(k, pk);
         // 6. new triplets
@@ -436,13 +455,35 @@ impl State {
         for &(j, l, m) in &self.s_trip {
             for q in [j as usize, l as usize] {
                 self.trip_count[q] += 1;
-                self.trip_tree.add(q, m);
+                self.acc_t[q] += m;
             }
             tk += m;
         }
         self.n_trips += self.s_trip.len() as u64;
         self.trip_count[k] = self.s_trip.len() as u32;
         self.trip_tree.set(k, tk);
+        // 7. apply the accumulated changes to the old and new neighbours
+        let touched = std::mem::take(&mut self.s_touched);
+        for &j in &touched {
+            self.apply_acc(j as usize);
+        }
+        self.s_touched = touched;
+    }
+
+    #[inline]
+    fn apply_acc(&mut self, j: usize) {
+        let dp = std::mem::take(&mut self.acc_p[j]);
+        if self.nbr[j].is_empty() {
+            self.pair_tree.set(j, 0.0);
+        } else if dp != 0.0 {
+            self.pair_tree.add(j, dp);
+        }
+        let dt = std::mem::take(&mut self.acc_t[j]);
+        if self.trip_count[j] == 0 {
+            self.trip_tree.set(j, 0.0);
+        } else if dt != 0.0 {
+            self.trip_tree.add(j, dt);
+        }
     }
 
     /// Draw an index `i != k` with probability proportional to the tree weights.
@@ -636,15 +677,15 @@ impl State {
             2 => {
                 let (i, j) = self.draw_pair(k);
                 partners.extend([i as u32, j as u32]);
-                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
+                let a = mi(self.l, &self.pos[i], &self.pos[j]);
                 let psi = 2.0 * PI * self.rng.random::<f64>();
                 self.pos[i] + circle_point(&a, d, psi)
             }
             _ => {
                 let (i, j, l) = self.draw_triplet(k);
                 partners.extend([i as u32, j as u32, l as u32]);
-                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
-                let b = self.bx.delta(&self.pos[i], &self.pos[l]);
+                let a = mi(self.l, &self.pos[i], &self.pos[j]);
+                let b = mi(self.l, &self.pos[i], &self.pos[l]);
                 let up = self.rng.random::<f64>() < 0.5;
                 match triplet_point(&a, &b, d, up) {
                     Some(p) => self.pos[i] + p,
@@ -692,7 +733,7 @@ impl State {
             }
             1 => {
                 let j = partners[0] as usize;
-                let n0 = self.bx.delta(&self.pos[j], &self.pos[k]) / d;
+                let n0 = mi(self.l, &self.pos[j], &self.pos[k]) / d;
                 // isotropic perturbation (uniform in the unit ball): the
                 // density of the new direction depends only on its angle to n0
                 let g = loop {
@@ -710,12 +751,12 @@ impl State {
             }
             _ => {
                 let (i, j) = (partners[0] as usize, partners[1] as usize);
-                let a = self.bx.delta(&self.pos[i], &self.pos[j]);
+                let a = mi(self.l, &self.pos[i], &self.pos[j]);
                 let s = a.norm();
                 let e = a / s;
                 let rho = (d * d - 0.25 * s * s).max(0.0).sqrt();
-                let c = self.pos[i] + a * 0.5;
-                let v = self.bx.delta(&c, &self.pos[k]);
+                let c = self.bx.wrap(self.pos[i] + a * 0.5);
+                let v = mi(self.l, &c, &self.pos[k]);
                 let vp = v - e * v.dot(&e);
                 let dpsi = (delta * d / rho.max(1e-300)).min(PI);
                 let psi = dpsi * (2.0 * self.rng.random::<f64>() - 1.0);
