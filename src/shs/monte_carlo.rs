@@ -342,6 +342,7 @@ pub(crate) fn settings_json(cfg: &SamplerConfig, st: &State) -> serde_json::Valu
             "hard_sphere_shuffle_sweeps": st.init.sweeps,
             "shuffle_final_step_over_d": st.init.final_step_over_d,
             "shuffle_final_acceptance": st.init.final_acceptance,
+            "diameter_growth_sweeps": st.init.growth_sweeps,
         },
         "refresh_passes": REFRESH_PASSES,
         "rng": "rand_chacha::ChaCha8Rng::seed_from_u64(seed)",

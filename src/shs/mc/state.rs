@@ -42,6 +42,8 @@ pub(crate) struct InitReport {
     pub sweeps: u32,
     pub final_step_over_d: f64,
     pub final_acceptance: f64,
+    /// Sweeps of diameter growth needed when the lattice was too fine (small N at high phi).
+    pub growth_sweeps: u32,
 }
 
 /// Sampler state: positions, exact contacts, pair/triplet bookkeeping.
@@ -149,11 +151,6 @@ impl State {
             .into_iter()
             .max_by(|a, b| a.2.total_cmp(&b.2))
             .expect("three options");
-        if spacing < d * (1.0 + 1e-6) {
-            return Err(format!(
-                "no lattice start fits: best spacing {spacing:.6e} m < d = {d:.6e} m"
-            ));
-        }
         let a = l / m as f64;
         let mut sites = Vec::with_capacity(m * m * m * basis.len());
         for z in 0..m {
@@ -205,6 +202,7 @@ impl State {
                 sweeps: init_sweeps,
                 final_step_over_d: 0.0,
                 final_acceptance: 0.0,
+                growth_sweeps: 0,
             },
             s_delta: Vec::new(),
             s_trip: Vec::new(),
@@ -214,6 +212,10 @@ impl State {
             acc_p: vec![0.0; n],
             acc_t: vec![0.0; n],
         };
+        let target = d * (1.0 + 2.0 * CONTACT_TOL);
+        if spacing < target * (1.0 + 1e-6) {
+            st.grow(spacing * (1.0 - 1e-9), target)?;
+        }
         st.shuffle(init_sweeps);
         st.build_bookkeeping();
         Ok(st)
@@ -258,6 +260,69 @@ impl State {
         self.init.final_acceptance = acc_frac;
     }
 
+    /// Diameter growth from `dc` (no overlap at `dc`) to `target` by hard-sphere
+    /// shuffling at the current diameter, raising it to the smallest pair distance
+    /// after every sweep (only for lattices too fine for `d`: small N, high phi).
+    fn grow(&mut self, mut dc: f64, target: f64) -> Result<(), String> {
+        let n = self.n();
+        let mut sweeps = 0u32;
+        while dc < target {
+            let step = 0.2 * dc;
+            for k in 0..n {
+                let dx = Vector3::new(
+                    self.rng.random::<f64>() - 0.5,
+                    self.rng.random::<f64>() - 0.5,
+                    self.rng.random::<f64>() - 0.5,
+                ) * (2.0 * step);
+                let x = self.bx.wrap(self.pos[k] + dx);
+                if self.hs_clear(k, &x, dc) {
+                    self.pos[k] = x;
+                    self.near.move_particle(k, &x);
+                    self.far.move_particle(k, &x);
+                }
+            }
+            dc = self.min_distance().min(target);
+            sweeps += 1;
+            if sweeps > 100_000 {
+                return Err(format!(
+                    "could not grow the start to d = {:.6e} m (reached {dc:.6e} m)",
+                    self.d
+                ));
+            }
+        }
+        self.init.growth_sweeps = sweeps;
+        Ok(())
+    }
+
+    /// Hard-sphere test at diameter `dc` (no contact within the tolerance).
+    fn hs_clear(&self, k: usize, x: &Vector3<f64>, dc: f64) -> bool {
+        let hi = dc * (1.0 + CONTACT_TOL);
+        let hi2 = hi * hi;
+        let mut ok = true;
+        let pos = &self.pos;
+        let l = self.l;
+        self.near.for_each_near(x, |j| {
+            if ok && j != k && mi(l, x, &pos[j]).norm_squared() < hi2 {
+                ok = false;
+            }
+        });
+        ok
+    }
+
+    /// Smallest centre distance among pairs in neighbouring cells (infinite if none).
+    fn min_distance(&self) -> f64 {
+        let mut m2 = f64::INFINITY;
+        let l = self.l;
+        for (i, xi) in self.pos.iter().enumerate() {
+            self.near.for_each_near(xi, |j| {
+                if j > i {
+                    m2 = m2.min(mi(l, xi, &self.pos[j]).norm_squared());
+                }
+            });
+        }
+        m2.sqrt()
+    }
+
     /// True when `x` (for particle k) overlaps nothing and touches exactly
     /// `partners` (within the contact tolerance) and nothing else.
     #[inline]
@@ -281,6 +346,12 @@ impl State {
     }
 
     /// Triplets `{i, j, l}` containing i whose three d-spheres meet, with their measure.
+    ///
+    /// The measure is computed from the member with the smallest index (the
+    /// others in index order), so a triplet gets bit-identical measures from
+    /// every member: what is added to `T_j` is exactly what is later removed.
+    /// This matters for nearly degenerate triplets, whose measure `~ 1/h`
+    /// is large and sensitive to round-off.
     fn collect_triplets(&mut self, i: usize) {
         let d = self.d;
         let four_d2 = 4.0 * d * d;
@@ -298,8 +369,21 @@ impl State {
                 if (db - da).norm_squared() >= four_d2 {
                     continue;
                 }
-                if let Some(m) = triplet_measure(&da, &db, d) {
-                    self.s_trip.push((nb[a].0, nb[b].0, m));
+                let (j, l) = (nb[a].0 as usize, nb[b].0 as usize);
+                let m = if i < j && i < l {
+                    triplet_measure(&da, &db, d)
+                } else {
+                    let mut t = [i, j, l];
+                    t.sort_unstable();
+                    let x0 = &self.pos[t[0]];
+                    triplet_measure(
+                        &mi(self.l, x0, &self.pos[t[1]]),
+                        &mi(self.l, x0, &self.pos[t[2]]),
+                        d,
+                    )
+                };
+                if let Some(m) = m {
+                    self.s_trip.push((j as u32, l as u32, m));
                 }
             }
         }
@@ -808,5 +892,145 @@ impl State {
         }
         let n = self.n() as f64;
         h.map(|x| x as f64 / n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(n: usize, phi: f64, tau: f64, seed: u64, step: f64) -> State {
+        let l = 1.0;
+        let d = (6.0 * phi / (PI * n as f64)).cbrt();
+        State::new(n, l, d, d / (12.0 * tau), seed, 20, step).expect("start")
+    }
+
+    /// The incrementally updated neighbour lists, sums and counts equal a
+    /// fresh computation after many accepted moves of both kinds.
+    #[test]
+    fn incremental_bookkeeping_matches_fresh() {
+        let mut st = state(400, 0.3, 0.13, 5, 0.3);
+        for _ in 0..40 {
+            for k in 0..st.n() {
+                st.bond_move(k);
+                st.local_move(k);
+            }
+        }
+        assert!(st.counters.bond_accepted > 500 && st.counters.local_accepted > 500);
+        let n = st.n();
+        let p: Vec<f64> = (0..n).map(|i| st.pair_tree.value(i)).collect();
+        let t: Vec<f64> = (0..n).map(|i| st.trip_tree.value(i)).collect();
+        let (pt, tt) = (st.pair_tree.total(), st.trip_tree.total());
+        let counts = st.trip_count.clone();
+        let (np, nt) = (st.n_pairs, st.n_trips);
+        let mut nb: Vec<Vec<u32>> = st
+            .nbr
+            .iter()
+            .map(|l| l.iter().map(|e| e.0).collect())
+            .collect();
+        nb.iter_mut().for_each(|l| l.sort_unstable());
+        st.build_bookkeeping();
+        let mut nb2: Vec<Vec<u32>> = st
+            .nbr
+            .iter()
+            .map(|l| l.iter().map(|e| e.0).collect())
+            .collect();
+        nb2.iter_mut().for_each(|l| l.sort_unstable());
+        assert_eq!(nb, nb2);
+        assert_eq!((np, nt), (st.n_pairs, st.n_trips));
+        assert_eq!(counts, st.trip_count);
+        assert!(nt > 1000, "few triplets: {nt}");
+        for i in 0..n {
+            assert!((p[i] - st.pair_tree.value(i)).abs() <= 1e-9 * p[i].max(1.0));
+            assert!((t[i] - st.trip_tree.value(i)).abs() <= 1e-9 * t[i].max(1.0));
+        }
+        assert!((pt - st.pair_tree.total()).abs() < 1e-9 * pt);
+        assert!((tt - st.trip_tree.total()).abs() < 1e-9 * tt);
+        // contacts: symmetric and exactly the pairs at distance d
+        for i in 0..n {
+            for j in (i + 1)..n {
+                let r = mi(st.l, &st.pos[i], &st.pos[j]).norm();
+                let touching = (r - st.d).abs() < CONTACT_TOL * st.d;
+                assert_eq!(touching, st.contacts[i].contains(&(j as u32)), "{i} {j} {r}");
+                assert_eq!(touching, st.contacts[j].contains(&(i as u32)));
+                assert!(r >= st.d * (1.0 - CONTACT_TOL));
+            }
+        }
+    }
+
+    /// Rolling on a partner's sphere (one contact) samples the uniform
+    /// measure on the part of the sphere not excluded: for the chain
+    /// 0-1-2 with centre 1, cos(angle 0-1-2) is uniform on [-1, 1/2].
+    #[test]
+    fn rolling_is_uniform_on_the_free_sphere() {
+        let mut st = state(3, 0.005, 1.0, 3, 0.4);
+        let d = st.d;
+        let c = Vector3::new(0.5, 0.5, 0.5);
+        let p0 = c + Vector3::new(d, 0.0, 0.0);
+        let p2 = c + Vector3::new(0.0, d, 0.0);
+        st.relocate(1, c, &[]);
+        st.relocate(0, p0, &[1]);
+        st.relocate(2, p2, &[1]);
+        assert_eq!(st.contacts[1].len(), 2);
+        let (mut sum, mut pos_frac, m) = (0.0, 0.0, 200_000);
+        for _ in 0..m {
+            st.local_move(2);
+            let a = mi(st.l, &st.pos[1], &st.pos[0]) / d;
+            let b = mi(st.l, &st.pos[1], &st.pos[2]) / d;
+            let cs = a.dot(&b);
+            sum += cs;
+            pos_frac += f64::from(cs > 0.0);
+        }
+        let (mean, frac) = (sum / m as f64, pos_frac / m as f64);
+        // exact: mean -1/4, P(cos > 0) = 1/3; correlated chain, generous bounds
+        assert!((mean + 0.25).abs() < 0.02, "mean cos {mean}");
+        assert!((frac - 1.0 / 3.0).abs() < 0.02, "P(cos > 0) {frac}");
+        assert!(st.counters.local_accepted > m as u64 / 3);
+    }
+
+    /// Sliding along the contact circle is uniform on the free arc: sphere 3
+    /// on the circle of 0-1 with sphere 2 blocking part of it.
+    #[test]
+    fn circle_slide_is_uniform_on_the_free_arc() {
+        let mut st = state(4, 0.005, 1.0, 4, 0.5);
+        let d = st.d;
+        let c = Vector3::new(0.5, 0.5, 0.5);
+        let s = 1.2 * d;
+        let rho = (d * d - s * s / 4.0).sqrt();
+        st.relocate(0, c, &[]);
+        st.relocate(1, c + Vector3::new(s, 0.0, 0.0), &[0]);
+        // blocker far enough from 0 and 1, close to the circle at angle 0 (the +y side)
+        st.relocate(2, c + Vector3::new(0.5 * s, rho + 0.9 * d, 0.0), &[]);
+        st.relocate(3, c + Vector3::new(0.5 * s, 0.0, -rho), &[0, 1]);
+        assert_eq!(st.contacts[3].len(), 2);
+        assert_eq!(st.contacts[2].len(), 0);
+        // free arc: angle psi (from +y towards +z) with |x3 - x2| >= d
+        let free = |psi: f64| {
+            let x3 = Vector3::new(0.5 * s, rho * psi.cos(), rho * psi.sin());
+            (x3 - Vector3::new(0.5 * s, rho + 0.9 * d, 0.0)).norm() >= d
+        };
+        let bins = 8;
+        let mut exact = vec![0.0; bins];
+        let fine = 80_000;
+        for q in 0..fine {
+            let psi = -PI + 2.0 * PI * (q as f64 + 0.5) / fine as f64;
+            if free(psi) {
+                exact[((psi + PI) / (2.0 * PI) * bins as f64) as usize] += 1.0;
+            }
+        }
+        let tot: f64 = exact.iter().sum();
+        exact.iter_mut().for_each(|x| *x /= tot);
+        let mut hist = vec![0.0; bins];
+        let m = 400_000;
+        for _ in 0..m {
+            st.local_move(3);
+            let v = mi(st.l, &(c + Vector3::new(0.5 * s, 0.0, 0.0)), &st.pos[3]);
+            let psi = v.z.atan2(v.y);
+            hist[(((psi + PI) / (2.0 * PI) * bins as f64) as usize).min(bins - 1)] += 1.0 / m as f64;
+        }
+        for b in 0..bins {
+            assert!((hist[b] - exact[b]).abs() < 0.015, "bin {b}: {} vs {}", hist[b], exact[b]);
+        }
+        assert!(exact.iter().any(|&x| x < 0.08), "the blocker blocks nothing");
     }
 }
