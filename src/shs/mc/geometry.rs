@@ -25,9 +25,9 @@ pub(crate) fn pair_measure(d: f64, s: f64) -> f64 {
     2.0 * PI * d * d / s
 }
 
-/// Triple-contact measure for partners at `x_1`, `x_1 + a`, `x_1 + b`:
+/// Triple-contact measure (vector form, used to check [`triplet_measure_sides`]) for partners at `x_1`, `x_1 + a`, `x_1 + b`:
 /// `Some(2 d^3 / (h |a x b|))` when the three `d`-spheres meet in two points.
-#[inline]
+#[cfg(test)]
 pub(crate) fn triplet_measure(a: &Vector3<f64>, b: &Vector3<f64>, d: f64) -> Option<f64> {
     let cr = a.cross(b);
     let c2 = cr.norm_squared();
@@ -45,6 +45,38 @@ pub(crate) fn triplet_measure(a: &Vector3<f64>, b: &Vector3<f64>, d: f64) -> Opt
         return None;
     }
     Some(2.0 * d2 * d / (h * c2.sqrt()))
+}
+
+/// [`triplet_measure`] from the three squared side lengths, `4 d^3 / (sqrt(16 A^2) h)`
+/// with `16 A^2 = 4 p q - (p + q - r)^2` and `R^2 = p q r / (16 A^2)`. The sides
+/// are sorted first, so the result is bit-identical whichever member computes it.
+#[inline]
+pub(crate) fn triplet_measure_sides(p: f64, q: f64, r: f64, d: f64) -> Option<f64> {
+    let (mut p, mut q, mut r) = (p, q, r);
+    if p > q {
+        std::mem::swap(&mut p, &mut q);
+    }
+    if q > r {
+        std::mem::swap(&mut q, &mut r);
+    }
+    if p > q {
+        std::mem::swap(&mut p, &mut q);
+    }
+    let t = p + q - r;
+    let a16 = 4.0 * p * q - t * t;
+    if a16 <= 0.0 {
+        return None;
+    }
+    let r2 = p * q * r / a16;
+    let d2 = d * d;
+    if r2 >= d2 {
+        return None;
+    }
+    let h = (d2 - r2).sqrt();
+    if h <= 0.0 {
+        return None;
+    }
+    Some(4.0 * d2 * d / (a16.sqrt() * h))
 }
 
 /// The two triple-contact points relative to `x_1` (see [`triplet_measure`]);
@@ -136,5 +168,8 @@ mod tests {
             assert!(((p - a).norm() - d).abs() < 1e-14);
         }
         assert!(triplet_measure(&(a * 1.5), &(b * 1.5), d).is_none());
+        let ms = triplet_measure_sides(a.norm_squared(), (a - b).norm_squared(), b.norm_squared(), d)
+            .expect("the spheres meet");
+        assert!((ms - m).abs() < 1e-12 * m);
     }
 }

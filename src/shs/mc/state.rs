@@ -2,7 +2,8 @@
 //! [`crate::shs::monte_carlo`] for the ensemble and the detailed-balance proof.
 
 use super::geometry::{
-    circle_point, pair_measure, perpendicular_basis, triplet_measure, triplet_point, unit_vector,
+    circle_point, pair_measure, perpendicular_basis, triplet_measure_sides, triplet_point,
+    unit_vector,
 };
 use super::sumtree::SumTree;
 use crate::space::{CellList, PeriodicBox};
@@ -73,7 +74,7 @@ pub(crate) struct State {
     pub local_step: f64,
     pub init: InitReport,
     // scratch
-    s_delta: Vec<Vector3<f64>>,
+    s_d2: Vec<f64>,
     s_trip: Vec<(u32, u32, f64)>,
     s_pairs: Vec<(u32, f64)>,
     s_partners: Vec<u32>,
@@ -204,7 +205,7 @@ impl State {
                 final_acceptance: 0.0,
                 growth_sweeps: 0,
             },
-            s_delta: Vec::new(),
+            s_d2: Vec::new(),
             s_trip: Vec::new(),
             s_pairs: Vec::new(),
             s_partners: Vec::new(),
@@ -347,42 +348,32 @@ impl State {
 
     /// Triplets `{i, j, l}` containing i whose three d-spheres meet, with their measure.
     ///
-    /// The measure is computed from the member with the smallest index (the
-    /// others in index order), so a triplet gets bit-identical measures from
-    /// every member: what is added to `T_j` is exactly what is later removed.
-    /// This matters for nearly degenerate triplets, whose measure `~ 1/h`
-    /// is large and sensitive to round-off.
+    /// The measure is a symmetric function of the three squared distances,
+    /// each computed directly between its two members, so a triplet gets
+    /// bit-identical measures from every member: what is added to `T_j` is
+    /// exactly what is later removed. This matters for nearly degenerate
+    /// triplets, whose measure `~ 1/h` is large and sensitive to round-off.
     fn collect_triplets(&mut self, i: usize) {
         let d = self.d;
         let four_d2 = 4.0 * d * d;
         self.s_trip.clear();
-        self.s_delta.clear();
+        self.s_d2.clear();
         let xi = self.pos[i];
         for &(j, _) in &self.nbr[i] {
-            self.s_delta.push(mi(self.l, &xi, &self.pos[j as usize]));
+            self.s_d2.push(mi(self.l, &xi, &self.pos[j as usize]).norm_squared());
         }
         let nb = &self.nbr[i];
         for a in 0..nb.len() {
-            let da = self.s_delta[a];
+            let j = nb[a].0 as usize;
+            let xj = self.pos[j];
+            let pa = self.s_d2[a];
             for b in (a + 1)..nb.len() {
-                let db = self.s_delta[b];
-                if (db - da).norm_squared() >= four_d2 {
+                let l = nb[b].0 as usize;
+                let r = mi(self.l, &xj, &self.pos[l]).norm_squared();
+                if r >= four_d2 {
                     continue;
                 }
-                let (j, l) = (nb[a].0 as usize, nb[b].0 as usize);
-                let m = if i < j && i < l {
-                    triplet_measure(&da, &db, d)
-                } else {
-                    let mut t = [i, j, l];
-                    t.sort_unstable();
-                    let x0 = &self.pos[t[0]];
-                    triplet_measure(
-                        &mi(self.l, x0, &self.pos[t[1]]),
-                        &mi(self.l, x0, &self.pos[t[2]]),
-                        d,
-                    )
-                };
-                if let Some(m) = m {
+                if let Some(m) = triplet_measure_sides(pa, self.s_d2[b], r, d) {
                     self.s_trip.push((j as u32, l as u32, m));
                 }
             }
