@@ -75,6 +75,7 @@ pub(crate) struct State {
     pub init: InitReport,
     // scratch
     s_d2: Vec<f64>,
+    s_rel: Vec<[f64; 3]>,
     s_trip: Vec<(u32, u32, f64)>,
     s_pairs: Vec<(u32, f64)>,
     s_partners: Vec<u32>,
@@ -206,6 +207,7 @@ impl State {
                 growth_sweeps: 0,
             },
             s_d2: Vec::new(),
+            s_rel: Vec::new(),
             s_trip: Vec::new(),
             s_pairs: Vec::new(),
             s_partners: Vec::new(),
@@ -356,25 +358,37 @@ impl State {
     fn collect_triplets(&mut self, i: usize) {
         let d = self.d;
         let four_d2 = 4.0 * d * d;
+        // prefilter on i-relative vectors (local, vectorisable), with a margin;
+        // the exact side is then computed directly between j and l
+        let pre = four_d2 * (1.0 + 1e-9);
         self.s_trip.clear();
         self.s_d2.clear();
+        self.s_rel.clear();
         let xi = self.pos[i];
         for &(j, _) in &self.nbr[i] {
-            self.s_d2.push(mi(self.l, &xi, &self.pos[j as usize]).norm_squared());
+            let v = mi(self.l, &xi, &self.pos[j as usize]);
+            self.s_d2.push(v.norm_squared());
+            self.s_rel.push([v.x, v.y, v.z]);
         }
         let nb = &self.nbr[i];
+        let rel = &self.s_rel;
         for a in 0..nb.len() {
-            let j = nb[a].0 as usize;
-            let xj = self.pos[j];
-            let pa = self.s_d2[a];
+            let ra = rel[a];
+            let mut xj = None;
             for b in (a + 1)..nb.len() {
+                let rb = rel[b];
+                let (dx, dy, dz) = (rb[0] - ra[0], rb[1] - ra[1], rb[2] - ra[2]);
+                if dx * dx + dy * dy + dz * dz >= pre {
+                    continue;
+                }
+                let xj = *xj.get_or_insert(self.pos[nb[a].0 as usize]);
                 let l = nb[b].0 as usize;
                 let r = mi(self.l, &xj, &self.pos[l]).norm_squared();
                 if r >= four_d2 {
                     continue;
                 }
-                if let Some(m) = triplet_measure_sides(pa, self.s_d2[b], r, d) {
-                    self.s_trip.push((j as u32, l as u32, m));
+                if let Some(m) = triplet_measure_sides(self.s_d2[a], self.s_d2[b], r, d) {
+                    self.s_trip.push((nb[a].0, l as u32, m));
                 }
             }
         }
