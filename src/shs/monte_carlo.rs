@@ -123,10 +123,10 @@ use serde::{Deserialize, Serialize};
 pub const REFRESH_PASSES: u64 = 20;
 
 fn default_local_sweeps() -> u32 {
-    1
+    0
 }
 fn default_local_step() -> f64 {
-    0.1
+    0.3
 }
 fn default_init_sweeps() -> u32 {
     50
@@ -167,7 +167,7 @@ impl Default for SamplerConfig {
             phi: 0.3,
             tau: 0.13,
             seed: 1,
-            passes: 1000,
+            passes: 1500,
             box_side: 1.0,
             local_sweeps: default_local_sweeps(),
             local_step: default_local_step(),
