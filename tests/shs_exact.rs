@@ -33,7 +33,14 @@ use shsdem::shs::{SamplerConfig, sample};
 use std::f64::consts::PI;
 
 /// Per-pass contact counts of a run.
-fn contact_series(n: usize, l_over_d: f64, tau: f64, passes: u64, seed: u64, local: u32) -> Vec<usize> {
+fn contact_series(
+    n: usize,
+    l_over_d: f64,
+    tau: f64,
+    passes: u64,
+    seed: u64,
+    local: u32,
+) -> Vec<usize> {
     let cfg = SamplerConfig {
         n,
         phi: n as f64 * PI / (6.0 * l_over_d.powi(3)),
@@ -46,7 +53,10 @@ fn contact_series(n: usize, l_over_d: f64, tau: f64, passes: u64, seed: u64, loc
         init_sweeps: 10,
     };
     let mut out = Vec::with_capacity(passes as usize);
-    sample(&cfg, |d| out.push((d.z_c * n as f64 / 2.0).round() as usize)).expect("valid config");
+    sample(&cfg, |d| {
+        out.push((d.z_c * n as f64 / 2.0).round() as usize)
+    })
+    .expect("valid config");
     out
 }
 
@@ -54,7 +64,13 @@ fn contact_series(n: usize, l_over_d: f64, tau: f64, passes: u64, seed: u64, loc
 fn freq(series: &[usize], state: usize, blocks: usize) -> (f64, f64) {
     let b = series.len() / blocks;
     let means: Vec<f64> = (0..blocks)
-        .map(|k| series[k * b..(k + 1) * b].iter().filter(|&&s| s == state).count() as f64 / b as f64)
+        .map(|k| {
+            series[k * b..(k + 1) * b]
+                .iter()
+                .filter(|&&s| s == state)
+                .count() as f64
+                / b as f64
+        })
         .collect();
     let m = means.iter().sum::<f64>() / blocks as f64;
     let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (blocks - 1) as f64;
@@ -66,8 +82,14 @@ fn check(label: &str, series: &[usize], exact: &[f64]) {
         let (m, se) = freq(series, s, 200);
         let z = (m - p) / se;
         eprintln!("{label}: state {s} bonds: sampled {m:.5} +- {se:.5}, exact {p:.5}, z = {z:+.2}");
-        assert!(z.abs() < 4.5, "{label}: state {s}: {m} +- {se} vs exact {p} (z = {z:.2})");
-        assert!(se < 0.05 * p.max(0.02), "{label}: state {s}: run too short (se {se})");
+        assert!(
+            z.abs() < 4.5,
+            "{label}: state {s}: {m} +- {se} vs exact {p} (z = {z:.2})"
+        );
+        assert!(
+            se < 0.05 * p.max(0.02),
+            "{label}: state {s}: run too short (se {se})"
+        );
     }
 }
 
@@ -131,7 +153,10 @@ fn three_spheres_bond_states() {
         let (m, se) = freq(&s, 3, 200);
         let z_wrong = (m - wrong[3]) / se;
         eprintln!("N=3 local={local}: triangle vs the circumference weight: z = {z_wrong:+.1}");
-        assert!(z_wrong.abs() > 6.0, "the run cannot tell the circumference weight apart");
+        assert!(
+            z_wrong.abs() > 6.0,
+            "the run cannot tell the circumference weight apart"
+        );
     }
 }
 
@@ -158,7 +183,8 @@ fn four_spheres_tetrahedron_ratio() {
         let n5 = s.iter().filter(|&&x| x == 5).count() as f64;
         let r = n6 / n5;
         let mean = rs.iter().sum::<f64>() / blocks as f64;
-        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64
+        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+            / (blocks - 1) as f64
             / blocks as f64)
             .sqrt();
         let z = (r - ratio) / se;

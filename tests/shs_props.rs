@@ -43,7 +43,10 @@ fn packing_has_no_overlap_and_exact_complete_contacts() {
             }
         }
     }
-    assert_eq!(s.contacts, brute, "contact list is not exactly the pairs at contact");
+    assert_eq!(
+        s.contacts, brute,
+        "contact list is not exactly the pairs at contact"
+    );
     let mut sorted = s.contacts.clone();
     sorted.sort();
     sorted.dedup();
@@ -51,7 +54,11 @@ fn packing_has_no_overlap_and_exact_complete_contacts() {
     // contacts at round-off, far tighter than the 1e-9 tolerance
     for &[i, j] in &s.contacts {
         let r = min_image(l, &s.positions[i], &s.positions[j]).norm();
-        assert!((r - d).abs() < 1e-12 * d, "contact {i} {j} off by {}", (r - d) / d);
+        assert!(
+            (r - d).abs() < 1e-12 * d,
+            "contact {i} {j} off by {}",
+            (r - d) / d
+        );
     }
     let z = 2.0 * s.contacts.len() as f64 / cfg.n as f64;
     let last = s.diagnostics.last().expect("passes");
@@ -90,7 +97,14 @@ fn same_seed_same_bits_other_seed_differs() {
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(a.contacts, b.contacts);
     assert_eq!(a.settings, b.settings);
-    let c = sample(&SamplerConfig { seed: 43, ..cfg.clone() }, |_| {}).expect("valid");
+    let c = sample(
+        &SamplerConfig {
+            seed: 43,
+            ..cfg.clone()
+        },
+        |_| {},
+    )
+    .expect("valid");
     assert_ne!(bits(&a), bits(&c));
 }
 
@@ -128,7 +142,9 @@ fn high_density_small_systems_start() {
 
 fn refused(cfg: SamplerConfig, name: &str) {
     match sample(&cfg, |_| {}) {
-        Err(Error::InvalidParameter { name: got, range, .. }) => {
+        Err(Error::InvalidParameter {
+            name: got, range, ..
+        }) => {
             assert_eq!(got, name, "wrong parameter named (range {range})")
         }
         Err(e) => panic!("expected InvalidParameter({name}), got {e}"),
@@ -148,7 +164,13 @@ fn bad_input_is_refused_with_the_parameter_named() {
     assert!(ok.validate().is_ok());
     refused(SamplerConfig { n: 1, ..ok.clone() }, "n");
     refused(SamplerConfig { n: 0, ..ok.clone() }, "n");
-    refused(SamplerConfig { n: 70000, ..ok.clone() }, "n");
+    refused(
+        SamplerConfig {
+            n: 70000,
+            ..ok.clone()
+        },
+        "n",
+    );
     for phi in [0.0, -0.1, 0.6, f64::NAN, f64::INFINITY] {
         refused(SamplerConfig { phi, ..ok.clone() }, "phi");
     }
@@ -156,19 +178,55 @@ fn bad_input_is_refused_with_the_parameter_named() {
         refused(SamplerConfig { tau, ..ok.clone() }, "tau");
     }
     for box_side in [0.0, -1.0, f64::NAN] {
-        refused(SamplerConfig { box_side, ..ok.clone() }, "box_side");
+        refused(
+            SamplerConfig {
+                box_side,
+                ..ok.clone()
+            },
+            "box_side",
+        );
     }
     for local_step in [0.0, 1.5, f64::NAN] {
-        refused(SamplerConfig { local_step, ..ok.clone() }, "local_step");
+        refused(
+            SamplerConfig {
+                local_step,
+                ..ok.clone()
+            },
+            "local_step",
+        );
     }
     // box too small for n: L < 4d
-    refused(SamplerConfig { n: 10, phi: 0.1, ..ok.clone() }, "phi");
+    refused(
+        SamplerConfig {
+            n: 10,
+            phi: 0.1,
+            ..ok.clone()
+        },
+        "phi",
+    );
     let max = SamplerConfig::max_phi(10);
     assert!((max - 10.0 * std::f64::consts::PI / 384.0).abs() < 1e-15);
-    assert!(SamplerConfig { n: 10, phi: max, ..ok.clone() }.validate().is_ok());
-    match (SamplerConfig { n: 10, phi: 0.1, ..ok }).validate() {
+    assert!(
+        SamplerConfig {
+            n: 10,
+            phi: max,
+            ..ok.clone()
+        }
+        .validate()
+        .is_ok()
+    );
+    match (SamplerConfig {
+        n: 10,
+        phi: 0.1,
+        ..ok
+    })
+    .validate()
+    {
         Err(Error::InvalidParameter { range, .. }) => {
-            assert!(range.contains("n = 10") && range.contains("0.081812"), "{range}")
+            assert!(
+                range.contains("n = 10") && range.contains("0.081812"),
+                "{range}"
+            )
         }
         other => panic!("{other:?}"),
     }

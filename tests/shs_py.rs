@@ -73,8 +73,14 @@ fn two_phase_point_phi035_tau007_reports() {
         z_py.map(|p| z / p)
     );
     let state = py::check_state_point(0.35, 0.07).expect("valid");
-    assert!(state.warnings.iter().any(|w| w.contains("two-phase") || w.contains("critical")),
-        "the state point must carry a warning: {:?}", state.warnings);
+    assert!(
+        state
+            .warnings
+            .iter()
+            .any(|w| w.contains("two-phase") || w.contains("critical")),
+        "the state point must carry a warning: {:?}",
+        state.warnings
+    );
     let d = s.diameter;
     let n = s.positions.len();
     for i in 0..n {

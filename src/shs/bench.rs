@@ -135,7 +135,11 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
     let sd = (half.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / half.len() as f64).sqrt();
     let eq = equilibration_pass(&z, mean, 0.02);
     push("init_seconds", t_init, "s");
-    push("seconds_per_pass", (total - t_init) / long_passes as f64, "s");
+    push(
+        "seconds_per_pass",
+        (total - t_init) / long_passes as f64,
+        "s",
+    );
     push("long_run_passes", long_passes as f64, "passes");
     push("long_run_mean_z_c", mean, "1");
     push("long_run_sd_z_c", sd, "1");
@@ -157,7 +161,11 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
         "SHS sampler benchmark ({version}), N = {n}, phi = {}, tau = {}, one core{}",
         base.phi,
         base.tau,
-        if quick { " (quick: not for quoting)" } else { "" }
+        if quick {
+            " (quick: not for quoting)"
+        } else {
+            ""
+        }
     );
     println!("  {:<24} {:>14}  unit", "metric", "value");
     for r in &rows {

@@ -271,7 +271,13 @@ pub(crate) fn initial_state(cfg: &SamplerConfig) -> Result<State> {
         cfg.init_sweeps,
         cfg.local_step,
     )
-    .map_err(|reason| Error::invalid("phi", cfg.phi, format!("a value with a lattice start ({reason})")))
+    .map_err(|reason| {
+        Error::invalid(
+            "phi",
+            cfg.phi,
+            format!("a value with a lattice start ({reason})"),
+        )
+    })
 }
 
 /// One pass: `N` bond-state moves in index order, then the local sweeps.

@@ -130,7 +130,8 @@ impl Packing {
                 p.n
             )));
         }
-        if !(p.radius > 0.0) || p.box_lengths.iter().any(|&l| !(l > 0.0)) {
+        let positive = |x: f64| x > 0.0;
+        if !positive(p.radius) || !p.box_lengths.iter().all(|&l| positive(l)) {
             return Err(fmt("radius and box sides must be positive".into()));
         }
         Ok(p)

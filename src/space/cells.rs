@@ -213,9 +213,9 @@ mod tests {
             cl.rebuild(&pos);
             for step in 0..2 {
                 if step == 1 {
-                    for i in 0..pos.len() {
-                        pos[i] = bx.wrap(pos[i] + Vector3::new(0.03, -0.05, 0.02));
-                        cl.move_particle(i, &pos[i]);
+                    for (i, p) in pos.iter_mut().enumerate() {
+                        *p = bx.wrap(*p + Vector3::new(0.03, -0.05, 0.02));
+                        cl.move_particle(i, p);
                     }
                 }
                 for p in pos.iter().take(50) {

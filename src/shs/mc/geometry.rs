@@ -168,8 +168,13 @@ mod tests {
             assert!(((p - a).norm() - d).abs() < 1e-14);
         }
         assert!(triplet_measure(&(a * 1.5), &(b * 1.5), d).is_none());
-        let ms = triplet_measure_sides(a.norm_squared(), (a - b).norm_squared(), b.norm_squared(), d)
-            .expect("the spheres meet");
+        let ms = triplet_measure_sides(
+            a.norm_squared(),
+            (a - b).norm_squared(),
+            b.norm_squared(),
+            d,
+        )
+        .expect("the spheres meet");
         assert!((ms - m).abs() < 1e-12 * m);
     }
 }

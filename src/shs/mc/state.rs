@@ -749,11 +749,13 @@ impl State {
         let mut partners = std::mem::take(&mut self.s_partners);
         partners.clear();
         let x = match alpha {
-            0 => Vector3::new(
-                self.rng.random::<f64>(),
-                self.rng.random::<f64>(),
-                self.rng.random::<f64>(),
-            ) * self.l,
+            0 => {
+                Vector3::new(
+                    self.rng.random::<f64>(),
+                    self.rng.random::<f64>(),
+                    self.rng.random::<f64>(),
+                ) * self.l
+            }
             1 => {
                 let mut j = self.rng.random_range(0..self.n() - 1);
                 if j >= k {
@@ -956,7 +958,11 @@ mod tests {
             for j in (i + 1)..n {
                 let r = mi(st.l, &st.pos[i], &st.pos[j]).norm();
                 let touching = (r - st.d).abs() < CONTACT_TOL * st.d;
-                assert_eq!(touching, st.contacts[i].contains(&(j as u32)), "{i} {j} {r}");
+                assert_eq!(
+                    touching,
+                    st.contacts[i].contains(&(j as u32)),
+                    "{i} {j} {r}"
+                );
                 assert_eq!(touching, st.contacts[j].contains(&(i as u32)));
                 assert!(r >= st.d * (1.0 - CONTACT_TOL));
             }
@@ -1031,11 +1037,20 @@ mod tests {
             st.local_move(3);
             let v = mi(st.l, &(c + Vector3::new(0.5 * s, 0.0, 0.0)), &st.pos[3]);
             let psi = v.z.atan2(v.y);
-            hist[(((psi + PI) / (2.0 * PI) * bins as f64) as usize).min(bins - 1)] += 1.0 / m as f64;
+            hist[(((psi + PI) / (2.0 * PI) * bins as f64) as usize).min(bins - 1)] +=
+                1.0 / m as f64;
         }
         for b in 0..bins {
-            assert!((hist[b] - exact[b]).abs() < 0.015, "bin {b}: {} vs {}", hist[b], exact[b]);
+            assert!(
+                (hist[b] - exact[b]).abs() < 0.015,
+                "bin {b}: {} vs {}",
+                hist[b],
+                exact[b]
+            );
         }
-        assert!(exact.iter().any(|&x| x < 0.08), "the blocker blocks nothing");
+        assert!(
+            exact.iter().any(|&x| x < 0.08),
+            "the blocker blocks nothing"
+        );
     }
 }
