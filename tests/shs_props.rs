@@ -17,6 +17,7 @@ fn packing_has_no_overlap_and_exact_complete_contacts() {
         tau: 0.13,
         seed: 3,
         passes: 150,
+        local_sweeps: 1,
         ..Default::default()
     };
     let mut passes = 0;

@@ -5,7 +5,10 @@
 //! "Time to equilibrate": the first pass after which the running `z_c` (the
 //! trailing mean over [`RUNNING_WINDOW`] passes) stays within 2 % of the
 //! long-run mean (the mean over the second half of the run), with the
-//! default sampler settings; reported in passes and seconds.
+//! default sampler settings; reported in passes and seconds. Because `z_c`
+//! keeps creeping up slowly at this point (a few per cent over thousands of
+//! passes), the first entry into the band and the drift between the second
+//! and the last quarter of the run are reported too.
 
 use super::monte_carlo::{SamplerConfig, initial_state, run_pass};
 use crate::error::Result;
@@ -14,7 +17,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Passes in the trailing mean that defines the running `z_c`.
-pub const RUNNING_WINDOW: usize = 20;
+pub const RUNNING_WINDOW: usize = 50;
 
 #[derive(Debug, Clone, Serialize)]
 struct Row {
@@ -28,11 +31,8 @@ struct Row {
     version: String,
 }
 
-/// First index after which the trailing mean of `z` stays within `tol` of `target`.
-pub fn equilibration_pass(z: &[f64], target: f64, tol: f64) -> Option<usize> {
-    if z.len() < RUNNING_WINDOW {
-        return None;
-    }
+/// Trailing mean of `z` over [`RUNNING_WINDOW`] passes (fewer at the start).
+pub fn running_mean(z: &[f64]) -> Vec<f64> {
     let mut run = Vec::with_capacity(z.len());
     let mut acc = 0.0;
     for (i, &v) in z.iter().enumerate() {
@@ -42,6 +42,15 @@ pub fn equilibration_pass(z: &[f64], target: f64, tol: f64) -> Option<usize> {
         }
         run.push(acc / (i + 1).min(RUNNING_WINDOW) as f64);
     }
+    run
+}
+
+/// First index after which the running `z` stays within `tol` of `target`.
+pub fn equilibration_pass(z: &[f64], target: f64, tol: f64) -> Option<usize> {
+    if z.len() < RUNNING_WINDOW {
+        return None;
+    }
+    let run = running_mean(z);
     let mut first = None;
     for (i, r) in run.iter().enumerate().rev() {
         if (r / target - 1.0).abs() > tol {
@@ -134,6 +143,12 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
     let mean = half.iter().sum::<f64>() / half.len() as f64;
     let sd = (half.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / half.len() as f64).sqrt();
     let eq = equilibration_pass(&z, mean, 0.02);
+    let entry = running_mean(&z)
+        .iter()
+        .position(|r| (r / mean - 1.0).abs() <= 0.02);
+    let q = z.len() / 4;
+    let mean_of = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let drift = mean_of(&z[3 * q..]) / mean_of(&z[q..2 * q]) - 1.0;
     push("init_seconds", t_init, "s");
     push(
         "seconds_per_pass",
@@ -153,6 +168,17 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
         eq.map_or(f64::NAN, |p| times[p]),
         "s",
     );
+    push(
+        "first_entry_passes",
+        entry.map_or(f64::NAN, |p| (p + 1) as f64),
+        "passes",
+    );
+    push(
+        "first_entry_seconds",
+        entry.map_or(f64::NAN, |p| times[p]),
+        "s",
+    );
+    push("drift_last_vs_second_quarter", drift, "1");
     if let Ok(Some(z_py)) = super::py::coordination_number(base.phi, base.tau) {
         push("z_py", z_py, "1");
     }
@@ -182,11 +208,11 @@ mod tests {
 
     #[test]
     fn equilibration_pass_finds_the_last_entry_into_the_band() {
-        let mut z = vec![1.0; 50];
-        z.extend(vec![2.0; 100]);
+        let mut z = vec![1.0; 100];
+        z.extend(vec![2.0; 200]);
         let p = equilibration_pass(&z, 2.0, 0.02).expect("in band at the end");
-        // the trailing 20-pass mean enters [1.96, 2.04] once 19 of 20 passes are 2.0
-        assert_eq!(p, 50 + 18);
-        assert_eq!(equilibration_pass(&[1.0; 30], 2.0, 0.02), None);
+        // the trailing 50-pass mean enters [1.96, 2.04] once 49 of 50 passes are 2.0
+        assert_eq!(p, 100 + 48);
+        assert_eq!(equilibration_pass(&[1.0; 60], 2.0, 0.02), None);
     }
 }

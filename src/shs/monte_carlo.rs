@@ -64,11 +64,12 @@
 //! 1e-9 d`) of any other sphere is refused, like an overlap (a set of
 //! relative measure ~1e-9, symmetric between forward and reverse moves).
 //!
-//! # Local moves (optional, on by default)
+//! # Local moves (optional, off by default)
 //!
-//! The global move's acceptance is small in dense states (about 4 % at
-//! `phi = 0.3`). After the bond-state moves of each pass, `local_sweeps`
-//! sweeps of contact-set preserving moves visit every particle in index order:
+//! The global move's acceptance is small in dense states (about 3 % at
+//! `phi = 0.3`, `tau = 0.13`). After the bond-state moves of each pass,
+//! `local_sweeps` sweeps of contact-set preserving moves visit every particle
+//! in index order:
 //!
 //! * no contact: translation by a vector uniform in a cube of half-side
 //!   `local_step d` (symmetric);
@@ -87,6 +88,16 @@
 //! balance is exact. The chain is the composition of moves each of which
 //! leaves the SHS measure invariant (a systematic-scan sampler: invariance, not
 //! detailed balance of the composite).
+//!
+//! They are off by default because, measured, they do not pay for themselves
+//! here: an accepted local move costs a full update of the moved particle's
+//! pairs and triplets (~6.5 us per attempt), as much as ~4 global
+//! proposals (~1.7 us each), and one or two local sweeps per pass shorten the
+//! approach of `z_c` to its plateau by at most ~20 % in passes while doubling
+//! or tripling the time per pass (N = 1024 and 2048 at `(0.3, 0.13)` and
+//! `(0.35, 0.07)`). The global move is itself a heat bath over the whole
+//! box. Enable them (`local_sweeps = 1`, `local_step = 0.3`, acceptance ~0.75)
+//! where relaxation within the bond network matters more than `z_c`.
 //!
 //! # Bookkeeping
 //!
