@@ -27,7 +27,7 @@
 //! `dC_ij = delta(|x-x_i|-d) delta(|x-x_j|-d) d^3x` the double-contact measure
 //! and `dP_ijl` the triple one (four or more simultaneous contacts of `k` have
 //! zero measure given generic positions of the others). The co-area formula
-//! ([`super::mc::geometry`]) gives their totals:
+//! (derived in the crate-internal module `shs::mc::geometry`) gives their totals:
 //!
 //! * `V_0 = L^3` (position uniform in the box);
 //! * `V_1 = w (N-1) 4 pi d^2` (partner uniform, position uniform on its sphere);

@@ -176,7 +176,9 @@ impl State {
         sites.truncate(n);
         let pos: Vec<Vector3<f64>> = sites.into_iter().map(|p| bx.wrap(p)).collect();
 
-        let mut near = CellList::new(&bx, d, [0.0; 3], [l; 3]);
+        // cells a little wider than d: every sphere within the contact
+        // tolerance of a point is in the adjacent cells
+        let mut near = CellList::new(&bx, d * (1.0 + 4.0 * CONTACT_TOL), [0.0; 3], [l; 3]);
         let mut far = CellList::new(&bx, 2.0 * d, [0.0; 3], [l; 3]);
         near.rebuild(&pos);
         far.rebuild(&pos);
