@@ -358,12 +358,23 @@ impl State {
     /// exactly what is later removed. This matters for nearly degenerate
     /// triplets, whose measure `~ 1/h` is large and sensitive to round-off.
     fn collect_triplets(&mut self, i: usize) {
+        let mut out = std::mem::take(&mut self.s_trip);
+        out.clear();
+        self.scan_triplets(i, |j, l, m| {
+            out.push((j, l, m));
+            false
+        });
+        self.s_trip = out;
+    }
+
+    /// Enumerate the triplets of i (see [`State::collect_triplets`]) until `f` returns true.
+    #[inline]
+    fn scan_triplets(&mut self, i: usize, mut f: impl FnMut(u32, u32, f64) -> bool) {
         let d = self.d;
         let four_d2 = 4.0 * d * d;
         // prefilter on i-relative vectors (local, vectorisable), with a margin;
         // the exact side is then computed directly between j and l
         let pre = four_d2 * (1.0 + 1e-9);
-        self.s_trip.clear();
         self.s_d2.clear();
         self.s_rel.clear();
         let xi = self.pos[i];
@@ -389,8 +400,10 @@ impl State {
                 if r >= four_d2 {
                     continue;
                 }
-                if let Some(m) = triplet_measure_sides(self.s_d2[a], self.s_d2[b], r, d) {
-                    self.s_trip.push((nb[a].0, l as u32, m));
+                if let Some(m) = triplet_measure_sides(self.s_d2[a], self.s_d2[b], r, d)
+                    && f(nb[a].0, l as u32, m)
+                {
+                    return;
                 }
             }
         }
@@ -643,28 +656,34 @@ impl State {
     }
 
     /// A triplet not containing k with probability proportional to its measure.
+    ///
+    /// The owner i is drawn with probability `T_i / sum T` (tree values) and
+    /// one of its triplets by an early-stopping scan with `u` uniform in
+    /// `[0, T_i (1 + 1e-6))`, the overshoot (`u` beyond the fresh sum) being
+    /// rejected and redrawn. The tree value cancels, so a triplet is drawn with
+    /// probability exactly proportional to its measure, whatever round-off the
+    /// stored `T_i` carries (up to a relative 1e-6, far above the drift).
     fn draw_triplet(&mut self, k: usize) -> (usize, usize, usize) {
         for _ in 0..MAX_REDRAWS {
             let Some(i) = Self::draw_owner(&mut self.rng, &self.trip_tree, k) else {
                 continue;
             };
-            self.collect_triplets(i);
-            if self.s_trip.is_empty() {
-                continue;
-            }
-            let tot: f64 = self.s_trip.iter().map(|e| e.2).sum();
-            let mut u = self.rng.random::<f64>() * tot;
-            let mut pick = self.s_trip.len() - 1;
-            for (q, e) in self.s_trip.iter().enumerate() {
-                if u < e.2 {
-                    pick = q;
-                    break;
+            let mut u = self.rng.random::<f64>() * self.trip_tree.value(i) * (1.0 + 1e-6);
+            let mut pick = None;
+            self.scan_triplets(i, |j, l, m| {
+                if u < m {
+                    pick = Some((j as usize, l as usize));
+                    true
+                } else {
+                    u -= m;
+                    false
                 }
-                u -= e.2;
-            }
-            let (j, l, _) = self.s_trip[pick];
-            if j as usize != k && l as usize != k {
-                return (i, j as usize, l as usize);
+            });
+            if let Some((j, l)) = pick
+                && j != k
+                && l != k
+            {
+                return (i, j, l);
             }
         }
         self.counters.fallbacks += 1;
