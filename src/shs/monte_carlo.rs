@@ -108,8 +108,12 @@
 //! the counts decide exactly whether they are zero. A pair is drawn by drawing
 //! `i ∝ P_i`, then a neighbour `j ∝ 2 pi d^2 / s_ij` (so a pair has probability
 //! `∝` its measure, reachable from both ends), redrawing if it contains `k`;
-//! a triplet by drawing `i ∝ T_i` and one of `i`'s triplets `∝` its measure,
-//! redrawing if it contains `k`. After 64 failed redraws the partner is drawn
+//! a triplet by drawing `i ∝ T_i` and one of `i`'s triplets by an
+//! early-stopping scan with `u ~ U(0, T_i (1 + 1e-6))` (an overshoot past the
+//! last triplet is redrawn, so the stored `T_i` cancels and each triplet has
+//! probability exactly `∝` its measure), redrawing if it contains `k`. Triplet
+//! measures are computed from the three directly computed squared sides,
+//! sorted, so every member gets the same bits and removal undoes addition. After 64 failed redraws the partner is drawn
 //! by exact enumeration (rejection then fallback is still exact). An accepted
 //! move updates only what touches the moved particle; the sums are recomputed
 //! from scratch every [`REFRESH_PASSES`] passes and the tree prefix sums every
@@ -178,7 +182,7 @@ impl Default for SamplerConfig {
             phi: 0.3,
             tau: 0.13,
             seed: 1,
-            passes: 1500,
+            passes: 3000,
             box_side: 1.0,
             local_sweeps: default_local_sweeps(),
             local_step: default_local_step(),
