@@ -26,6 +26,19 @@
 //!   partition function is not computed); the tetrahedron is reachable only
 //!   through the triple-bond move, so the ratio tests `V_3`.
 //!
+//! * N = 5 (the skip rule for spheres with more than three contacts): the
+//!   triangular bipyramid (9 contacts; its three equatorial spheres have 4
+//!   contacts each, so they never move) against the tetrahedron with a fifth
+//!   sphere on the contact circle of one of its edges (8 contacts, one sphere
+//!   with 2 contacts). `Z_bip = 10 w^9 4 pi d^2 2 pi d 2 sqrt 2 sqrt 2` (choose the
+//!   two apices; the second apex has only the free triple point left, `1/|det| = sqrt 2`);
+//!   `Z_a = 30 w^8 4 pi d^2 2 pi d 2 sqrt 2 2 pi d (1 - 3 psi0 / (2 pi))` (5 choices of the
+//!   pendant sphere times 6 edges; the two other vertices lie on the edge's
+//!   contact circle 70.53 degrees = psi0 apart, and the pendant must stay at
+//!   least d from both, which excludes an arc of `3 psi0`). Letting the
+//!   four-contact spheres move with the same proposal would deplete the
+//!   bipyramid.
+//!
 //! Errors are from block averages (blocks much longer than the correlation
 //! time); each test also checks that its run is precise enough to matter.
 
@@ -194,6 +207,72 @@ fn four_spheres_tetrahedron_ratio() {
             n6 / s.len() as f64
         );
         assert!(z.abs() < 4.5, "P6/P5 = {r} +- {se} vs {ratio}");
+        assert!(se < 0.05 * ratio, "run too short: se {se}");
+    }
+}
+
+/// Per-pass classification for N = 5: 2 = bipyramid, 1 = tetrahedron + pendant, 0 = other.
+fn n5_series(l_over_d: f64, tau: f64, passes: u64, seed: u64, local: u32) -> Vec<usize> {
+    let n = 5;
+    let cfg = SamplerConfig {
+        n,
+        phi: n as f64 * PI / (6.0 * l_over_d.powi(3)),
+        tau,
+        seed,
+        passes,
+        box_side: 1.0,
+        local_sweeps: local,
+        local_step: 0.3,
+        init_sweeps: 10,
+    };
+    let mut out = Vec::with_capacity(passes as usize);
+    sample(&cfg, |d| {
+        let contacts = (d.z_c * n as f64 / 2.0).round() as usize;
+        let two = (d.frac_2 * n as f64).round() as usize;
+        let four = (d.frac_4plus * n as f64).round() as usize;
+        out.push(match (contacts, two, four) {
+            (9, _, 3) => 2,
+            (8, 1, 2) => 1,
+            _ => 0,
+        })
+    })
+    .expect("valid config");
+    out
+}
+
+#[test]
+fn five_spheres_bipyramid_ratio() {
+    let (l, tau) = (4.2, 0.01);
+    let w = 1.0 / (12.0 * tau);
+    let psi0 = 2.0 * (1.0 / 3f64.sqrt()).asin();
+    let ratio = 10.0 * w * 2f64.sqrt() / (30.0 * 2.0 * PI * (1.0 - 3.0 * psi0 / (2.0 * PI)));
+    for local in [0, 1] {
+        let s = n5_series(l, tau, 500_000, 41 + local as u64, local);
+        let blocks = 200;
+        let b = s.len() / blocks;
+        let rs: Vec<f64> = (0..blocks)
+            .map(|k| {
+                let c = &s[k * b..(k + 1) * b];
+                let nb = c.iter().filter(|&&x| x == 2).count() as f64;
+                let na = c.iter().filter(|&&x| x == 1).count() as f64;
+                nb / na.max(1.0)
+            })
+            .collect();
+        let nb = s.iter().filter(|&&x| x == 2).count() as f64;
+        let na = s.iter().filter(|&&x| x == 1).count() as f64;
+        let r = nb / na;
+        let mean = rs.iter().sum::<f64>() / blocks as f64;
+        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+            / (blocks - 1) as f64
+            / blocks as f64)
+            .sqrt();
+        let z = (r - ratio) / se;
+        eprintln!(
+            "N=5 local={local}: P(bipyramid)/P(tetrahedron+pendant) sampled {r:.4} +- {se:.4} (P = {:.4}, {:.4}), exact {ratio:.4}, z = {z:+.2}",
+            nb / s.len() as f64,
+            na / s.len() as f64
+        );
+        assert!(z.abs() < 4.5, "ratio {r} +- {se} vs {ratio}");
         assert!(se < 0.05 * ratio, "run too short: se {se}");
     }
 }
