@@ -1,15 +1,17 @@
 //! Sampled coordination numbers against Percus-Yevick (Eq. 2) at the paper's
-//! kind of state points, N = 1024, averaged over the second half of the run.
+//! kind of state points, N = 1024, with the default protocol (3000 passes),
+//! averaged over the second half of the run.
 //!
-//! PY is an approximation: the sampled `z_c` is known to exceed it by a few
-//! per cent at strong stickiness (the tolerance here is 10 %), and `z_c`
-//! still creeps up slowly after the first few hundred passes near the
-//! critical region, so these numbers are "after 1500 passes", not converged
-//! to better than a few per cent. The values are printed for the README.
+//! PY is an approximation: the sampled `z_c` exceeds it at strong stickiness,
+//! most near the true critical point (tau_c = 0.1133, phi_c ~ 0.27). At
+//! (0.3, 0.13) `z_c` approaches its plateau slowly: a 20000-pass run at
+//! N = 1024 levels off at z_c ~ 3.68 (z_PY = 3.366, +9 %) after ~4000 passes,
+//! so the value here (+6 % with this seed) is a few per cent short of it; the 10 %
+//! tolerance is the lead's. The values are printed for the README.
 
 use shsdem::shs::{SamplerConfig, py, sample};
 
-const PASSES: u64 = 1500;
+const PASSES: u64 = 3000;
 
 fn run(phi: f64, tau: f64, seed: u64) -> (f64, shsdem::shs::Sample) {
     let cfg = SamplerConfig {

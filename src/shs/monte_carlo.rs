@@ -111,7 +111,8 @@
 //! a triplet by drawing `i ∝ T_i` and one of `i`'s triplets by an
 //! early-stopping scan with `u ~ U(0, T_i (1 + 1e-6))` (an overshoot past the
 //! last triplet is redrawn, so the stored `T_i` cancels and each triplet has
-//! probability exactly `∝` its measure), redrawing if it contains `k`. Triplet
+//! probability `∝` its measure up to the round-off of the prefix sums),
+//! redrawing if it contains `k`. Triplet
 //! measures are computed from the three directly computed squared sides,
 //! sorted, so every member gets the same bits and removal undoes addition. After 64 failed redraws the partner is drawn
 //! by exact enumeration (rejection then fallback is still exact). An accepted

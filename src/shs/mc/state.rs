@@ -661,8 +661,9 @@ impl State {
     /// one of its triplets by an early-stopping scan with `u` uniform in
     /// `[0, T_i (1 + 1e-6))`, the overshoot (`u` beyond the fresh sum) being
     /// rejected and redrawn. The tree value cancels, so a triplet is drawn with
-    /// probability exactly proportional to its measure, whatever round-off the
-    /// stored `T_i` carries (up to a relative 1e-6, far above the drift).
+    /// probability proportional to its measure whatever round-off the stored
+    /// `T_i` carries (as long as it is below a relative 1e-6, far above the
+    /// drift), up to the round-off of the tree's prefix sums.
     fn draw_triplet(&mut self, k: usize) -> (usize, usize, usize) {
         for _ in 0..MAX_REDRAWS {
             let Some(i) = Self::draw_owner(&mut self.rng, &self.trip_tree, k) else {
