@@ -1,0 +1,149 @@
+//! Linear spring-dashpot contact with Coulomb friction (PFC "linear" model).
+//!
+//! Parameters (from [`MaterialParams`]): E_u (Pa), kappa = kn/ks, mu, e.
+//!
+//! Equations, in overlap only (g < 0, overlap u = -g):
+//! - normal stiffness by PFC's deformability rule kn = A E_u / L with
+//!   A = pi rmin^2, rmin = min(R1, R2), L = R1 + R2 between spheres and
+//!   A = pi R^2, L = R between a sphere and a wall. Equal spheres: kn = pi E_u R / 2
+//!   (physics.md); unequal spheres: the contact is as stiff as a cylinder of the
+//!   smaller radius spanning both centres, as in PFC;
+//! - ks = kn / kappa;
+//! - normal force on body 2 along n: Fn = kn u - c_n v_n, v_n = V_c . n
+//!   (positive opening), c_n = 2 beta sqrt(m_c kn), beta = -ln e / sqrt(pi^2 + ln^2 e),
+//!   m_c = m1 m2 / (m1 + m2) (m for a wall). **Full dashpot**: the viscous term
+//!   is not clipped, so Fn may be slightly attractive at the end of a contact;
+//!   this is what makes the restitution of a head-on collision exactly e and the
+//!   contact time pi / (w0 sqrt(1 - beta^2)), w0 = sqrt(kn / m_c)
+//!   (clipping would give e = 0.253 for an input 0.1);
+//! - shear: incremental, Fs <- R(Fs) - ks dUs, with R carrying the stored
+//!   force into the new contact plane ([`carry_tangential`]: n_old -> n_new,
+//!   then the mean spin about n); then |Fs| <= mu kn u (Coulomb, on the
+//!   elastic normal force, as PFC), scaling Fs back onto the cone when it slips;
+//! - history reset when the bodies separate;
+//! - energy: kn u^2 / 2 + |Fs|^2 / (2 ks); dissipation per step: c_n v_n^2 dt
+//!   plus the spring energy lost at a slip, (|Fs_trial|^2 - |Fs|^2) / (2 ks).
+
+use super::{
+    ContactLaw, ContactOutcome, PairForce, PairKind, PairKinematics, Stiffness, carry_tangential,
+};
+use crate::dem::params::MaterialParams;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The law with its parameters resolved.
+#[derive(Debug, Clone, Copy)]
+pub struct LinearContact {
+    /// E_u, Pa.
+    pub modulus: f64,
+    /// kn / ks.
+    pub kappa: f64,
+    /// Coulomb coefficient.
+    pub friction: f64,
+    /// Damping ratio beta of the normal dashpot.
+    pub beta: f64,
+}
+
+/// Shear history of one contact.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct LinearContactState {
+    /// Carried shear force on body 2, N.
+    pub shear_force: Vector3<f64>,
+    /// Normal at the last evaluation.
+    pub normal: Vector3<f64>,
+    /// In contact at the last evaluation.
+    pub active: bool,
+}
+
+impl LinearContact {
+    /// From material parameters (assumed validated).
+    pub fn new(m: &MaterialParams) -> Self {
+        Self {
+            modulus: m.contact_modulus,
+            kappa: m.contact_kappa(),
+            friction: m.friction,
+            beta: m.damping_ratio(),
+        }
+    }
+
+    /// kn of the pair (deformability rule), N/m.
+    #[inline]
+    pub fn kn(&self, kind: PairKind, r1: f64, r2: f64) -> f64 {
+        match kind {
+            PairKind::SphereSphere => {
+                let rmin = r1.min(r2);
+                PI * rmin * rmin * self.modulus / (r1 + r2)
+            }
+            PairKind::SphereWall => PI * r1 * self.modulus,
+        }
+    }
+
+    /// Normal dashpot coefficient c_n = 2 beta sqrt(m_c kn), N s/m.
+    #[inline]
+    pub fn cn(&self, kn: f64, m_eff: f64) -> f64 {
+        2.0 * self.beta * (m_eff * kn).sqrt()
+    }
+}
+
+impl ContactLaw for LinearContact {
+    type State = LinearContactState;
+
+    #[inline]
+    fn evaluate(&self, s: &mut LinearContactState, k: &PairKinematics) -> ContactOutcome {
+        if k.gap >= 0.0 {
+            if s.active {
+                *s = LinearContactState::default();
+            }
+            return ContactOutcome::default();
+        }
+        let n = k.normal;
+        let overlap = -k.gap;
+        let kn = self.kn(k.kind, k.r1, k.r2);
+        let ks = kn / self.kappa;
+        if !s.active {
+            s.active = true;
+            s.normal = n;
+            s.shear_force = Vector3::zeros();
+        }
+        let mut fs = carry_tangential(s.shear_force, &s.normal, &n, k.twist_angle());
+        s.normal = n;
+        let du = k.d_u();
+        let dus = du - n * du.dot(&n);
+        fs -= dus * ks;
+        let fn_el = kn * overlap;
+        let cap = self.friction * fn_el;
+        let mut dissipated = 0.0;
+        let fs2 = fs.norm_squared();
+        if fs2 > cap * cap {
+            let scaled = if fs2 > 0.0 { cap / fs2.sqrt() } else { 0.0 };
+            let fc = fs * scaled;
+            dissipated += (fs2 - fc.norm_squared()) / (2.0 * ks);
+            fs = fc;
+        }
+        s.shear_force = fs;
+        let vn = k.rel_velocity.dot(&n);
+        let cn = if self.beta > 0.0 {
+            self.cn(kn, k.m_eff)
+        } else {
+            0.0
+        };
+        dissipated += cn * vn * vn * k.dt;
+        let fnorm = fn_el - cn * vn;
+        let f = n * fnorm + fs;
+        ContactOutcome {
+            force: PairForce::at_contact(k, f, Vector3::zeros()),
+            energy: 0.5 * kn * overlap * overlap + fs.norm_squared() / (2.0 * ks),
+            dissipated,
+        }
+    }
+
+    fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness {
+        let kn = self.kn(kind, r1, r2);
+        Stiffness {
+            normal: kn,
+            shear: kn / self.kappa,
+            rotation: 0.0,
+        }
+    }
+}

@@ -1,0 +1,246 @@
+//! Interaction laws behind two small traits. The step loop is generic over
+//! them (static dispatch) and never knows which law it runs: a new law is one
+//! new file implementing [`ContactLaw`] or [`BondLaw`].
+//!
+//! Conventions shared by every law:
+//! - body 1 and body 2 of a pair; the normal `n` points from 1 to 2; for a
+//!   sphere-wall pair body 2 is the wall and `n` is the wall's outward normal;
+//! - the law returns the force on body 2 at the contact point (body 1 gets
+//!   the opposite) and the full torques on both bodies (branch x force plus
+//!   any couple), see [`PairForce`];
+//! - per-interaction state is owned by the caller and handed in by `&mut`.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+pub mod linear_contact;
+pub mod parallel_bond;
+
+pub use linear_contact::LinearContact;
+pub use parallel_bond::ParallelBond;
+
+/// What body 2 is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PairKind {
+    /// Two spheres.
+    SphereSphere,
+    /// A sphere (body 1) and a rigid plane wall (body 2).
+    SphereWall,
+}
+
+/// Everything a law may need about a pair at the current step, computed by the
+/// solver (minimum image applied: `x2 = x1 + distance * normal` even across a
+/// periodic face).
+#[derive(Debug, Clone, Copy)]
+pub struct PairKinematics {
+    /// Sphere-sphere or sphere-wall.
+    pub kind: PairKind,
+    /// Unit normal from body 1 to body 2.
+    pub normal: Vector3<f64>,
+    /// Centre distance (sphere-wall: centre to plane), m.
+    pub distance: f64,
+    /// Gap g = distance - R1 - R2 (R2 = 0 for a wall), m; negative in overlap.
+    pub gap: f64,
+    /// Radius of body 1, m.
+    pub r1: f64,
+    /// Radius of body 2 (0 for a wall), m.
+    pub r2: f64,
+    /// Contact point x_c = x1 + (R1 + g/2) n (middle of the gap or overlap), m.
+    pub contact_point: Vector3<f64>,
+    /// x_c - x1, m.
+    pub branch1: Vector3<f64>,
+    /// x_c - x2, m.
+    pub branch2: Vector3<f64>,
+    /// Relative velocity of body 2 to body 1 at the contact point,
+    /// (v2 + w2 x b2) - (v1 + w1 x b1), m/s.
+    pub rel_velocity: Vector3<f64>,
+    /// Angular velocity of body 1, rad/s.
+    pub w1: Vector3<f64>,
+    /// Angular velocity of body 2, rad/s.
+    pub w2: Vector3<f64>,
+    /// Orientation of body 1.
+    pub q1: UnitQuaternion<f64>,
+    /// Orientation of body 2 (identity for a wall).
+    pub q2: UnitQuaternion<f64>,
+    /// Centre of body 1, m.
+    pub x1: Vector3<f64>,
+    /// Centre of body 2 as the image nearest to body 1 (a wall: the foot of the normal), m.
+    pub x2: Vector3<f64>,
+    /// Effective mass m1 m2 / (m1 + m2) (m1 for a wall), kg.
+    pub m_eff: f64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+impl PairKinematics {
+    /// Incremental relative displacement at the contact point in this step, V_c dt.
+    #[inline]
+    pub fn d_u(&self) -> Vector3<f64> {
+        self.rel_velocity * self.dt
+    }
+    /// Incremental relative rotation (w2 - w1) dt.
+    #[inline]
+    pub fn d_theta(&self) -> Vector3<f64> {
+        (self.w2 - self.w1) * self.dt
+    }
+    /// Rotation angle of the contact plane about n in this step: the mean spin
+    /// 0.5 (w1 + w2) . n dt.
+    #[inline]
+    pub fn twist_angle(&self) -> f64 {
+        0.5 * (self.w1 + self.w2).dot(&self.normal) * self.dt
+    }
+}
+
+/// Force on body 2 (body 1 gets `-force`) and torques on both bodies.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairForce {
+    /// Force on body 2, N.
+    pub force: Vector3<f64>,
+    /// Torque on body 1, N m.
+    pub torque1: Vector3<f64>,
+    /// Torque on body 2, N m.
+    pub torque2: Vector3<f64>,
+}
+
+impl PairForce {
+    /// Force `f` on body 2 at the contact point plus couple `m` on body 2 (-m on body 1).
+    #[inline]
+    pub fn at_contact(k: &PairKinematics, f: Vector3<f64>, m: Vector3<f64>) -> Self {
+        Self {
+            force: f,
+            torque1: -k.branch1.cross(&f) - m,
+            torque2: k.branch2.cross(&f) + m,
+        }
+    }
+}
+
+/// Stiffnesses of one interaction for the time-step estimate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stiffness {
+    /// Normal, N/m.
+    pub normal: f64,
+    /// Shear, N/m.
+    pub shear: f64,
+    /// Rotational (the larger of twist and bending), N m/rad.
+    pub rotation: f64,
+}
+
+/// Result of one contact evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactOutcome {
+    /// Forces and torques.
+    pub force: PairForce,
+    /// Elastic energy stored after the step, J.
+    pub energy: f64,
+    /// Energy dissipated in the step (dashpot, friction slip), J.
+    pub dissipated: f64,
+}
+
+/// An unbonded contact law. State is the history (e.g. the shear force).
+pub trait ContactLaw: Send + Sync {
+    /// Per-contact history, reset (`Default`) when the bodies separate.
+    type State: Clone + Default + Send + Sync + std::fmt::Debug;
+    /// Forces of one step; called for every listed pair, touching or not
+    /// (a law returns zero and resets the state when `k.gap >= 0`).
+    fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> ContactOutcome;
+    /// Stiffness of this pair when in contact (for the time step).
+    fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness;
+}
+
+/// How a bond failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FailureMode {
+    /// sigma_t_max >= sigma_t (Eq. 4).
+    Tension,
+    /// sigma_s_max >= sigma_s (Eq. 5).
+    Shear,
+}
+
+/// Failure reported by a bond law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    /// Mode.
+    pub mode: FailureMode,
+    /// Maximum tensile stress at failure, Pa (Eq. 4).
+    pub sigma_t_max: f64,
+    /// Maximum shear stress at failure, Pa (Eq. 5).
+    pub sigma_s_max: f64,
+}
+
+/// Result of one bond evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BondOutcome {
+    /// Forces and torques (zero when the bond failed in this step).
+    pub force: PairForce,
+    /// Elastic energy stored after the step, J (0 after failure).
+    pub energy: f64,
+    /// `Some` when the bond failed in this step.
+    pub failure: Option<Failure>,
+}
+
+/// Internal loads of a bond, for outputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct BondReport {
+    /// Normal force N, positive in compression (the N of Eq. 4), N.
+    pub normal_force: f64,
+    /// Shear force vector on body 2, N.
+    pub shear_force: Vector3<f64>,
+    /// Twisting moment (component along n) on body 2, N m.
+    pub twist_moment: f64,
+    /// Bending moment vector on body 2, N m.
+    pub bending_moment: Vector3<f64>,
+    /// Eq. 4, Pa (tension positive).
+    pub sigma_t_max: f64,
+    /// Eq. 5, Pa.
+    pub sigma_s_max: f64,
+    /// Elastic energy, J.
+    pub energy: f64,
+}
+
+/// A cohesive bond law. State is created once, stress-free, from the
+/// kinematics at bond creation; bonds are never created during a run.
+pub trait BondLaw: Send + Sync {
+    /// Per-bond state (carried forces, reference geometry).
+    type State: Clone + Send + Sync + std::fmt::Debug;
+    /// State of a new, stress-free bond between the pair as it is now.
+    fn create(&self, k: &PairKinematics) -> Self::State;
+    /// Forces of one step; `failure` set when the bond breaks in this step
+    /// (then the forces are zero and the caller marks it broken).
+    fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> BondOutcome;
+    /// Loads and stresses after the last evaluation.
+    fn report(&self, state: &Self::State) -> BondReport;
+    /// Translational and rotational stiffnesses (for the time step).
+    fn stiffness(&self, state: &Self::State) -> Stiffness;
+}
+
+/// Carry a vector lying in the old contact plane into the new one: rotate it by
+/// the rotation taking `n_old` to `n_new` (axis n_old x n_new), then about
+/// `n_new` by `twist` radians (the mean spin of the pair), and drop any normal
+/// component left by round-off. Both rotations are exact (norm-preserving),
+/// so a rigid-body rotation of the pair leaves carried forces unchanged in the
+/// body frame (objectivity) instead of ratcheting.
+#[inline]
+pub fn carry_tangential(
+    v: Vector3<f64>,
+    n_old: &Vector3<f64>,
+    n_new: &Vector3<f64>,
+    twist: f64,
+) -> Vector3<f64> {
+    let c = n_old.dot(n_new);
+    let w = n_old.cross(n_new);
+    // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
+    let v1 = if c > -0.999_999 {
+        v * c + w.cross(&v) + w * (w.dot(&v) / (1.0 + c))
+    } else {
+        v
+    };
+    let v2 = if twist != 0.0 {
+        let (s, co) = twist.sin_cos();
+        let nxv = n_new.cross(&v1);
+        v1 * co + nxv * s + n_new * (n_new.dot(&v1) * (1.0 - co))
+    } else {
+        v1
+    };
+    v2 - n_new * n_new.dot(&v2)
+}

@@ -1,0 +1,224 @@
+//! PFC parallel bond (Potyondy & Cundall 2004), as used by Gaume et al. 2017.
+//!
+//! Parameters (from [`MaterialParams`]): E_b (Pa), kappa_b = kn_b/ks_b,
+//! sigma_t, sigma_s (Pa), lambda (r_b = lambda min(R1, R2)).
+//!
+//! Bond disc: A = pi r_b^2, I = pi r_b^4 / 4, J = pi r_b^4 / 2; stiffness per
+//! area kn_b = E_b / (R1 + R2) (Pa/m), ks_b = kn_b / kappa_b.
+//!
+//! Loads on body 2 (body 1 gets the opposite force and couple):
+//! - normal force N n with N = kn_b A (d0 - d), positive in compression, d0 the
+//!   centre distance at creation. This is the incremental law
+//!   N <- N - kn_b A dUn integrated exactly (dUn sums to d - d0), which keeps
+//!   the normal part conservative (no drift of the energy test);
+//! - shear force Fs <- R(Fs) - ks_b A dUs;
+//! - twisting moment Mt n, Mt <- Mt - ks_b J dTheta.n;
+//! - bending moment Mb <- R(Mb) - kn_b I dTheta_b (dTheta_b = dTheta - (dTheta.n) n);
+//!
+//! where R carries the tangential vectors into the new contact plane
+//! ([`carry_tangential`]: the rotation n_old -> n_new, then the mean spin
+//! about n). The force acts at the contact point (middle of the gap), the
+//! moments as a couple.
+//!
+//! Failure (Eqs. 4-5 of the paper, beam theory): sigma_t_max = -N/A + |Mb| r_b / I,
+//! sigma_s_max = |Fs| / A + |Mt| r_b / J. Tension failure when
+//! sigma_t_max >= sigma_t (checked first), shear failure when
+//! sigma_s_max >= sigma_s; the bond then carries nothing, and only the
+//! linear contact in parallel remains.
+//!
+//! Energy: N^2/(2 kn_b A) + |Fs|^2/(2 ks_b A) + Mt^2/(2 ks_b J) + |Mb|^2/(2 kn_b I).
+
+use super::{
+    BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, Stiffness,
+    carry_tangential,
+};
+use crate::dem::params::MaterialParams;
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The law with its parameters resolved.
+#[derive(Debug, Clone, Copy)]
+pub struct ParallelBond {
+    /// E_b, Pa.
+    pub modulus: f64,
+    /// kn_b / ks_b.
+    pub kappa: f64,
+    /// sigma_t, Pa.
+    pub tensile_strength: f64,
+    /// sigma_s, Pa.
+    pub shear_strength: f64,
+    /// lambda = r_b / min(R1, R2).
+    pub radius_ratio: f64,
+}
+
+impl ParallelBond {
+    /// From material parameters (assumed validated).
+    pub fn new(m: &MaterialParams) -> Self {
+        Self {
+            modulus: m.bond_modulus,
+            kappa: m.bond_kappa(),
+            tensile_strength: m.tensile_strength,
+            shear_strength: m.shear_strength,
+            radius_ratio: m.bond_radius_ratio,
+        }
+    }
+}
+
+/// Geometry and stiffness of one bond, fixed at creation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BondGeometry {
+    /// r_b, m.
+    pub radius: f64,
+    /// A, m^2.
+    pub area: f64,
+    /// I, m^4.
+    pub inertia: f64,
+    /// J, m^4.
+    pub polar: f64,
+    /// kn_b, Pa/m.
+    pub kn: f64,
+    /// ks_b, Pa/m.
+    pub ks: f64,
+}
+
+/// State of one parallel bond.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ParallelBondState {
+    /// Fixed geometry.
+    pub geometry: BondGeometry,
+    /// Centre distance at creation, m.
+    pub d0: f64,
+    /// Normal at creation in body 1's frame (reference direction for
+    /// total-formulation laws and diagnostics).
+    pub normal_ref_body1: Vector3<f64>,
+    /// Normal at the last evaluation.
+    pub normal: Vector3<f64>,
+    /// N (compression positive), N.
+    pub normal_force: f64,
+    /// Fs on body 2, N.
+    pub shear_force: Vector3<f64>,
+    /// Mt on body 2, N m.
+    pub twist_moment: f64,
+    /// Mb on body 2, N m.
+    pub bending_moment: Vector3<f64>,
+}
+
+impl ParallelBondState {
+    /// Eq. 4, Pa.
+    pub fn sigma_t_max(&self) -> f64 {
+        let g = &self.geometry;
+        -self.normal_force / g.area + self.bending_moment.norm() * g.radius / g.inertia
+    }
+    /// Eq. 5, Pa.
+    pub fn sigma_s_max(&self) -> f64 {
+        let g = &self.geometry;
+        self.shear_force.norm() / g.area + self.twist_moment.abs() * g.radius / g.polar
+    }
+    fn energy(&self) -> f64 {
+        let g = &self.geometry;
+        self.normal_force.powi(2) / (2.0 * g.kn * g.area)
+            + self.shear_force.norm_squared() / (2.0 * g.ks * g.area)
+            + self.twist_moment.powi(2) / (2.0 * g.ks * g.polar)
+            + self.bending_moment.norm_squared() / (2.0 * g.kn * g.inertia)
+    }
+}
+
+fn body_frame(q: &UnitQuaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    q.inverse_transform_vector(v)
+}
+
+impl BondLaw for ParallelBond {
+    type State = ParallelBondState;
+
+    fn create(&self, k: &PairKinematics) -> ParallelBondState {
+        let rb = self.radius_ratio * k.r1.min(k.r2);
+        let kn = self.modulus / (k.r1 + k.r2);
+        ParallelBondState {
+            geometry: BondGeometry {
+                radius: rb,
+                area: PI * rb * rb,
+                inertia: PI * rb.powi(4) / 4.0,
+                polar: PI * rb.powi(4) / 2.0,
+                kn,
+                ks: kn / self.kappa,
+            },
+            d0: k.distance,
+            normal_ref_body1: body_frame(&k.q1, &k.normal),
+            normal: k.normal,
+            normal_force: 0.0,
+            shear_force: Vector3::zeros(),
+            twist_moment: 0.0,
+            bending_moment: Vector3::zeros(),
+        }
+    }
+
+    #[inline]
+    fn evaluate(&self, s: &mut ParallelBondState, k: &PairKinematics) -> BondOutcome {
+        let g = s.geometry;
+        let n = k.normal;
+        let twist = k.twist_angle();
+        let mut fs = carry_tangential(s.shear_force, &s.normal, &n, twist);
+        let mut mb = carry_tangential(s.bending_moment, &s.normal, &n, twist);
+        s.normal = n;
+        let du = k.d_u();
+        let dus = du - n * du.dot(&n);
+        fs -= dus * (g.ks * g.area);
+        let dth = k.d_theta();
+        let dtn = dth.dot(&n);
+        let dtb = dth - n * dtn;
+        mb -= dtb * (g.kn * g.inertia);
+        s.twist_moment -= g.ks * g.polar * dtn;
+        s.normal_force = g.kn * g.area * (s.d0 - k.distance);
+        s.shear_force = fs;
+        s.bending_moment = mb;
+        let st = s.sigma_t_max();
+        let ss = s.sigma_s_max();
+        let mode = if st >= self.tensile_strength {
+            Some(FailureMode::Tension)
+        } else if ss >= self.shear_strength {
+            Some(FailureMode::Shear)
+        } else {
+            None
+        };
+        if let Some(mode) = mode {
+            return BondOutcome {
+                force: PairForce::default(),
+                energy: 0.0,
+                failure: Some(Failure {
+                    mode,
+                    sigma_t_max: st,
+                    sigma_s_max: ss,
+                }),
+            };
+        }
+        let f = n * s.normal_force + fs;
+        let m = n * s.twist_moment + mb;
+        BondOutcome {
+            force: PairForce::at_contact(k, f, m),
+            energy: s.energy(),
+            failure: None,
+        }
+    }
+
+    fn report(&self, s: &ParallelBondState) -> BondReport {
+        BondReport {
+            normal_force: s.normal_force,
+            shear_force: s.shear_force,
+            twist_moment: s.twist_moment,
+            bending_moment: s.bending_moment,
+            sigma_t_max: s.sigma_t_max(),
+            sigma_s_max: s.sigma_s_max(),
+            energy: s.energy(),
+        }
+    }
+
+    fn stiffness(&self, s: &ParallelBondState) -> Stiffness {
+        let g = &s.geometry;
+        Stiffness {
+            normal: g.kn * g.area,
+            shear: g.ks * g.area,
+            rotation: (g.kn * g.inertia).max(g.ks * g.polar),
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! Contact neighbour list: cell lists with a Verlet skin, minimum image along
+//! the periodic axes, open along the others. Rebuilt only when some particle
+//! moved more than half the skin since the last build, which guarantees no
+//! pair closer than R_i + R_j is missed (both could have moved skin/2 towards
+//! each other).
+
+use crate::space::{CellList, PeriodicBox};
+use nalgebra::Vector3;
+
+/// Pairs i < j with centre distance < R_i + R_j + skin at the last build,
+/// sorted by (i, j).
+#[derive(Debug, Clone)]
+pub struct NeighborList {
+    skin: f64,
+    cells: CellList,
+    reference: Vec<Vector3<f64>>,
+    pairs: Vec<(u32, u32)>,
+    builds: u64,
+}
+
+impl NeighborList {
+    /// A list for particles up to radius `r_max` (m) with Verlet skin `skin`
+    /// (m); `z_lo`/`z_hi` bound the open axes of the grid (points outside are
+    /// clamped into the edge cells, still correct).
+    pub fn new(bx: &PeriodicBox, r_max: f64, skin: f64, lo: [f64; 3], hi: [f64; 3]) -> Self {
+        Self {
+            skin,
+            cells: CellList::new(bx, 2.0 * r_max + skin, lo, hi),
+            reference: Vec::new(),
+            pairs: Vec::new(),
+            builds: 0,
+        }
+    }
+
+    /// Verlet skin, m.
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// Number of builds so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// The pairs of the last build.
+    pub fn pairs(&self) -> &[(u32, u32)] {
+        &self.pairs
+    }
+
+    /// True when some particle moved more than skin/2 since the last build.
+    pub fn needs_rebuild(&self, bx: &PeriodicBox, pos: &[Vector3<f64>]) -> bool {
+        if self.reference.len() != pos.len() {
+            return true;
+        }
+        let lim2 = 0.25 * self.skin * self.skin;
+        pos.iter()
+            .zip(&self.reference)
+            .any(|(p, r)| bx.delta(r, p).norm_squared() > lim2)
+    }
+
+    /// Rebuild from positions and radii (reuses allocations once warm).
+    pub fn rebuild(&mut self, bx: &PeriodicBox, pos: &[Vector3<f64>], radius: &[f64]) {
+        self.cells.rebuild(pos);
+        self.pairs.clear();
+        for i in 0..pos.len() {
+            let start = self.pairs.len();
+            let pi = pos[i];
+            let ri = radius[i];
+            let skin = self.skin;
+            let pairs = &mut self.pairs;
+            self.cells.for_each_near(&pi, |j| {
+                if j > i {
+                    let cut = ri + radius[j] + skin;
+                    if bx.delta(&pi, &pos[j]).norm_squared() < cut * cut {
+                        pairs.push((i as u32, j as u32));
+                    }
+                }
+            });
+            self.pairs[start..].sort_unstable();
+        }
+        self.reference.clear();
+        self.reference.extend_from_slice(pos);
+        self.builds += 1;
+    }
+}
+
+/// Compressed per-particle lists of interaction indices (CSR): for particle
+/// `i`, `entries[offsets[i]..offsets[i+1]]`, each `(interaction, is_body2)`,
+/// in increasing interaction order. Accumulating forces through it gives a
+/// fixed summation order, hence results independent of the thread count.
+#[derive(Debug, Clone, Default)]
+pub struct Csr {
+    /// Start of each particle's entries; length n + 1.
+    pub offsets: Vec<u32>,
+    /// (interaction index, particle is body 2).
+    pub entries: Vec<(u32, bool)>,
+    cursor: Vec<u32>,
+}
+
+impl Csr {
+    /// Build from pairs (reusing allocations).
+    pub fn build(&mut self, n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) {
+        self.offsets.clear();
+        self.offsets.resize(n + 1, 0);
+        for (i, j) in pairs.clone() {
+            self.offsets[i as usize + 1] += 1;
+            self.offsets[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.offsets[k + 1] += self.offsets[k];
+        }
+        let total = self.offsets[n] as usize;
+        self.entries.clear();
+        self.entries.resize(total, (0, false));
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.offsets[..n]);
+        for (k, (i, j)) in pairs.enumerate() {
+            let ci = &mut self.cursor[i as usize];
+            self.entries[*ci as usize] = (k as u32, false);
+            *ci += 1;
+            let cj = &mut self.cursor[j as usize];
+            self.entries[*cj as usize] = (k as u32, true);
+            *cj += 1;
+        }
+    }
+
+    /// Entries of particle `i`.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[(u32, bool)] {
+        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+}

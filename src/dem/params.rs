@@ -1,0 +1,238 @@
+//! Material and solver parameters: plain data with serde, defaults equal to
+//! the paper's Table I (Gaume et al. 2017), validated before use.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Material of the contact (unbonded) and bonded parts, SI units.
+///
+/// Every field has a default (Table I), so a JSON/TOML object may give any
+/// subset. `contact_kappa`/`bond_kappa` are the stiffness ratios kn/ks; when
+/// absent they follow from the Poisson ratio as `kappa = 2 (1 + nu)` (E/G of
+/// an isotropic beam), 2.6 at nu = 0.3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MaterialParams {
+    /// E_u: contact (unbonded) Young's modulus, Pa. Table I: 10 MPa.
+    pub contact_modulus: f64,
+    /// nu_u: contact Poisson ratio (only used for kappa when `contact_kappa` is absent).
+    pub contact_poisson: f64,
+    /// kappa = kn/ks of the contact; `None` -> 2 (1 + nu_u).
+    pub contact_kappa: Option<f64>,
+    /// mu_u: Coulomb friction coefficient.
+    pub friction: f64,
+    /// e_u: normal restitution coefficient, in (0, 1]; 1 switches the dashpot off.
+    pub restitution: f64,
+    /// E_b: bond Young's modulus, Pa. Table I: 10 MPa.
+    pub bond_modulus: f64,
+    /// nu_b: bond Poisson ratio (only used for kappa when `bond_kappa` is absent).
+    pub bond_poisson: f64,
+    /// kappa_b = kn_b/ks_b of the bond; `None` -> 2 (1 + nu_b).
+    pub bond_kappa: Option<f64>,
+    /// sigma_t: bond tensile strength, Pa. Table I: 1 MPa.
+    pub tensile_strength: f64,
+    /// sigma_s: bond shear strength, Pa. Table I: 1 MPa.
+    pub shear_strength: f64,
+    /// lambda: bond radius over the smaller sphere radius, r_b = lambda min(R1, R2). Table I: 0.5.
+    pub bond_radius_ratio: f64,
+    /// Particle density, kg/m^3 (default for particles that give none). Paper: 10000.
+    pub density: f64,
+}
+
+impl Default for MaterialParams {
+    fn default() -> Self {
+        Self {
+            contact_modulus: 10e6,
+            contact_poisson: 0.3,
+            contact_kappa: None,
+            friction: 0.2,
+            restitution: 0.1,
+            bond_modulus: 10e6,
+            bond_poisson: 0.3,
+            bond_kappa: None,
+            tensile_strength: 1e6,
+            shear_strength: 1e6,
+            bond_radius_ratio: 0.5,
+            density: 10000.0,
+        }
+    }
+}
+
+fn check(name: &'static str, v: f64, ok: bool, range: &str) -> Result<()> {
+    if ok && !v.is_nan() {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, v, range))
+    }
+}
+
+impl MaterialParams {
+    /// kn/ks of the contact.
+    pub fn contact_kappa(&self) -> f64 {
+        self.contact_kappa
+            .unwrap_or(2.0 * (1.0 + self.contact_poisson))
+    }
+    /// kn_b/ks_b of the bond.
+    pub fn bond_kappa(&self) -> f64 {
+        self.bond_kappa.unwrap_or(2.0 * (1.0 + self.bond_poisson))
+    }
+
+    /// Damping ratio of the normal dashpot, beta = -ln e / sqrt(pi^2 + ln^2 e).
+    pub fn damping_ratio(&self) -> f64 {
+        let l = self.restitution.ln();
+        -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+    }
+
+    /// Check every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |name, v: f64| check(name, v, v > 0.0, "(0, inf)");
+        pos("contact_modulus", self.contact_modulus)?;
+        pos("bond_modulus", self.bond_modulus)?;
+        pos("tensile_strength", self.tensile_strength)?;
+        pos("shear_strength", self.shear_strength)?;
+        pos("density", self.density)?;
+        check(
+            "contact_poisson",
+            self.contact_poisson,
+            self.contact_poisson > -1.0 && self.contact_poisson <= 0.5,
+            "(-1, 0.5]",
+        )?;
+        check(
+            "bond_poisson",
+            self.bond_poisson,
+            self.bond_poisson > -1.0 && self.bond_poisson <= 0.5,
+            "(-1, 0.5]",
+        )?;
+        if let Some(k) = self.contact_kappa {
+            check("contact_kappa", k, k > 0.0 && k.is_finite(), "(0, inf)")?;
+        }
+        if let Some(k) = self.bond_kappa {
+            check("bond_kappa", k, k > 0.0 && k.is_finite(), "(0, inf)")?;
+        }
+        check(
+            "friction",
+            self.friction,
+            self.friction >= 0.0 && self.friction.is_finite(),
+            "[0, inf)",
+        )?;
+        check(
+            "restitution",
+            self.restitution,
+            self.restitution > 0.0 && self.restitution <= 1.0,
+            "(0, 1]",
+        )?;
+        check(
+            "bond_radius_ratio",
+            self.bond_radius_ratio,
+            self.bond_radius_ratio > 0.0 && self.bond_radius_ratio <= 1.0,
+            "(0, 1]",
+        )?;
+        Ok(())
+    }
+}
+
+/// Default time-step factor f in dt = f min(sqrt(m / sum k), sqrt(I / sum k_rot)).
+///
+/// Why 0.3: sum k over a particle's springs bounds the largest eigenfrequency
+/// (Gershgorin) by w_max^2 <= 2 sum k / m, so the undamped Verlet limit
+/// w_max dt < 2 holds for f < sqrt(2) = 1.41; the dashpot at e = 0.1 lowers it
+/// by sqrt(1 + beta^2) - beta = 0.57, to 0.81. The stability test
+/// (`tests/dem_stability.rs`) measures the limit of a random bonded cluster at
+/// Table I between these bounds; 0.3 keeps a margin of more than 2 below the
+/// damped bound and gives < 0.5 % frequency error (w dt)^2/24 in the
+/// vibration tests.
+pub const DEFAULT_DT_FACTOR: f64 = 0.3;
+
+/// Numerical parameters of the solver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverParams {
+    /// f in dt = f min over particles of sqrt(m / sum k) and sqrt(I / sum k_rot).
+    pub dt_factor: f64,
+    /// Explicit time step in s; overrides `dt_factor` when given.
+    pub dt: Option<f64>,
+    /// Cundall local damping coefficient alpha in [0, 1): each force/torque
+    /// component is reduced by alpha |F| sign(v). 0 (off) by default.
+    pub local_damping: f64,
+    /// Verlet skin of the contact neighbour list, as a fraction of the largest radius.
+    pub skin_ratio: f64,
+    /// Stability: largest allowed overlap over the smaller radius of the pair.
+    pub max_overlap_ratio: f64,
+    /// Stability: steps between energy-budget checks (0 = off).
+    pub energy_check_interval: u64,
+    /// Stability: mechanical energy may not exceed this factor times
+    /// (initial energy + energy put in by walls, external forces and prescribed motion).
+    pub energy_growth_factor: f64,
+    /// Rayon threads for this system (0 = the ambient pool). Results do not
+    /// depend on it.
+    pub threads: usize,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            dt_factor: DEFAULT_DT_FACTOR,
+            dt: None,
+            local_damping: 0.0,
+            skin_ratio: 0.3,
+            max_overlap_ratio: 0.5,
+            energy_check_interval: 10,
+            energy_growth_factor: 2.0,
+            threads: 0,
+        }
+    }
+}
+
+impl SolverParams {
+    /// Check every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<()> {
+        check(
+            "dt_factor",
+            self.dt_factor,
+            self.dt_factor > 0.0 && self.dt_factor.is_finite(),
+            "(0, inf)",
+        )?;
+        if let Some(dt) = self.dt {
+            check("dt", dt, dt > 0.0 && dt.is_finite(), "(0, inf)")?;
+        }
+        check(
+            "local_damping",
+            self.local_damping,
+            (0.0..1.0).contains(&self.local_damping),
+            "[0, 1)",
+        )?;
+        check(
+            "skin_ratio",
+            self.skin_ratio,
+            self.skin_ratio > 0.0 && self.skin_ratio <= 2.0,
+            "(0, 2]",
+        )?;
+        check(
+            "max_overlap_ratio",
+            self.max_overlap_ratio,
+            self.max_overlap_ratio > 0.0 && self.max_overlap_ratio <= 2.0,
+            "(0, 2]",
+        )?;
+        check(
+            "energy_growth_factor",
+            self.energy_growth_factor,
+            self.energy_growth_factor >= 1.0,
+            "[1, inf)",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_table_one() {
+        let m = MaterialParams::default();
+        m.validate().unwrap();
+        assert!((m.contact_kappa() - 2.6).abs() < 1e-12);
+        assert!((m.damping_ratio() - 0.591155).abs() < 1e-6);
+        SolverParams::default().validate().unwrap();
+    }
+}

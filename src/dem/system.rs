@@ -1,0 +1,1066 @@
+//! The simulation: particles, bonds, contacts, walls and the step loop.
+//!
+//! One step (velocity Verlet, translation and rotation):
+//! 1. half kick v += F/m dt/2, w += T/I dt/2 (skipped for prescribed motion),
+//!    drift x += v dt, q <- exp(w dt) q, wrap x into the box; walls move;
+//! 2. rebuild the contact neighbour list if some particle moved > skin/2;
+//! 3. forces: every bond, listed contact pair and sphere-wall pair evaluated
+//!    independently (in parallel) into its own slot; then each particle sums
+//!    its slots in a fixed order (CSR), so results are bit-identical for any
+//!    number of rayon threads; optional local damping;
+//! 4. half kick; work/energy bookkeeping; stability checks.
+//!
+//! Forces are evaluated with the half-step velocities, so the incremental
+//! displacements V_c dt are exactly the displacements of the drift.
+
+use crate::dem::laws::{
+    BondLaw, BondReport, ContactLaw, Failure, FailureMode, LinearContact, PairForce, PairKind,
+    PairKinematics, ParallelBond,
+};
+use crate::dem::neighbor::{Csr, NeighborList};
+use crate::dem::params::{MaterialParams, SolverParams};
+use crate::dem::stability;
+use crate::dem::state::{ParticleSpec, ParticleState};
+use crate::dem::walls::Wall;
+use crate::error::{Error, Result};
+use crate::space::PeriodicBox;
+use nalgebra::{UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// The system with the paper's laws.
+pub type Simulation = System<LinearContact, ParallelBond>;
+
+/// Default bond creation rule: gap < 1.5 % of the mean diameter R1 + R2.
+pub const DEFAULT_BOND_GAP_RATIO: f64 = 0.015;
+
+/// Minimum slice length per rayon task (small systems stay on one thread).
+const MIN_LEN: usize = 128;
+
+/// One bond: a pair i < j, its law state, intact flag and failure (if any).
+#[derive(Debug, Clone)]
+pub struct Bond<S> {
+    /// First particle (i < j).
+    pub i: u32,
+    /// Second particle.
+    pub j: u32,
+    /// False once failed (never restored).
+    pub intact: bool,
+    /// Law state.
+    pub state: S,
+    /// How it failed.
+    pub failure: Option<Failure>,
+    pending: Option<(Failure, Vector3<f64>)>,
+}
+
+/// A bond failure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FailureEvent {
+    /// Step at which it failed.
+    pub step: u64,
+    /// Time, s.
+    pub time: f64,
+    /// Index in the bond list.
+    pub bond: usize,
+    /// First particle.
+    pub i: usize,
+    /// Second particle.
+    pub j: usize,
+    /// Mode.
+    pub mode: FailureMode,
+    /// Contact point at failure, m.
+    pub contact_point: Vector3<f64>,
+    /// Eq. 4 at failure, Pa.
+    pub sigma_t_max: f64,
+    /// Eq. 5 at failure, Pa.
+    pub sigma_s_max: f64,
+}
+
+/// Energy account, J.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energies {
+    /// sum m v^2 / 2.
+    pub kinetic_translational: f64,
+    /// sum I w^2 / 2.
+    pub kinetic_rotational: f64,
+    /// Elastic energy of intact bonds.
+    pub bond_elastic: f64,
+    /// Elastic energy of contacts (sphere-sphere and sphere-wall).
+    pub contact_elastic: f64,
+    /// Work done on the particles by the walls since the start.
+    pub work_walls: f64,
+    /// Work done by external forces/torques and by prescribed motion since the start.
+    pub work_external: f64,
+    /// Energy dissipated by dashpots, friction slip and local damping.
+    pub dissipated: f64,
+    /// Elastic energy lost when bonds failed.
+    pub released_by_failures: f64,
+}
+
+impl Energies {
+    /// Kinetic + elastic.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic_translational
+            + self.kinetic_rotational
+            + self.bond_elastic
+            + self.contact_elastic
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    force: PairForce,
+    energy: f64,
+    dissipated: f64,
+    overlap_ratio: f64,
+}
+
+/// Builder of a [`System`].
+#[derive(Debug, Clone)]
+pub struct SystemBuilder {
+    bx: PeriodicBox,
+    material: MaterialParams,
+    solver: SolverParams,
+    particles: Vec<ParticleSpec>,
+    bond_pairs: Vec<(usize, usize)>,
+    gap_ratio: Option<f64>,
+    walls: Vec<Wall>,
+}
+
+impl SystemBuilder {
+    /// Start with a box (e.g. periodic in x and y, open in z) and Table I defaults.
+    pub fn new(bx: PeriodicBox) -> Self {
+        Self {
+            bx,
+            material: MaterialParams::default(),
+            solver: SolverParams::default(),
+            particles: Vec::new(),
+            bond_pairs: Vec::new(),
+            gap_ratio: None,
+            walls: Vec::new(),
+        }
+    }
+    /// Material parameters.
+    pub fn material(mut self, m: MaterialParams) -> Self {
+        self.material = m;
+        self
+    }
+    /// Solver parameters.
+    pub fn solver(mut self, s: SolverParams) -> Self {
+        self.solver = s;
+        self
+    }
+    /// Add one sphere.
+    pub fn particle(mut self, p: ParticleSpec) -> Self {
+        self.particles.push(p);
+        self
+    }
+    /// Add spheres.
+    pub fn particles(mut self, ps: impl IntoIterator<Item = ParticleSpec>) -> Self {
+        self.particles.extend(ps);
+        self
+    }
+    /// Add spheres of one radius at `positions`, at rest.
+    pub fn spheres(self, positions: &[Vector3<f64>], radius: f64) -> Self {
+        self.particles(positions.iter().map(|p| ParticleSpec::new(*p, radius)))
+    }
+    /// Bond an explicit pair.
+    pub fn bond(mut self, i: usize, j: usize) -> Self {
+        self.bond_pairs.push((i, j));
+        self
+    }
+    /// Bond explicit pairs.
+    pub fn bonds(mut self, pairs: impl IntoIterator<Item = (usize, usize)>) -> Self {
+        self.bond_pairs.extend(pairs);
+        self
+    }
+    /// Also bond every pair with gap < `g_rel` (R1 + R2) (default rule: 0.015).
+    pub fn bonds_by_gap(mut self, g_rel: f64) -> Self {
+        self.gap_ratio = Some(g_rel);
+        self
+    }
+    /// Add a wall.
+    pub fn wall(mut self, w: Wall) -> Self {
+        self.walls.push(w);
+        self
+    }
+
+    /// Build with the paper's laws.
+    pub fn build(self) -> Result<Simulation> {
+        let c = LinearContact::new(&self.material);
+        let b = ParallelBond::new(&self.material);
+        self.build_with(c, b)
+    }
+
+    /// Build with any laws (validated parameters are still those of `material`).
+    pub fn build_with<C: ContactLaw, B: BondLaw>(
+        self,
+        contact: C,
+        bond: B,
+    ) -> Result<System<C, B>> {
+        self.material.validate()?;
+        self.solver.validate()?;
+        let bx = self.bx;
+        for a in 0..3 {
+            if !(bx.lengths[a] > 0.0 && bx.lengths[a].is_finite()) {
+                return Err(Error::invalid("box.lengths", bx.lengths[a], "(0, inf)"));
+            }
+        }
+        if self.particles.is_empty() {
+            return Err(Error::invalid("particles", 0, "at least one particle"));
+        }
+        let mut state = ParticleState::default();
+        let mut r_max: f64 = 0.0;
+        let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in &self.particles {
+            if !(p.radius > 0.0 && p.radius.is_finite()) {
+                return Err(Error::invalid("particle.radius", p.radius, "(0, inf)"));
+            }
+            let rho = p.density.unwrap_or(self.material.density);
+            if !(rho > 0.0 && rho.is_finite()) {
+                return Err(Error::invalid("particle.density", rho, "(0, inf)"));
+            }
+            let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+            if !finite(&p.position) || !finite(&p.velocity) || !finite(&p.angular_velocity) {
+                return Err(Error::invalid(
+                    "particle.position/velocity",
+                    format!("{:?}", p.position),
+                    "finite",
+                ));
+            }
+            r_max = r_max.max(p.radius);
+            zlo = zlo.min(p.position.z);
+            zhi = zhi.max(p.position.z);
+            let mut s = p.clone();
+            s.position = bx.wrap(s.position);
+            state.push(&s, rho);
+        }
+        if self.walls.len() > 8 {
+            return Err(Error::invalid("walls", self.walls.len(), "at most 8 walls"));
+        }
+        for w in &self.walls {
+            w.validate()?;
+            zlo = zlo.min(w.z);
+            zhi = zhi.max(w.z);
+        }
+        let skin = self.solver.skin_ratio * r_max;
+        let cutoff = 2.0 * r_max + skin;
+        if bx.min_periodic_side() <= 2.0 * cutoff {
+            return Err(Error::invalid(
+                "box.lengths",
+                bx.min_periodic_side(),
+                format!(
+                    "> {} along periodic axes (twice the contact cutoff 2 R_max + skin, for a unique minimum image)",
+                    2.0 * cutoff
+                ),
+            ));
+        }
+        let n = state.len();
+        // Bonds: explicit pairs plus the gap rule.
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for &(i, j) in &self.bond_pairs {
+            if i >= n || j >= n || i == j {
+                return Err(Error::invalid(
+                    "bonds",
+                    format!("({i}, {j})"),
+                    format!("two different particle indices in [0, {n})"),
+                ));
+            }
+            pairs.push((i.min(j) as u32, i.max(j) as u32));
+        }
+        let lo = [0.0, 0.0, zlo - cutoff];
+        let hi = [bx.lengths[0], bx.lengths[1], zhi + cutoff];
+        if let Some(g) = self.gap_ratio {
+            if !(0.0..1.0).contains(&g) {
+                return Err(Error::invalid("bond_gap_ratio", g, "[0, 1)"));
+            }
+            let mut nl =
+                NeighborList::new(&bx, r_max, (2.0 * g * r_max).max(1e-12 * r_max), lo, hi);
+            nl.rebuild(&bx, &state.position, &state.radius);
+            for &(i, j) in nl.pairs() {
+                let (iu, ju) = (i as usize, j as usize);
+                let sum = state.radius[iu] + state.radius[ju];
+                let d = bx.delta(&state.position[iu], &state.position[ju]).norm();
+                if d - sum < g * sum {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut bonds = Vec::with_capacity(pairs.len());
+        for &(i, j) in &pairs {
+            let k = sphere_pair(&state, &bx, i as usize, j as usize, 0.0);
+            bonds.push(Bond {
+                i,
+                j,
+                intact: true,
+                state: bond.create(&k),
+                failure: None,
+                pending: None,
+            });
+        }
+        let mut bond_csr = Csr::default();
+        bond_csr.build(n, pairs.iter().copied());
+        let neighbors = NeighborList::new(&bx, r_max, skin, lo, hi);
+        let pool = if self.solver.threads > 0 {
+            Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(self.solver.threads)
+                    .build()
+                    .map_err(|e| Error::Other(e.to_string()))?,
+            ))
+        } else {
+            None
+        };
+        let nw = self.walls.len();
+        let energy_floor: f64 = state
+            .mass
+            .iter()
+            .zip(&state.radius)
+            .map(|(m, r)| {
+                let rho = m / (4.0 / 3.0 * std::f64::consts::PI * r.powi(3));
+                1e-6 * m * self.material.contact_modulus / rho
+            })
+            .sum();
+        let mut sys = System {
+            state,
+            bx,
+            material: self.material,
+            solver: self.solver,
+            contact_law: contact,
+            bond_law: bond,
+            bonds,
+            bond_out: vec![Slot::default(); pairs.len()],
+            bond_csr,
+            neighbors,
+            contact_states: Vec::new(),
+            contact_out: Vec::new(),
+            contact_csr: Csr::default(),
+            old_pairs: Vec::new(),
+            old_states: Vec::new(),
+            walls: self.walls,
+            wall_states: vec![C::State::default(); n * nw],
+            wall_out: vec![Slot::default(); n * nw],
+            wall_forces: vec![Vector3::zeros(); nw],
+            work_buf: vec![0.0; n],
+            diss_buf: vec![0.0; n],
+            disp_buf: vec![0.0; n],
+            dt: 0.0,
+            step: 0,
+            time: 0.0,
+            events: Vec::new(),
+            energy: Energies::default(),
+            energy_budget: 0.0,
+            energy_floor,
+            pool,
+        };
+        sys.rebuild_contacts();
+        sys.dt = match sys.solver.dt {
+            Some(dt) => dt,
+            None => sys.solver.dt_factor * sys.critical_time_scale(),
+        };
+        sys.run_in_pool(|s| s.compute_forces());
+        let e = sys.energies();
+        sys.energy_budget = e.mechanical();
+        Ok(sys)
+    }
+}
+
+/// Particles, bonds, contacts, walls and their laws; see the module docs.
+pub struct System<C: ContactLaw, B: BondLaw> {
+    state: ParticleState,
+    bx: PeriodicBox,
+    material: MaterialParams,
+    solver: SolverParams,
+    contact_law: C,
+    bond_law: B,
+    bonds: Vec<Bond<B::State>>,
+    bond_out: Vec<Slot>,
+    bond_csr: Csr,
+    neighbors: NeighborList,
+    contact_states: Vec<C::State>,
+    contact_out: Vec<Slot>,
+    contact_csr: Csr,
+    old_pairs: Vec<(u32, u32)>,
+    old_states: Vec<C::State>,
+    walls: Vec<Wall>,
+    wall_states: Vec<C::State>,
+    wall_out: Vec<Slot>,
+    wall_forces: Vec<Vector3<f64>>,
+    work_buf: Vec<f64>,
+    diss_buf: Vec<f64>,
+    disp_buf: Vec<f64>,
+    dt: f64,
+    step: u64,
+    time: f64,
+    events: Vec<FailureEvent>,
+    energy: Energies,
+    energy_budget: f64,
+    energy_floor: f64,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
+    fn clone(&self) -> Self {
+        Self {
+            state: self.state.clone(),
+            bx: self.bx,
+            material: self.material.clone(),
+            solver: self.solver.clone(),
+            contact_law: self.contact_law.clone(),
+            bond_law: self.bond_law.clone(),
+            bonds: self.bonds.clone(),
+            bond_out: self.bond_out.clone(),
+            bond_csr: self.bond_csr.clone(),
+            neighbors: self.neighbors.clone(),
+            contact_states: self.contact_states.clone(),
+            contact_out: self.contact_out.clone(),
+            contact_csr: self.contact_csr.clone(),
+            old_pairs: self.old_pairs.clone(),
+            old_states: self.old_states.clone(),
+            walls: self.walls.clone(),
+            wall_states: self.wall_states.clone(),
+            wall_out: self.wall_out.clone(),
+            wall_forces: self.wall_forces.clone(),
+            work_buf: self.work_buf.clone(),
+            diss_buf: self.diss_buf.clone(),
+            disp_buf: self.disp_buf.clone(),
+            dt: self.dt,
+            step: self.step,
+            time: self.time,
+            events: self.events.clone(),
+            energy: self.energy,
+            energy_budget: self.energy_budget,
+            energy_floor: self.energy_floor,
+            pool: self.pool.clone(),
+        }
+    }
+}
+
+/// Kinematics of the sphere pair (i, j) with the minimum image.
+#[inline]
+fn sphere_pair(
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    i: usize,
+    j: usize,
+    dt: f64,
+) -> PairKinematics {
+    let x1 = st.position[i];
+    let d = bx.delta(&x1, &st.position[j]);
+    let dist = d.norm();
+    let normal = if dist > 0.0 { d / dist } else { Vector3::z() };
+    let (r1, r2) = (st.radius[i], st.radius[j]);
+    let gap = dist - r1 - r2;
+    let branch1 = normal * (r1 + 0.5 * gap);
+    let x2 = x1 + d;
+    let contact_point = x1 + branch1;
+    let branch2 = contact_point - x2;
+    let (w1, w2) = (st.angular_velocity[i], st.angular_velocity[j]);
+    let rel_velocity =
+        (st.velocity[j] + w2.cross(&branch2)) - (st.velocity[i] + w1.cross(&branch1));
+    let (m1, m2) = (st.mass[i], st.mass[j]);
+    PairKinematics {
+        kind: PairKind::SphereSphere,
+        normal,
+        distance: dist,
+        gap,
+        r1,
+        r2,
+        contact_point,
+        branch1,
+        branch2,
+        rel_velocity,
+        w1,
+        w2,
+        q1: st.orientation[i],
+        q2: st.orientation[j],
+        x1,
+        x2,
+        m_eff: m1 * m2 / (m1 + m2),
+        dt,
+    }
+}
+
+/// Kinematics of sphere i against wall w.
+#[inline]
+fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematics {
+    let x1 = st.position[i];
+    let r1 = st.radius[i];
+    let dist = w.distance(x1.z);
+    let normal = Vector3::new(0.0, 0.0, w.normal_z);
+    let gap = dist - r1;
+    let branch1 = normal * (r1 + 0.5 * gap);
+    let contact_point = x1 + branch1;
+    let x2 = x1 + normal * dist;
+    let w1 = st.angular_velocity[i];
+    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (st.velocity[i] + w1.cross(&branch1));
+    PairKinematics {
+        kind: PairKind::SphereWall,
+        normal,
+        distance: dist,
+        gap,
+        r1,
+        r2: 0.0,
+        contact_point,
+        branch1,
+        branch2: contact_point - x2,
+        rel_velocity,
+        w1,
+        w2: Vector3::zeros(),
+        q1: st.orientation[i],
+        q2: UnitQuaternion::identity(),
+        x1,
+        x2,
+        m_eff: st.mass[i],
+        dt,
+    }
+}
+
+impl<C: ContactLaw, B: BondLaw> System<C, B> {
+    fn run_in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R
+    where
+        Self: Send,
+    {
+        match self.pool.clone() {
+            Some(p) => p.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
+    /// The smallest of sqrt(m / sum k) and sqrt(I / sum k_rot) over the
+    /// particles, s. sum k counts each bond's normal stiffness plus the
+    /// contact normal stiffness in parallel (it acts once the pair touches),
+    /// and every other listed neighbour's contact stiffness; a particle with
+    /// none counts one wall contact (the stiffest contact it can meet).
+    /// sum k_rot counts each bond's rotational stiffness (max of kn_b I,
+    /// ks_b J) and the shear springs (bond + contact) times the lever |b|^2.
+    pub fn critical_time_scale(&self) -> f64 {
+        let n = self.state.len();
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        let mut add = |i: usize, ktr: f64, krot: f64| {
+            kt[i] += ktr;
+            kr[i] += krot;
+        };
+        let st = &self.state;
+        for b in &self.bonds {
+            let (i, j) = (b.i as usize, b.j as usize);
+            let sb = self.bond_law.stiffness(&b.state);
+            let sc = self
+                .contact_law
+                .stiffness(PairKind::SphereSphere, st.radius[i], st.radius[j]);
+            let kshear = sb.shear + sc.shear;
+            add(
+                i,
+                sb.normal + sc.normal,
+                sb.rotation + kshear * st.radius[i].powi(2),
+            );
+            add(
+                j,
+                sb.normal + sc.normal,
+                sb.rotation + kshear * st.radius[j].powi(2),
+            );
+        }
+        for &(i, j) in self.neighbors.pairs() {
+            let (i, j) = (i as usize, j as usize);
+            let bonded = self
+                .bonds
+                .binary_search_by(|b| (b.i as usize, b.j as usize).cmp(&(i, j)))
+                .is_ok();
+            if bonded {
+                continue;
+            }
+            let sc = self
+                .contact_law
+                .stiffness(PairKind::SphereSphere, st.radius[i], st.radius[j]);
+            add(i, sc.normal, sc.shear * st.radius[i].powi(2));
+            add(j, sc.normal, sc.shear * st.radius[j].powi(2));
+        }
+        let mut t = f64::INFINITY;
+        for i in 0..n {
+            let (mut ktr, mut krot) = (kt[i], kr[i]);
+            if ktr == 0.0 {
+                let sc = self
+                    .contact_law
+                    .stiffness(PairKind::SphereWall, st.radius[i], 0.0);
+                ktr = sc.normal;
+                krot = sc.shear * st.radius[i].powi(2);
+            }
+            t = t.min((st.mass[i] / ktr).sqrt());
+            if krot > 0.0 {
+                t = t.min((st.inertia[i] / krot).sqrt());
+            }
+        }
+        t
+    }
+
+    fn rebuild_contacts(&mut self) {
+        self.old_pairs.clear();
+        self.old_pairs.extend_from_slice(self.neighbors.pairs());
+        std::mem::swap(&mut self.old_states, &mut self.contact_states);
+        self.neighbors
+            .rebuild(&self.bx, &self.state.position, &self.state.radius);
+        self.contact_states.clear();
+        let mut k = 0;
+        for &p in self.neighbors.pairs() {
+            while k < self.old_pairs.len() && self.old_pairs[k] < p {
+                k += 1;
+            }
+            if k < self.old_pairs.len() && self.old_pairs[k] == p {
+                self.contact_states.push(self.old_states[k].clone());
+            } else {
+                self.contact_states.push(C::State::default());
+            }
+        }
+        let np = self.neighbors.pairs().len();
+        self.contact_out.clear();
+        self.contact_out.resize(np, Slot::default());
+        self.contact_csr
+            .build(self.state.len(), self.neighbors.pairs().iter().copied());
+    }
+
+    /// Evaluate all interactions and accumulate forces and torques.
+    fn compute_forces(&mut self) {
+        let dt = self.dt;
+        let st = &self.state;
+        let bx = &self.bx;
+        let bl = &self.bond_law;
+        let cl = &self.contact_law;
+        self.bonds
+            .par_iter_mut()
+            .zip(self.bond_out.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|(b, out)| {
+                if !b.intact {
+                    return;
+                }
+                let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+                let o = bl.evaluate(&mut b.state, &k);
+                let previous = out.energy;
+                out.force = o.force;
+                out.energy = o.energy;
+                out.dissipated = 0.0;
+                if let Some(f) = o.failure {
+                    out.dissipated = previous;
+                    b.pending = Some((f, k.contact_point));
+                }
+            });
+        self.neighbors
+            .pairs()
+            .par_iter()
+            .zip(self.contact_states.par_iter_mut())
+            .zip(self.contact_out.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(|((&(i, j), s), out)| {
+                let k = sphere_pair(st, bx, i as usize, j as usize, dt);
+                let o = cl.evaluate(s, &k);
+                *out = Slot {
+                    force: o.force,
+                    energy: o.energy,
+                    dissipated: o.dissipated,
+                    overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+                };
+            });
+        let nw = self.walls.len();
+        if nw > 0 {
+            let walls = &self.walls;
+            self.wall_states
+                .par_chunks_mut(nw)
+                .zip(self.wall_out.par_chunks_mut(nw))
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, (ss, outs))| {
+                    for ((w, s), out) in walls.iter().zip(ss).zip(outs) {
+                        let k = sphere_wall(st, w, i, dt);
+                        let o = cl.evaluate(s, &k);
+                        *out = Slot {
+                            force: o.force,
+                            energy: o.energy,
+                            dissipated: o.dissipated,
+                            overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                        };
+                    }
+                });
+        }
+        // Accumulate in a fixed order: bonds, contacts, walls.
+        let alpha = self.solver.local_damping;
+        let bond_out = &self.bond_out;
+        let bond_csr = &self.bond_csr;
+        let contact_out = &self.contact_out;
+        let contact_csr = &self.contact_csr;
+        let wall_out = &self.wall_out;
+        let vel = &self.state.velocity;
+        let omega = &self.state.angular_velocity;
+        let ext_f = &self.state.external_force;
+        let ext_t = &self.state.external_torque;
+        self.state
+            .force
+            .par_iter_mut()
+            .zip(self.state.torque.par_iter_mut())
+            .zip(self.diss_buf.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, ((f, t), diss))| {
+                let mut fi = ext_f[i];
+                let mut ti = ext_t[i];
+                let mut add = |slot: &Slot, body2: bool| {
+                    if body2 {
+                        fi += slot.force.force;
+                        ti += slot.force.torque2;
+                    } else {
+                        fi -= slot.force.force;
+                        ti += slot.force.torque1;
+                    }
+                };
+                for &(k, b2) in bond_csr.of(i) {
+                    add(&bond_out[k as usize], b2);
+                }
+                for &(k, b2) in contact_csr.of(i) {
+                    add(&contact_out[k as usize], b2);
+                }
+                if nw > 0 {
+                    for slot in &wall_out[i * nw..(i + 1) * nw] {
+                        add(slot, false);
+                    }
+                }
+                *diss = 0.0;
+                if alpha > 0.0 {
+                    let (v, w) = (vel[i], omega[i]);
+                    for a in 0..3 {
+                        let df = alpha * fi[a].abs();
+                        let dtq = alpha * ti[a].abs();
+                        fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
+                        ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
+                        *diss += (df * v[a].abs() + dtq * w[a].abs()) * dt;
+                    }
+                }
+                *f = fi;
+                *t = ti;
+            });
+        for (w, wf) in self.wall_forces.iter_mut().enumerate() {
+            let mut s = Vector3::zeros();
+            for i in 0..self.state.len() {
+                s += self.wall_out[i * nw + w].force.force;
+            }
+            *wf = s;
+        }
+    }
+
+    /// Advance one step. On `Err(Unstable)` the state is the failing one; keep
+    /// a clone from before if you need the last good state.
+    pub fn step(&mut self) -> Result<()> {
+        self.run_in_pool(|s| s.step_inner())
+    }
+
+    /// Advance `n` steps (stops at the first error).
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        self.run_in_pool(|s| {
+            for _ in 0..n {
+                s.step_inner()?;
+            }
+            Ok(())
+        })
+    }
+
+    fn step_inner(&mut self) -> Result<()> {
+        let dt = self.dt;
+        let h = 0.5 * dt;
+        let bx = self.bx;
+        // wall forces on the particles before the step (for the work)
+        let wall_f_old: [f64; 8] = self.wall_force_z_on_particles();
+        {
+            let st = &mut self.state;
+            let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
+            let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
+            let (ef, et) = (&st.external_force, &st.external_torque);
+            st.position
+                .par_iter_mut()
+                .zip(st.velocity.par_iter_mut())
+                .zip(st.angular_velocity.par_iter_mut())
+                .zip(st.orientation.par_iter_mut())
+                .zip(self.work_buf.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, ((((x, v), w), q), work))| {
+                    if !ft[i] {
+                        *v += force[i] * (h / mass[i]);
+                    }
+                    if !fr[i] {
+                        *w += torque[i] * (h / inertia[i]);
+                    }
+                    let dx = *v * dt;
+                    let dth = *w * dt;
+                    *x = bx.wrap(*x + dx);
+                    *q = UnitQuaternion::from_scaled_axis(dth) * *q;
+                    // work of external loads; prescribed motion: the constraint
+                    // balances the other forces (half now, half after the new forces)
+                    let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);
+                    if ft[i] {
+                        wk -= 0.5 * force[i].dot(&dx);
+                    }
+                    if fr[i] {
+                        wk -= 0.5 * torque[i].dot(&dth);
+                    }
+                    *work = wk;
+                });
+        }
+        for w in &mut self.walls {
+            w.z += w.velocity_z * dt;
+        }
+        self.time += dt;
+        self.step += 1;
+        if self.neighbors.needs_rebuild(&self.bx, &self.state.position) {
+            self.rebuild_contacts();
+        }
+        self.compute_forces();
+        // failures (serial, rare)
+        for (idx, b) in self.bonds.iter_mut().enumerate() {
+            if let Some((f, cp)) = b.pending.take() {
+                b.intact = false;
+                b.failure = Some(f);
+                self.energy.released_by_failures += self.bond_out[idx].dissipated;
+                self.bond_out[idx] = Slot::default();
+                self.events.push(FailureEvent {
+                    step: self.step,
+                    time: self.time,
+                    bond: idx,
+                    i: b.i as usize,
+                    j: b.j as usize,
+                    mode: f.mode,
+                    contact_point: bx.wrap(cp),
+                    sigma_t_max: f.sigma_t_max,
+                    sigma_s_max: f.sigma_s_max,
+                });
+            }
+        }
+        {
+            let st = &mut self.state;
+            let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
+            let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
+            st.velocity
+                .par_iter_mut()
+                .zip(st.angular_velocity.par_iter_mut())
+                .zip(self.work_buf.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, ((v, w), work))| {
+                    if ft[i] {
+                        *work -= 0.5 * force[i].dot(&(*v * dt));
+                    } else {
+                        *v += force[i] * (h / mass[i]);
+                    }
+                    if fr[i] {
+                        *work -= 0.5 * torque[i].dot(&(*w * dt));
+                    } else {
+                        *w += torque[i] * (h / inertia[i]);
+                    }
+                });
+        }
+        // bookkeeping (serial sums in a fixed order)
+        let wall_f_new = self.wall_force_z_on_particles();
+        let mut w_walls = 0.0;
+        for (k, w) in self.walls.iter().enumerate() {
+            w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
+        }
+        let w_ext: f64 = self.work_buf.iter().sum();
+        let mut diss: f64 = self.diss_buf.iter().sum();
+        diss += self.contact_out.iter().map(|s| s.dissipated).sum::<f64>();
+        diss += self.wall_out.iter().map(|s| s.dissipated).sum::<f64>();
+        self.energy.work_walls += w_walls;
+        self.energy.work_external += w_ext;
+        self.energy.dissipated += diss;
+        self.energy_budget += w_walls.max(0.0) + w_ext.max(0.0);
+        self.check()
+    }
+
+    fn wall_force_z_on_particles(&self) -> [f64; 8] {
+        let mut out = [0.0; 8];
+        for (k, f) in self.wall_forces.iter().enumerate().take(8) {
+            out[k] = -f.z;
+        }
+        out
+    }
+
+    fn check(&self) -> Result<()> {
+        let st = &self.state;
+        stability::check_finite(self.step, &st.position, &st.velocity, &st.angular_velocity)?;
+        let mut max_ov: f64 = 0.0;
+        for s in self.contact_out.iter().chain(&self.wall_out) {
+            max_ov = max_ov.max(s.overlap_ratio);
+        }
+        stability::check_overlap(self.step, max_ov, self.solver.max_overlap_ratio)?;
+        let every = self.solver.energy_check_interval;
+        if every > 0 && self.step % every == 0 {
+            let e = self.energies();
+            stability::check_energy(
+                self.step,
+                e.mechanical(),
+                self.energy_budget,
+                self.solver.energy_growth_factor,
+                self.energy_floor,
+            )?;
+        }
+        Ok(())
+    }
+
+    // ----- accessors -----
+
+    /// Time step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Change the time step (s); Verlet tolerates a change between steps.
+    pub fn set_dt(&mut self, dt: f64) -> Result<()> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(Error::invalid("dt", dt, "(0, inf)"));
+        }
+        self.dt = dt;
+        Ok(())
+    }
+    /// Steps done.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Particle state.
+    pub fn state(&self) -> &ParticleState {
+        &self.state
+    }
+    /// Mutable particle state (prescribe velocities, change external loads).
+    /// Positions changed here take effect at the next step; bonds keep their state.
+    pub fn state_mut(&mut self) -> &mut ParticleState {
+        &mut self.state
+    }
+    /// The box.
+    pub fn periodic_box(&self) -> &PeriodicBox {
+        &self.bx
+    }
+    /// Material parameters.
+    pub fn material(&self) -> &MaterialParams {
+        &self.material
+    }
+    /// Solver parameters.
+    pub fn solver(&self) -> &SolverParams {
+        &self.solver
+    }
+    /// The bond law.
+    pub fn bond_law(&self) -> &B {
+        &self.bond_law
+    }
+    /// The contact law.
+    pub fn contact_law(&self) -> &C {
+        &self.contact_law
+    }
+    /// Walls (current positions).
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    /// Mutable walls (change a velocity between steps).
+    pub fn walls_mut(&mut self) -> &mut [Wall] {
+        &mut self.walls
+    }
+    /// Sum of the forces the particles exert on each wall at the last
+    /// evaluation, N (the bottom wall of a compressed column sees -z).
+    pub fn wall_forces(&self) -> &[Vector3<f64>] {
+        &self.wall_forces
+    }
+    /// All bonds.
+    pub fn bonds(&self) -> &[Bond<B::State>] {
+        &self.bonds
+    }
+    /// Intact bonds.
+    pub fn intact_bonds(&self) -> usize {
+        self.bonds.iter().filter(|b| b.intact).count()
+    }
+    /// Broken bonds.
+    pub fn broken_bonds(&self) -> usize {
+        self.bonds.len() - self.intact_bonds()
+    }
+    /// Failure events since the last drain.
+    pub fn failure_events(&self) -> &[FailureEvent] {
+        &self.events
+    }
+    /// Take the failure events recorded since the last drain.
+    pub fn drain_failure_events(&mut self) -> Vec<FailureEvent> {
+        std::mem::take(&mut self.events)
+    }
+    /// Report of bond `b` (loads after the last evaluation; zero after failure).
+    pub fn bond_report(&self, b: usize) -> BondReport {
+        let bond = &self.bonds[b];
+        if bond.intact {
+            self.bond_law.report(&bond.state)
+        } else {
+            BondReport::default()
+        }
+    }
+    /// Force/torques of bond `b` at the last evaluation (force on particle j).
+    pub fn bond_force(&self, b: usize) -> PairForce {
+        self.bond_out[b].force
+    }
+    /// Contact pairs currently in the neighbour list and their forces (force on j).
+    pub fn contact_forces(&self) -> impl Iterator<Item = ((usize, usize), PairForce)> + '_ {
+        self.neighbors
+            .pairs()
+            .iter()
+            .zip(&self.contact_out)
+            .filter(|(_, s)| s.overlap_ratio > 0.0)
+            .map(|(&(i, j), s)| ((i as usize, j as usize), s.force))
+    }
+    /// Number of touching sphere-sphere contacts.
+    pub fn touching_contacts(&self) -> usize {
+        self.contact_out
+            .iter()
+            .filter(|s| s.overlap_ratio > 0.0)
+            .count()
+    }
+    /// Neighbour-list builds so far.
+    pub fn neighbor_builds(&self) -> u64 {
+        self.neighbors.builds()
+    }
+    /// Energies now.
+    pub fn energies(&self) -> Energies {
+        let mut e = self.energy;
+        e.kinetic_translational = self.state.kinetic_translational();
+        e.kinetic_rotational = self.state.kinetic_rotational();
+        e.bond_elastic = self.bond_out.iter().map(|s| s.energy).sum();
+        e.contact_elastic = self
+            .contact_out
+            .iter()
+            .chain(&self.wall_out)
+            .map(|s| s.energy)
+            .sum();
+        e
+    }
+    /// Total linear momentum, kg m/s.
+    pub fn linear_momentum(&self) -> Vector3<f64> {
+        let st = &self.state;
+        st.velocity.iter().zip(&st.mass).map(|(v, m)| v * *m).sum()
+    }
+    /// Angular momentum about the centre of mass including spins, kg m^2/s.
+    /// Positions are unwrapped relative to particle 0 by the minimum image
+    /// (valid for a cluster smaller than half the box).
+    pub fn angular_momentum(&self) -> Vector3<f64> {
+        let st = &self.state;
+        let x0 = st.position[0];
+        let rel: Vec<Vector3<f64>> = st.position.iter().map(|p| self.bx.delta(&x0, p)).collect();
+        let mt: f64 = st.mass.iter().sum();
+        let com: Vector3<f64> = rel
+            .iter()
+            .zip(&st.mass)
+            .map(|(r, m)| r * *m)
+            .sum::<Vector3<f64>>()
+            / mt;
+        let mut l = Vector3::zeros();
+        for i in 0..st.len() {
+            l += (rel[i] - com).cross(&(st.velocity[i] * st.mass[i]))
+                + st.angular_velocity[i] * st.inertia[i];
+        }
+        l
+    }
+}
