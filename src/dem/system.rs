@@ -354,6 +354,7 @@ impl SystemBuilder {
             energy: Energies::default(),
             energy_budget: 0.0,
             energy_floor,
+            state_touched: false,
             pool,
         };
         sys.rebuild_contacts();
@@ -399,6 +400,7 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy: Energies,
     energy_budget: f64,
     energy_floor: f64,
+    state_touched: bool,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
 
@@ -434,6 +436,7 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy: self.energy,
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
+            state_touched: self.state_touched,
             pool: self.pool.clone(),
         }
     }
@@ -459,8 +462,17 @@ fn sphere_pair(
     let contact_point = x1 + branch1;
     let branch2 = contact_point - x2;
     let (w1, w2) = (st.angular_velocity[i], st.angular_velocity[j]);
-    let rel_velocity =
-        (st.velocity[j] + w2.cross(&branch2)) - (st.velocity[i] + w1.cross(&branch1));
+    let (v1, v2) = (st.velocity[i], st.velocity[j]);
+    // The spin terms use the branch vectors of the mid-step configuration
+    // d - (v2 - v1) dt/2: with the half-step velocities this makes V_c dt the
+    // displacement of a rigid motion to second order (the end-of-step branch
+    // leaves an O((w dt)^2) tangential error per step, which accumulates to
+    // O(w dt) over a large rotation and spoils objectivity).
+    let d_mid = d - (v2 - v1) * (0.5 * dt);
+    let n_mid = d_mid / d_mid.norm().max(f64::MIN_POSITIVE);
+    let b1m = n_mid * (r1 + 0.5 * gap);
+    let b2m = -n_mid * (r2 + 0.5 * gap);
+    let rel_velocity = (v2 + w2.cross(&b2m)) - (v1 + w1.cross(&b1m));
     let (m1, m2) = (st.mass[i], st.mass[j]);
     PairKinematics {
         kind: PairKind::SphereSphere,
@@ -771,6 +783,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bx = self.bx;
         // wall forces on the particles before the step (for the work)
         let wall_f_old: [f64; 8] = self.wall_force_z_on_particles();
+        if self.state_touched {
+            self.state_touched = false;
+            self.energy_budget += self.energies().mechanical();
+        }
         {
             let st = &mut self.state;
             let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
@@ -935,6 +951,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Mutable particle state (prescribe velocities, change external loads).
     /// Positions changed here take effect at the next step; bonds keep their state.
     pub fn state_mut(&mut self) -> &mut ParticleState {
+        // Energy put in by hand is not work the solver can see: the budget of
+        // the energy check takes the energy present at the next step on top.
+        self.state_touched = true;
         &mut self.state
     }
     /// The box.
