@@ -24,7 +24,13 @@ fn cluster(n: usize, seed: u64, solver: SolverParams) -> Simulation {
     let bx = unit_box();
     let pos = random_aggregate(n, R, &bx, 0.4, 0.6, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
-    let mut r = |s: f64| Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * s;
+    let mut r = |s: f64| {
+        Vector3::new(
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+        ) * s
+    };
     let specs: Vec<ParticleSpec> = pos
         .iter()
         .map(|p| {
@@ -46,12 +52,21 @@ fn cluster(n: usize, seed: u64, solver: SolverParams) -> Simulation {
 #[test]
 fn energy_and_momentum_conservation() {
     let mut s = cluster(12, 3, SolverParams::default());
-    assert!(s.bonds().len() >= 11, "cluster not connected: {} bonds", s.bonds().len());
+    assert!(
+        s.bonds().len() >= 11,
+        "cluster not connected: {} bonds",
+        s.bonds().len()
+    );
     let e0 = s.energies().mechanical();
     let p0 = s.linear_momentum();
     let l0 = s.angular_momentum();
     let st = s.state();
-    let p_scale: f64 = st.velocity.iter().zip(&st.mass).map(|(v, m)| m * v.norm()).sum();
+    let p_scale: f64 = st
+        .velocity
+        .iter()
+        .zip(&st.mass)
+        .map(|(v, m)| m * v.norm())
+        .sum();
     let n = 100_000;
     let w = 2000;
     let (mut first, mut last) = (0.0, 0.0);
@@ -120,7 +135,10 @@ fn objectivity_under_rigid_rotation() {
         .material(mat.clone())
         .particles([0.0f64, 120.0, 240.0].iter().map(|a| {
             let a = a.to_radians();
-            ParticleSpec::new(c + Vector3::new(a.cos(), a.sin(), 0.0) * (2.0 * R / 3f64.sqrt()), R)
+            ParticleSpec::new(
+                c + Vector3::new(a.cos(), a.sin(), 0.0) * (2.0 * R / 3f64.sqrt()),
+                R,
+            )
         }))
         .bonds([(0, 1), (1, 2), (0, 2)])
         .build()
@@ -132,13 +150,19 @@ fn objectivity_under_rigid_rotation() {
         let r = tri.bond_report(k);
         let f = r.normal_force.abs() + r.shear_force.norm();
         let m = r.twist_moment.abs() + r.bending_moment.norm();
-        println!("triangle bond {k}: |F|/F_ref {:.2e}, |M|/M_ref {:.2e}", f / f_ref, m / m_ref);
+        println!(
+            "triangle bond {k}: |F|/F_ref {:.2e}, |M|/M_ref {:.2e}",
+            f / f_ref,
+            m / m_ref
+        );
         // chord/tangent mismatch is O((w dt)^3) per step: ~1e-6 of F_ref
         assert!(f < 1e-4 * f_ref && m < 1e-4 * m_ref);
     }
     // (2) a pair preloaded in bending and shear keeps its loads in the body
     // frame: after the rotation the carried vectors are the rotated originals.
-    let mut s = bonded_pair(0.0, mat.clone(), SolverParams::default()).build().unwrap();
+    let mut s = bonded_pair(0.0, mat.clone(), SolverParams::default())
+        .build()
+        .unwrap();
     {
         let st = s.state_mut();
         st.fixed_translation = vec![true; 2];
@@ -156,10 +180,13 @@ fn objectivity_under_rigid_rotation() {
     rigid_rotation(&mut s, mid, w_vec, steps);
     let after = s.bond_report(0);
     let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), angle);
-    let e_m = (after.bending_moment - rot * before.bending_moment).norm() / before.bending_moment.norm();
+    let e_m =
+        (after.bending_moment - rot * before.bending_moment).norm() / before.bending_moment.norm();
     let e_f = (after.shear_force - rot * before.shear_force).norm() / before.shear_force.norm();
     let e_t = (after.twist_moment - before.twist_moment).abs() / m_ref;
-    println!("preloaded pair: bending rel err {e_m:.2e}, shear rel err {e_f:.2e}, twist change {e_t:.2e} M_ref");
+    println!(
+        "preloaded pair: bending rel err {e_m:.2e}, shear rel err {e_f:.2e}, twist change {e_t:.2e} M_ref"
+    );
     assert!(before.bending_moment.norm() > m_ref && before.shear_force.norm() > 0.01 * f_ref);
     assert!(e_m < 1e-4 && e_f < 1e-4 && e_t < 1e-4);
 }
@@ -174,7 +201,13 @@ fn periodic_images() {
     };
     let run = |centre: Vector3<f64>| {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut r = |s: f64| Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * s;
+        let mut r = |s: f64| {
+            Vector3::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            ) * s
+        };
         let d = Vector3::new(2.0 * R * 1.002, 0.1 * R, 0.05 * R);
         let mut a = ParticleSpec::new(centre - d / 2.0, R);
         let mut b = ParticleSpec::new(centre + d / 2.0, R);
@@ -182,13 +215,22 @@ fn periodic_images() {
         b.velocity = r(0.05) + Vector3::x() * 0.3;
         a.angular_velocity = r(5.0);
         b.angular_velocity = r(5.0);
-        let mut s = SystemBuilder::new(bx).particles([a, b]).bonds_by_gap(0.015).build().unwrap();
+        let mut s = SystemBuilder::new(bx)
+            .particles([a, b])
+            .bonds_by_gap(0.015)
+            .build()
+            .unwrap();
         assert_eq!(s.bonds().len(), 1);
         let mut out = Vec::new();
         for _ in 0..400 {
             s.step().unwrap();
             let st = s.state();
-            out.push((bx.delta(&st.position[0], &st.position[1]), s.bond_force(0).force, st.angular_velocity[1], st.position[0]));
+            out.push((
+                bx.delta(&st.position[0], &st.position[1]),
+                s.bond_force(0).force,
+                st.angular_velocity[1],
+                st.position[0],
+            ));
         }
         out
     };
@@ -198,7 +240,12 @@ fn periodic_images() {
     assert!(f_scale > 0.0);
     let mut crossed = false;
     for (a, b) in inside.iter().zip(&straddle) {
-        assert!((a.0 - b.0).norm() < 1e-12, "relative position differs: {:?} vs {:?}", a.0, b.0);
+        assert!(
+            (a.0 - b.0).norm() < 1e-12,
+            "relative position differs: {:?} vs {:?}",
+            a.0,
+            b.0
+        );
         assert!((a.1 - b.1).norm() < 1e-6 * f_scale, "force differs");
         assert!((a.2 - b.2).norm() < 1e-6 * a.2.norm().max(1.0));
         crossed |= b.3.x < 0.1;

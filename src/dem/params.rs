@@ -133,14 +133,19 @@ impl MaterialParams {
 
 /// Default time-step factor f in dt = f min(sqrt(m / sum k), sqrt(I / sum k_rot)).
 ///
-/// Why 0.3: sum k over a particle's springs bounds the largest eigenfrequency
-/// (Gershgorin) by w_max^2 <= 2 sum k / m, so the undamped Verlet limit
-/// w_max dt < 2 holds for f < sqrt(2) = 1.41; the dashpot at e = 0.1 lowers it
-/// by sqrt(1 + beta^2) - beta = 0.57, to 0.81. The stability test
-/// (`tests/dem_stability.rs`) measures the limit of a random bonded cluster at
-/// Table I between these bounds; 0.3 keeps a margin of more than 2 below the
-/// damped bound and gives < 0.5 % frequency error (w dt)^2/24 in the
-/// vibration tests.
+/// Why 0.3. Theory: sum k over a particle's springs bounds the largest
+/// eigenfrequency (Gershgorin) by w_max^2 <= 2 sum k / m, so the undamped
+/// Verlet limit w_max dt < 2 holds for f < sqrt(2) = 1.41 whatever the
+/// network; the dashpot at e = 0.1 lowers it by sqrt(1 + beta^2) - beta = 0.57,
+/// to f < 0.81 *if every counted spring acts*. The estimate counts, for each
+/// bond, the bond and the parallel contact (4x stiffer at Table I), most of
+/// which are open at the start, so the measured limit of a loose bonded
+/// packing (`tests/dem_stability.rs`, 300 spheres, Table I, walls) lies
+/// between 1.7 and 2.0. Under compression new contacts (each 4 kn_b A) can
+/// raise sum k about 2.6-fold above the estimate made at build, lowering the
+/// limit to ~1.1 (and to ~0.6 with the dashpot bound). 0.3 keeps a factor 2
+/// below that worst case, and its frequency error (w dt)^2/24 is < 0.2 % in
+/// the vibration tests.
 pub const DEFAULT_DT_FACTOR: f64 = 0.3;
 
 /// Numerical parameters of the solver.
