@@ -1,4 +1,5 @@
-//! `shsdem scene` (in progress).
+//! `shsdem scene SCENE.json --out DIR`: run a DEM scene (format in
+//! `docs/scene-format.md`).
 
 use clap::Args;
 use std::path::PathBuf;
@@ -7,11 +8,21 @@ use std::path::PathBuf;
 pub struct SceneArgs {
     /// Scene description (JSON).
     pub scene: PathBuf,
-    /// Output directory.
+    /// Output directory (trajectory.csv, final.json).
     #[arg(long)]
     pub out: PathBuf,
 }
 
-pub fn run(_a: SceneArgs) -> anyhow::Result<()> {
-    anyhow::bail!("the scene runner is not implemented yet")
+pub fn run(a: SceneArgs) -> anyhow::Result<()> {
+    let s = shsdem::dem::scene::run_scene(&a.scene, &a.out)?;
+    println!(
+        "scene {}: {} steps of dt = {:.4e} s, {} bonds ({} broken); outputs in {}",
+        a.scene.display(),
+        s.steps,
+        s.dt,
+        s.bonds,
+        s.broken,
+        a.out.display()
+    );
+    Ok(())
 }
