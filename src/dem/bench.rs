@@ -1,11 +1,161 @@
-//! DEM benchmark (stub until the solver lands).
+//! DEM benchmark: a paper-like scene (N spheres at phi = 0.3 in a unit box,
+//! periodic in x and y, bonds from the 1.5 % gap rule, walls at bottom and
+//! top, the top one compressing, Table I), timed at 1 and 2 threads.
+//!
+//! Until an SHS packing is wired in, the packing is the random aggregate of
+//! [`crate::dem::testpack`]; [`bench_system`] takes positions and a radius so
+//! any packing can be swapped in.
 
+use crate::dem::testpack::{radius_for, random_aggregate};
+use crate::dem::{Simulation, SystemBuilder, Wall};
 use crate::error::{Error, Result};
+use crate::io::{program_version, write_csv};
+use crate::space::PeriodicBox;
+use nalgebra::Vector3;
+use serde::Serialize;
 use std::path::Path;
+use std::time::Instant;
+
+/// Top wall velocity of the benchmark, m/s (faster than the paper's -0.01 so
+/// the walls engage within the timed steps).
+pub const BENCH_WALL_VELOCITY: f64 = -0.1;
+
+/// The benchmark system for given centres (m) and radius (m) in the unit
+/// box: gap-rule bonds, bottom wall touching the lowest sphere, top wall the
+/// highest, the top one moving at [`BENCH_WALL_VELOCITY`].
+pub fn bench_system(positions: &[Vector3<f64>], radius: f64) -> Result<Simulation> {
+    let bx = PeriodicBox {
+        lengths: [1.0; 3],
+        periodic: [true, true, false],
+    };
+    let zmin = positions.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - radius;
+    let zmax = positions
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max)
+        + radius;
+    SystemBuilder::new(bx)
+        .spheres(positions, radius)
+        .bonds_by_gap(crate::dem::DEFAULT_BOND_GAP_RATIO)
+        .wall(Wall::bottom(zmin, 0.0))
+        .wall(Wall::top(zmax, BENCH_WALL_VELOCITY))
+        .build()
+}
+
+#[derive(Serialize)]
+struct Row {
+    metric: String,
+    value: f64,
+    unit: String,
+    threads: usize,
+    n: usize,
+    bonds: usize,
+    steps: u64,
+    version: String,
+}
+
+struct Timing {
+    ns_particle_step: f64,
+    ns_bond: f64,
+    positions: Vec<Vector3<f64>>,
+    broken: usize,
+    contacts: usize,
+}
+
+fn time_at(
+    threads: usize,
+    base: &Simulation,
+    warm: u64,
+    steps: u64,
+    bond_reps: usize,
+) -> Result<Timing> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Other(e.to_string()))?;
+    pool.install(|| {
+        let mut s = base.clone();
+        s.run(warm)?;
+        let t0 = Instant::now();
+        s.run(steps)?;
+        let el = t0.elapsed().as_secs_f64();
+        let n = s.state().len() as f64;
+        let mut b = s.clone();
+        let t1 = Instant::now();
+        b.bench_bond_pass(bond_reps);
+        let eb = t1.elapsed().as_secs_f64();
+        Ok(Timing {
+            ns_particle_step: el * 1e9 / (n * steps as f64),
+            ns_bond: eb * 1e9 / (s.bonds().len().max(1) as f64 * bond_reps as f64),
+            positions: s.state().position.clone(),
+            broken: s.broken_bonds(),
+            contacts: s.touching_contacts(),
+        })
+    })
+}
 
 /// Run the DEM benchmark, print a table and write `out` as CSV.
-pub fn run(_out: &Path, _quick: bool) -> Result<()> {
-    Err(Error::Other(
-        "the DEM benchmark is not implemented yet".into(),
-    ))
+pub fn run(out: &Path, quick: bool) -> Result<()> {
+    let n = 2048;
+    let r = radius_for(n, 0.3, 1.0);
+    let bx = PeriodicBox {
+        lengths: [1.0; 3],
+        periodic: [true, true, false],
+    };
+    let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 2017);
+    let base = bench_system(&pos, r)?;
+    let nb = base.bonds().len();
+    let (warm, steps, reps) = if quick {
+        (20, 100, 50)
+    } else {
+        (200, 2000, 500)
+    };
+    println!(
+        "DEM benchmark: N = {} spheres (R = {r:.4} m, phi = 0.3, random aggregate), {nb} bonds (z_c = {:.2}), dt = {:.3e} s, {steps} steps",
+        pos.len(),
+        2.0 * nb as f64 / pos.len() as f64,
+        base.dt()
+    );
+    let t1 = time_at(1, &base, warm, steps, reps)?;
+    let t2 = time_at(2, &base, warm, steps, reps)?;
+    let identical = t1.positions == t2.positions;
+    let speedup = t1.ns_particle_step / t2.ns_particle_step;
+    println!("threads  ns/particle-step  ns/bond-evaluation");
+    println!("      1  {:16.1}  {:18.1}", t1.ns_particle_step, t1.ns_bond);
+    println!("      2  {:16.1}  {:18.1}", t2.ns_particle_step, t2.ns_bond);
+    println!(
+        "speed-up 2 threads: {speedup:.2}x; states identical across thread counts: {identical}; touching contacts {}, broken bonds {}",
+        t1.contacts, t1.broken
+    );
+    let v = program_version();
+    let row = |metric: &str, value: f64, unit: &str, threads: usize| Row {
+        metric: metric.into(),
+        value,
+        unit: unit.into(),
+        threads,
+        n: pos.len(),
+        bonds: nb,
+        steps,
+        version: v.clone(),
+    };
+    let rows = vec![
+        row("particle_step", t1.ns_particle_step, "ns", 1),
+        row("particle_step", t2.ns_particle_step, "ns", 2),
+        row("bond_evaluation", t1.ns_bond, "ns", 1),
+        row("bond_evaluation", t2.ns_bond, "ns", 2),
+        row("speedup", speedup, "x", 2),
+        row(
+            "identical_across_threads",
+            identical as u8 as f64,
+            "bool",
+            2,
+        ),
+    ];
+    write_csv(out, &rows)?;
+    if !identical {
+        return Err(Error::Other(
+            "DEM benchmark: states differ between 1 and 2 threads".into(),
+        ));
+    }
+    Ok(())
 }

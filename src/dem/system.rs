@@ -442,8 +442,25 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
     }
 }
 
+/// q <- exp(dth) q: the rotation by the vector `dth` (rad) applied after `q`,
+/// with the small-angle series for the half angle; renormalised (first-order
+/// Newton step, no square root) so round-off cannot accumulate.
+#[inline(always)]
+fn rotate_by(q: &UnitQuaternion<f64>, dth: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let a = dth.norm();
+    if a == 0.0 {
+        return *q;
+    }
+    let (s, c) = crate::dem::laws::small_sin_cos(0.5 * a);
+    let v = dth * (s / a);
+    let r = nalgebra::Quaternion::new(c, v.x, v.y, v.z);
+    let mut out = UnitQuaternion::new_unchecked(r * q.quaternion());
+    out.renormalize_fast();
+    out
+}
+
 /// Kinematics of the sphere pair (i, j) with the minimum image.
-#[inline]
+#[inline(always)]
 fn sphere_pair(
     st: &ParticleState,
     bx: &PeriodicBox,
@@ -452,7 +469,7 @@ fn sphere_pair(
     dt: f64,
 ) -> PairKinematics {
     let x1 = st.position[i];
-    let d = bx.delta(&x1, &st.position[j]);
+    let d = bx.delta_wrapped(&x1, &st.position[j]);
     let dist = d.norm();
     let normal = if dist > 0.0 { d / dist } else { Vector3::z() };
     let (r1, r2) = (st.radius[i], st.radius[j]);
@@ -497,7 +514,7 @@ fn sphere_pair(
 }
 
 /// Kinematics of sphere i against wall w.
-#[inline]
+#[inline(always)]
 fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematics {
     let x1 = st.position[i];
     let r1 = st.radius[i];
@@ -634,13 +651,23 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .build(self.state.len(), self.neighbors.pairs().iter().copied());
     }
 
-    /// Evaluate all interactions and accumulate forces and torques.
-    fn compute_forces(&mut self) {
+    /// Benchmark hook: run only the bond pass of a step (parallel, as in
+    /// [`System::step`]) `reps` times. Bond states advance (by zero when the
+    /// particles are at rest); use it on a clone.
+    #[doc(hidden)]
+    pub fn bench_bond_pass(&mut self, reps: usize) {
+        self.run_in_pool(|s| {
+            for _ in 0..reps {
+                s.bond_pass();
+            }
+        })
+    }
+
+    fn bond_pass(&mut self) {
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
         let bl = &self.bond_law;
-        let cl = &self.contact_law;
         self.bonds
             .par_iter_mut()
             .zip(self.bond_out.par_iter_mut())
@@ -660,6 +687,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     b.pending = Some((f, k.contact_point));
                 }
             });
+    }
+
+    /// Evaluate all interactions and accumulate forces and torques.
+    fn compute_forces(&mut self) {
+        self.bond_pass();
+        let dt = self.dt;
+        let st = &self.state;
+        let bx = &self.bx;
+        let cl = &self.contact_law;
         self.neighbors
             .pairs()
             .par_iter()
@@ -667,7 +703,19 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .zip(self.contact_out.par_iter_mut())
             .with_min_len(MIN_LEN)
             .for_each(|((&(i, j), s), out)| {
-                let k = sphere_pair(st, bx, i as usize, j as usize, dt);
+                let (i, j) = (i as usize, j as usize);
+                let (r1, r2) = (st.radius[i], st.radius[j]);
+                let cut = r1 + r2 + cl.range(r1, r2);
+                if bx
+                    .delta_wrapped(&st.position[i], &st.position[j])
+                    .norm_squared()
+                    >= cut * cut
+                {
+                    *s = C::State::default();
+                    *out = Slot::default();
+                    return;
+                }
+                let k = sphere_pair(st, bx, i, j, dt);
                 let o = cl.evaluate(s, &k);
                 *out = Slot {
                     force: o.force,
@@ -686,6 +734,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 .with_min_len(MIN_LEN)
                 .for_each(|(i, (ss, outs))| {
                     for ((w, s), out) in walls.iter().zip(ss).zip(outs) {
+                        let r1 = st.radius[i];
+                        if w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0) {
+                            *s = C::State::default();
+                            *out = Slot::default();
+                            continue;
+                        }
                         let k = sphere_wall(st, w, i, dt);
                         let o = cl.evaluate(s, &k);
                         *out = Slot {
@@ -810,7 +864,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     let dx = *v * dt;
                     let dth = *w * dt;
                     *x = bx.wrap(*x + dx);
-                    *q = UnitQuaternion::from_scaled_axis(dth) * *q;
+                    *q = rotate_by(q, &dth);
                     // work of external loads; prescribed motion: the constraint
                     // balances the other forces (half now, half after the new forces)
                     let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);

@@ -43,6 +43,25 @@ impl PeriodicBox {
         d
     }
 
+    /// Minimum image of `b - a` for two points already wrapped into the box
+    /// (so each periodic component of `b - a` lies in (-L, L)): one compare
+    /// and shift per axis instead of a rounding, for hot loops.
+    #[inline]
+    pub fn delta_wrapped(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+        let mut d = b - a;
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.lengths[ax];
+                if d[ax] > 0.5 * l {
+                    d[ax] -= l;
+                } else if d[ax] < -0.5 * l {
+                    d[ax] += l;
+                }
+            }
+        }
+        d
+    }
+
     /// Separation `b - a` under the minimum image convention.
     #[inline]
     pub fn delta(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
@@ -88,6 +107,11 @@ mod tests {
         let d = b.min_image(Vector3::new(0.9, -1.6, 2.9));
         assert!((d - Vector3::new(-0.1, 0.4, 2.9)).norm() < 1e-12);
         let p = b.wrap(Vector3::new(-0.25, 4.5, -1.0));
+        let (u, w) = (
+            b.wrap(Vector3::new(0.95, 1.9, 0.1)),
+            b.wrap(Vector3::new(0.02, 0.1, 2.0)),
+        );
+        assert!((b.delta_wrapped(&u, &w) - b.delta(&u, &w)).norm() < 1e-12);
         assert!((p - Vector3::new(0.75, 0.5, -1.0)).norm() < 1e-12);
     }
 }

@@ -140,11 +140,17 @@ pub struct ContactOutcome {
 pub trait ContactLaw: Send + Sync {
     /// Per-contact history, reset (`Default`) when the bodies separate.
     type State: Clone + Default + Send + Sync + std::fmt::Debug;
-    /// Forces of one step; called for every listed pair, touching or not
-    /// (a law returns zero and resets the state when `k.gap >= 0`).
+    /// Forces of one step; called for listed pairs with gap < [`ContactLaw::range`]
+    /// (a law should still return zero and reset the state when out of its range).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> ContactOutcome;
     /// Stiffness of this pair when in contact (for the time step).
     fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness;
+    /// Range beyond touching, m: the solver skips the law (and resets the
+    /// state to `Default`) for pairs with gap >= range. 0 for a law that acts
+    /// only in overlap.
+    fn range(&self, _r1: f64, _r2: f64) -> f64 {
+        0.0
+    }
 }
 
 /// How a bond failed.
@@ -214,12 +220,76 @@ pub trait BondLaw: Send + Sync {
     fn stiffness(&self, state: &Self::State) -> Stiffness;
 }
 
-/// Carry a vector lying in the old contact plane into the new one: rotate it by
-/// the rotation taking `n_old` to `n_new` (axis n_old x n_new), then about
-/// `n_new` by `twist` radians (the mean spin of the pair), and drop any normal
-/// component left by round-off. Both rotations are exact (norm-preserving),
-/// so a rigid-body rotation of the pair leaves carried forces unchanged in the
-/// body frame (objectivity) instead of ratcheting.
+/// The rotation that carries vectors lying in the old contact plane into the
+/// new one: the rotation taking `n_old` to `n_new` (axis n_old x n_new), then
+/// the rotation about `n_new` by `twist` radians (the mean spin of the pair
+/// over the step); any normal component left by round-off is dropped. Both
+/// rotations are exact (norm-preserving), so a rigid-body rotation of a pair
+/// leaves carried forces unchanged in the body frame (objectivity) instead of
+/// ratcheting. Built once per pair and step, applied to each carried vector.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneCarry {
+    n_new: Vector3<f64>,
+    c: f64,
+    w: Vector3<f64>,
+    w_over: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl PlaneCarry {
+    /// Carry from the plane normal to `n_old` to the plane normal to `n_new`, then twist.
+    #[inline]
+    pub fn new(n_old: &Vector3<f64>, n_new: &Vector3<f64>, twist: f64) -> Self {
+        let c = n_old.dot(n_new);
+        let (w, w_over) = if c > -0.999_999 {
+            (n_old.cross(n_new), 1.0 / (1.0 + c))
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
+        let (sin, cos) = small_sin_cos(twist);
+        Self {
+            n_new: *n_new,
+            c: if w_over == 0.0 { 1.0 } else { c },
+            w,
+            w_over,
+            sin,
+            cos,
+        }
+    }
+
+    /// Apply to `v`.
+    #[inline]
+    pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
+        let v1 = v * self.c + self.w.cross(v) + self.w * (self.w.dot(v) * self.w_over);
+        let n = &self.n_new;
+        let v2 = if self.sin != 0.0 {
+            v1 * self.cos + n.cross(&v1) * self.sin + n * (n.dot(&v1) * (1.0 - self.cos))
+        } else {
+            v1
+        };
+        v2 - n * n.dot(&v2)
+    }
+}
+
+/// sin and cos of an angle, by the Taylor series for |t| < 1e-2 (the
+/// per-step rotations of a stable run; the truncation error t^7/5040 and
+/// t^8/40320 is below 2e-18, under round-off) and by `sin_cos` otherwise.
+#[inline]
+pub fn small_sin_cos(t: f64) -> (f64, f64) {
+    if t.abs() < 1e-2 {
+        let t2 = t * t;
+        let s = t * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0));
+        let c = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0));
+        (s, c)
+    } else {
+        t.sin_cos()
+    }
+}
+
+/// One-shot form of [`PlaneCarry`]: carry `v` from the plane normal to
+/// `n_old` into the plane normal to `n_new`, then twist about `n_new`.
 #[inline]
 pub fn carry_tangential(
     v: Vector3<f64>,
@@ -227,20 +297,5 @@ pub fn carry_tangential(
     n_new: &Vector3<f64>,
     twist: f64,
 ) -> Vector3<f64> {
-    let c = n_old.dot(n_new);
-    let w = n_old.cross(n_new);
-    // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
-    let v1 = if c > -0.999_999 {
-        v * c + w.cross(&v) + w * (w.dot(&v) / (1.0 + c))
-    } else {
-        v
-    };
-    let v2 = if twist != 0.0 {
-        let (s, co) = twist.sin_cos();
-        let nxv = n_new.cross(&v1);
-        v1 * co + nxv * s + n_new * (n_new.dot(&v1) * (1.0 - co))
-    } else {
-        v1
-    };
-    v2 - n_new * n_new.dot(&v2)
+    PlaneCarry::new(n_old, n_new, twist).apply(&v)
 }

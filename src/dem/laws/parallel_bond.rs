@@ -29,8 +29,8 @@
 //! Energy: N^2/(2 kn_b A) + |Fs|^2/(2 ks_b A) + Mt^2/(2 ks_b J) + |Mb|^2/(2 kn_b I).
 
 use super::{
-    BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, Stiffness,
-    carry_tangential,
+    BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, PlaneCarry,
+    Stiffness,
 };
 use crate::dem::params::MaterialParams;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -158,8 +158,9 @@ impl BondLaw for ParallelBond {
         let g = s.geometry;
         let n = k.normal;
         let twist = k.twist_angle();
-        let mut fs = carry_tangential(s.shear_force, &s.normal, &n, twist);
-        let mut mb = carry_tangential(s.bending_moment, &s.normal, &n, twist);
+        let carry = PlaneCarry::new(&s.normal, &n, twist);
+        let mut fs = carry.apply(&s.shear_force);
+        let mut mb = carry.apply(&s.bending_moment);
         s.normal = n;
         let du = k.d_u();
         let dus = du - n * du.dot(&n);
