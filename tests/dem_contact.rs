@@ -104,7 +104,6 @@ fn restitution_and_contact_time() {
 /// wall by a constant force Fn, then pushed sideways by Ft.
 fn push(ft_over_mu_fn: f64) -> (f64, f64, f64, f64) {
     let mat = MaterialParams::default();
-    let m = 4.0 / 3.0 * PI * R.powi(3) * mat.density;
     let fnorm = 10.0; // N; overlap Fn/kn = 3.2e-5 m = 3e-3 R
     let kn = PI * mat.contact_modulus * R;
     let mut p = ParticleSpec::new(Vector3::new(0.5, 0.5, R - fnorm / kn), R);
@@ -123,16 +122,14 @@ fn push(ft_over_mu_fn: f64) -> (f64, f64, f64, f64) {
     let x0 = s.state().position[0].x;
     let (mut fric_max, mut dx_max) = (0.0f64, 0.0f64);
     let n = 4000;
-    let v_mid;
     s.run(n / 2).unwrap();
-    v_mid = (s.state().velocity[0].x, s.time());
+    let v_mid = (s.state().velocity[0].x, s.time());
     for _ in 0..n / 2 {
         s.step().unwrap();
         fric_max = fric_max.max(s.wall_forces()[0].x.abs());
         dx_max = dx_max.max((s.state().position[0].x - x0).abs());
     }
     let accel = (s.state().velocity[0].x - v_mid.0) / (s.time() - v_mid.1);
-    let _ = m;
     (fric_max, dx_max, accel, ft)
 }
 

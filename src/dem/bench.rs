@@ -56,6 +56,7 @@ struct Row {
 
 struct Timing {
     ns_particle_step: f64,
+    ns_particle_step_mean: f64,
     ns_bond: f64,
     positions: Vec<Vector3<f64>>,
     broken: usize,
@@ -76,17 +77,34 @@ fn time_at(
     pool.install(|| {
         let mut s = base.clone();
         s.run(warm)?;
-        let t0 = Instant::now();
-        s.run(steps)?;
-        let el = t0.elapsed().as_secs_f64();
+        // Best of 10 chunks: robust to other load on a shared machine.
+        let chunks = 10;
+        let per = (steps / chunks).max(1);
+        let mut best = f64::INFINITY;
+        let mut total = 0.0;
+        for _ in 0..chunks {
+            let t0 = Instant::now();
+            s.run(per)?;
+            let el = t0.elapsed().as_secs_f64();
+            best = best.min(el);
+            total += el;
+        }
         let n = s.state().len() as f64;
         let mut b = s.clone();
-        let t1 = Instant::now();
-        b.bench_bond_pass(bond_reps);
-        let eb = t1.elapsed().as_secs_f64();
+        let reps_per = (bond_reps / chunks as usize).max(1);
+        let mut best_b = f64::INFINITY;
+        for _ in 0..chunks {
+            let t1 = Instant::now();
+            b.bench_bond_pass(reps_per);
+            best_b = best_b.min(t1.elapsed().as_secs_f64());
+        }
+        let el = best;
+        let eb = best_b;
+        let mean_ns = total * 1e9 / (n * (per * chunks) as f64);
         Ok(Timing {
-            ns_particle_step: el * 1e9 / (n * steps as f64),
-            ns_bond: eb * 1e9 / (s.bonds().len().max(1) as f64 * bond_reps as f64),
+            ns_particle_step: el * 1e9 / (n * per as f64),
+            ns_particle_step_mean: mean_ns,
+            ns_bond: eb * 1e9 / (s.bonds().len().max(1) as f64 * reps_per as f64),
             positions: s.state().position.clone(),
             broken: s.broken_bonds(),
             contacts: s.touching_contacts(),
@@ -120,9 +138,15 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
     let t2 = time_at(2, &base, warm, steps, reps)?;
     let identical = t1.positions == t2.positions;
     let speedup = t1.ns_particle_step / t2.ns_particle_step;
-    println!("threads  ns/particle-step  ns/bond-evaluation");
-    println!("      1  {:16.1}  {:18.1}", t1.ns_particle_step, t1.ns_bond);
-    println!("      2  {:16.1}  {:18.1}", t2.ns_particle_step, t2.ns_bond);
+    println!("threads  ns/particle-step (best chunk, mean)  ns/bond-evaluation (best)");
+    println!(
+        "      1  {:16.1} {:8.1}  {:18.1}",
+        t1.ns_particle_step, t1.ns_particle_step_mean, t1.ns_bond
+    );
+    println!(
+        "      2  {:16.1} {:8.1}  {:18.1}",
+        t2.ns_particle_step, t2.ns_particle_step_mean, t2.ns_bond
+    );
     println!(
         "speed-up 2 threads: {speedup:.2}x; states identical across thread counts: {identical}; touching contacts {}, broken bonds {}",
         t1.contacts, t1.broken
@@ -141,6 +165,8 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
     let rows = vec![
         row("particle_step", t1.ns_particle_step, "ns", 1),
         row("particle_step", t2.ns_particle_step, "ns", 2),
+        row("particle_step_mean", t1.ns_particle_step_mean, "ns", 1),
+        row("particle_step_mean", t2.ns_particle_step_mean, "ns", 2),
         row("bond_evaluation", t1.ns_bond, "ns", 1),
         row("bond_evaluation", t2.ns_bond, "ns", 2),
         row("speedup", speedup, "x", 2),

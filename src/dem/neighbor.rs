@@ -55,7 +55,7 @@ impl NeighborList {
         let lim2 = 0.25 * self.skin * self.skin;
         pos.iter()
             .zip(&self.reference)
-            .any(|(p, r)| bx.delta(r, p).norm_squared() > lim2)
+            .any(|(p, r)| bx.delta_wrapped(r, p).norm_squared() > lim2)
     }
 
     /// Rebuild from positions and radii (reuses allocations once warm).
@@ -71,7 +71,7 @@ impl NeighborList {
             self.cells.for_each_near(&pi, |j| {
                 if j > i {
                     let cut = ri + radius[j] + skin;
-                    if bx.delta(&pi, &pos[j]).norm_squared() < cut * cut {
+                    if bx.delta_wrapped(&pi, &pos[j]).norm_squared() < cut * cut {
                         pairs.push((i as u32, j as u32));
                     }
                 }

@@ -68,7 +68,8 @@ pub fn check_energy(
     factor: f64,
     floor: f64,
 ) -> Result<(), Error> {
-    if !(mechanical <= factor * budget + floor) {
+    let within = mechanical <= factor * budget + floor; // false for NaN too
+    if !within {
         return Err(Error::Unstable {
             step,
             check: format!(

@@ -332,7 +332,7 @@ impl SystemBuilder {
             contact_law: contact,
             bond_law: bond,
             bonds,
-            bond_out: vec![Slot::default(); pairs.len()],
+            bond_out: vec![PairForce::default(); pairs.len()],
             bond_csr,
             neighbors,
             contact_states: Vec::new(),
@@ -378,7 +378,7 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     contact_law: C,
     bond_law: B,
     bonds: Vec<Bond<B::State>>,
-    bond_out: Vec<Slot>,
+    bond_out: Vec<PairForce>,
     bond_csr: Csr,
     neighbors: NeighborList,
     contact_states: Vec<C::State>,
@@ -447,10 +447,11 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
 /// Newton step, no square root) so round-off cannot accumulate.
 #[inline(always)]
 fn rotate_by(q: &UnitQuaternion<f64>, dth: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let a = dth.norm();
-    if a == 0.0 {
+    let a2 = dth.norm_squared();
+    if a2 == 0.0 {
         return *q;
     }
+    let a = a2.sqrt();
     let (s, c) = crate::dem::laws::small_sin_cos(0.5 * a);
     let v = dth * (s / a);
     let r = nalgebra::Quaternion::new(c, v.x, v.y, v.z);
@@ -473,13 +474,13 @@ fn sphere_pair(
     let dist = d.norm();
     let normal = if dist > 0.0 { d / dist } else { Vector3::z() };
     let (r1, r2) = (st.radius[i], st.radius[j]);
+    let (v1, v2) = (st.velocity[i], st.velocity[j]);
     let gap = dist - r1 - r2;
     let branch1 = normal * (r1 + 0.5 * gap);
     let x2 = x1 + d;
     let contact_point = x1 + branch1;
     let branch2 = contact_point - x2;
     let (w1, w2) = (st.angular_velocity[i], st.angular_velocity[j]);
-    let (v1, v2) = (st.velocity[i], st.velocity[j]);
     // The spin terms use the branch vectors of the mid-step configuration
     // d - (v2 - v1) dt/2: with the half-step velocities this makes V_c dt the
     // displacement of a rigid motion to second order (the end-of-step branch
@@ -678,12 +679,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 }
                 let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
                 let o = bl.evaluate(&mut b.state, &k);
-                let previous = out.energy;
-                out.force = o.force;
-                out.energy = o.energy;
-                out.dissipated = 0.0;
+                *out = o.force;
                 if let Some(f) = o.failure {
-                    out.dissipated = previous;
                     b.pending = Some((f, k.contact_point));
                 }
             });
@@ -772,24 +769,24 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .for_each(|(i, ((f, t), diss))| {
                 let mut fi = ext_f[i];
                 let mut ti = ext_t[i];
-                let mut add = |slot: &Slot, body2: bool| {
+                let mut add = |f: &PairForce, body2: bool| {
                     if body2 {
-                        fi += slot.force.force;
-                        ti += slot.force.torque2;
+                        fi += f.force;
+                        ti += f.torque2;
                     } else {
-                        fi -= slot.force.force;
-                        ti += slot.force.torque1;
+                        fi -= f.force;
+                        ti += f.torque1;
                     }
                 };
                 for &(k, b2) in bond_csr.of(i) {
                     add(&bond_out[k as usize], b2);
                 }
                 for &(k, b2) in contact_csr.of(i) {
-                    add(&contact_out[k as usize], b2);
+                    add(&contact_out[k as usize].force, b2);
                 }
                 if nw > 0 {
                     for slot in &wall_out[i * nw..(i + 1) * nw] {
-                        add(slot, false);
+                        add(&slot.force, false);
                     }
                 }
                 *diss = 0.0;
@@ -863,7 +860,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     }
                     let dx = *v * dt;
                     let dth = *w * dt;
-                    *x = bx.wrap(*x + dx);
+                    *x = bx.wrap_near(*x + dx);
                     *q = rotate_by(q, &dth);
                     // work of external loads; prescribed motion: the constraint
                     // balances the other forces (half now, half after the new forces)
@@ -891,8 +888,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             if let Some((f, cp)) = b.pending.take() {
                 b.intact = false;
                 b.failure = Some(f);
-                self.energy.released_by_failures += self.bond_out[idx].dissipated;
-                self.bond_out[idx] = Slot::default();
+                self.energy.released_by_failures += f.energy;
+                self.bond_out[idx] = PairForce::default();
                 self.events.push(FailureEvent {
                     step: self.step,
                     time: self.time,
@@ -1074,7 +1071,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     }
     /// Force/torques of bond `b` at the last evaluation (force on particle j).
     pub fn bond_force(&self, b: usize) -> PairForce {
-        self.bond_out[b].force
+        self.bond_out[b]
     }
     /// Contact pairs currently in the neighbour list and their forces (force on j).
     pub fn contact_forces(&self) -> impl Iterator<Item = ((usize, usize), PairForce)> + '_ {
@@ -1101,7 +1098,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let mut e = self.energy;
         e.kinetic_translational = self.state.kinetic_translational();
         e.kinetic_rotational = self.state.kinetic_rotational();
-        e.bond_elastic = self.bond_out.iter().map(|s| s.energy).sum();
+        e.bond_elastic = self
+            .bonds
+            .iter()
+            .filter(|b| b.intact)
+            .map(|b| self.bond_law.report(&b.state).energy)
+            .sum();
         e.contact_elastic = self
             .contact_out
             .iter()
@@ -1130,8 +1132,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .sum::<Vector3<f64>>()
             / mt;
         let mut l = Vector3::zeros();
-        for i in 0..st.len() {
-            l += (rel[i] - com).cross(&(st.velocity[i] * st.mass[i]))
+        for (i, r) in rel.iter().enumerate() {
+            l += (r - com).cross(&(st.velocity[i] * st.mass[i]))
                 + st.angular_velocity[i] * st.inertia[i];
         }
         l

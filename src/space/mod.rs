@@ -84,6 +84,27 @@ impl PeriodicBox {
         p
     }
 
+    /// [`PeriodicBox::wrap`] for a point at most one box length outside the
+    /// primary cell (a particle after one time step): compare and shift
+    /// instead of `floor`, for hot loops. Falls back to `wrap` further out.
+    #[inline]
+    pub fn wrap_near(&self, mut p: Vector3<f64>) -> Vector3<f64> {
+        for a in 0..3 {
+            if self.periodic[a] {
+                let l = self.lengths[a];
+                if p[a] >= l {
+                    p[a] -= l;
+                } else if p[a] < 0.0 {
+                    p[a] += l;
+                }
+                if !(p[a] >= 0.0 && p[a] < l) {
+                    return self.wrap(p);
+                }
+            }
+        }
+        p
+    }
+
     /// The smallest side along a periodic axis (infinite when none is periodic):
     /// minimum image is unambiguous for separations below half of it.
     pub fn min_periodic_side(&self) -> f64 {
@@ -112,6 +133,13 @@ mod tests {
             b.wrap(Vector3::new(0.02, 0.1, 2.0)),
         );
         assert!((b.delta_wrapped(&u, &w) - b.delta(&u, &w)).norm() < 1e-12);
+        for q in [
+            Vector3::new(1.05, -0.1, 0.3),
+            Vector3::new(-0.25, 4.5, -1.0),
+            Vector3::new(-1e-17, 2.0, 0.0),
+        ] {
+            assert_eq!(b.wrap_near(q), b.wrap(q));
+        }
         assert!((p - Vector3::new(0.75, 0.5, -1.0)).norm() < 1e-12);
     }
 }

@@ -172,6 +172,8 @@ pub struct Failure {
     pub sigma_t_max: f64,
     /// Maximum shear stress at failure, Pa (Eq. 5).
     pub sigma_s_max: f64,
+    /// Elastic energy released by the failure, J.
+    pub energy: f64,
 }
 
 /// Result of one bond evaluation.
@@ -179,8 +181,6 @@ pub struct Failure {
 pub struct BondOutcome {
     /// Forces and torques (zero when the bond failed in this step).
     pub force: PairForce,
-    /// Elastic energy stored after the step, J (0 after failure).
-    pub energy: f64,
     /// `Some` when the bond failed in this step.
     pub failure: Option<Failure>,
 }
@@ -214,7 +214,8 @@ pub trait BondLaw: Send + Sync {
     /// Forces of one step; `failure` set when the bond breaks in this step
     /// (then the forces are zero and the caller marks it broken).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> BondOutcome;
-    /// Loads and stresses after the last evaluation.
+    /// Loads, stresses and elastic energy after the last evaluation (the
+    /// solver calls it only for outputs and the energy account, not per step).
     fn report(&self, state: &Self::State) -> BondReport;
     /// Translational and rotational stiffnesses (for the time step).
     fn stiffness(&self, state: &Self::State) -> Stiffness;
@@ -239,7 +240,7 @@ pub struct PlaneCarry {
 
 impl PlaneCarry {
     /// Carry from the plane normal to `n_old` to the plane normal to `n_new`, then twist.
-    #[inline]
+    #[inline(always)]
     pub fn new(n_old: &Vector3<f64>, n_new: &Vector3<f64>, twist: f64) -> Self {
         let c = n_old.dot(n_new);
         let (w, w_over) = if c > -0.999_999 {
@@ -259,7 +260,7 @@ impl PlaneCarry {
     }
 
     /// Apply to `v`.
-    #[inline]
+    #[inline(always)]
     pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
         // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
         let v1 = v * self.c + self.w.cross(v) + self.w * (self.w.dot(v) * self.w_over);

@@ -80,6 +80,12 @@ pub struct BondGeometry {
     pub kn: f64,
     /// ks_b, Pa/m.
     pub ks: f64,
+    /// 1 / A, 1/m^2 (precomputed for the stress checks).
+    pub inv_area: f64,
+    /// r_b / I, 1/m^3.
+    pub rb_over_i: f64,
+    /// r_b / J, 1/m^3.
+    pub rb_over_j: f64,
 }
 
 /// State of one parallel bond.
@@ -108,14 +114,15 @@ impl ParallelBondState {
     /// Eq. 4, Pa.
     pub fn sigma_t_max(&self) -> f64 {
         let g = &self.geometry;
-        -self.normal_force / g.area + self.bending_moment.norm() * g.radius / g.inertia
+        -self.normal_force * g.inv_area + self.bending_moment.norm() * g.rb_over_i
     }
     /// Eq. 5, Pa.
     pub fn sigma_s_max(&self) -> f64 {
         let g = &self.geometry;
-        self.shear_force.norm() / g.area + self.twist_moment.abs() * g.radius / g.polar
+        self.shear_force.norm() * g.inv_area + self.twist_moment.abs() * g.rb_over_j
     }
-    fn energy(&self) -> f64 {
+    /// Elastic energy, J.
+    pub fn energy(&self) -> f64 {
         let g = &self.geometry;
         self.normal_force.powi(2) / (2.0 * g.kn * g.area)
             + self.shear_force.norm_squared() / (2.0 * g.ks * g.area)
@@ -142,6 +149,9 @@ impl BondLaw for ParallelBond {
                 polar: PI * rb.powi(4) / 2.0,
                 kn,
                 ks: kn / self.kappa,
+                inv_area: 1.0 / (PI * rb * rb),
+                rb_over_i: 4.0 / (PI * rb.powi(3)),
+                rb_over_j: 2.0 / (PI * rb.powi(3)),
             },
             d0: k.distance,
             normal_ref_body1: body_frame(&k.q1, &k.normal),
@@ -153,7 +163,7 @@ impl BondLaw for ParallelBond {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn evaluate(&self, s: &mut ParallelBondState, k: &PairKinematics) -> BondOutcome {
         let g = s.geometry;
         let n = k.normal;
@@ -185,11 +195,11 @@ impl BondLaw for ParallelBond {
         if let Some(mode) = mode {
             return BondOutcome {
                 force: PairForce::default(),
-                energy: 0.0,
                 failure: Some(Failure {
                     mode,
                     sigma_t_max: st,
                     sigma_s_max: ss,
+                    energy: s.energy(),
                 }),
             };
         }
@@ -197,7 +207,6 @@ impl BondLaw for ParallelBond {
         let m = n * s.twist_moment + mb;
         BondOutcome {
             force: PairForce::at_contact(k, f, m),
-            energy: s.energy(),
             failure: None,
         }
     }
