@@ -253,3 +253,68 @@ fn periodic_images() {
     // the straddling pair's first sphere ended up wrapped across the face
     assert!(crossed || straddle.last().unwrap().3.x < 0.2);
 }
+
+/// Energy account of a damped, frictional, compressed bonded packing:
+/// kinetic + elastic + dissipated + released by failures against initial +
+/// work of walls and external loads. The dashpot dissipation is booked as
+/// c v_n^2 dt with half-step velocities, an O(w0 dt) estimate (w0 dt ~ 0.3 for
+/// a sphere-sphere contact at the default f), so the account closes only to
+/// first order in dt: check that the imbalance is small and shrinks at least
+/// twofold when dt is divided by 4 (same physical loading).
+fn energy_imbalance(dt_factor: f64) -> f64 {
+    use shsdem::dem::Wall;
+    use shsdem::dem::testpack::radius_for;
+    let bx = unit_box();
+    let n = 300;
+    let r = radius_for(n, 0.3, 1.0);
+    let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 21);
+    let zmin = pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - r;
+    let zmax = pos.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + r;
+    let mat = MaterialParams {
+        tensile_strength: 2e4, // weak bonds, so some fail during the run
+        shear_strength: 2e4,
+        ..Default::default()
+    };
+    let mut s = SystemBuilder::new(bx)
+        .material(mat)
+        .solver(SolverParams {
+            dt_factor,
+            ..Default::default()
+        })
+        .spheres(&pos, r)
+        .bonds_by_gap(0.015)
+        .wall(Wall::bottom(zmin, 0.0))
+        .wall(Wall::top(zmax - 0.02 * r, -0.05))
+        .build()
+        .unwrap();
+    let e0 = s.energies().mechanical();
+    let t_end = 2.0; // s
+    let steps = (t_end / s.dt()).round() as u64;
+    s.run(steps).unwrap();
+    let e = s.energies();
+    let lhs = e.mechanical() + e.dissipated + e.released_by_failures;
+    let rhs = e0 + e.work_walls + e.work_external;
+    let err = (lhs - rhs).abs() / rhs.abs().max(e0);
+    println!(
+        "f = {dt_factor}: E {:.4e}, dissipated {:.4e}, released {:.4e}, work walls {:.4e}; imbalance {err:.2e}; broken {} of {}",
+        e.mechanical(),
+        e.dissipated,
+        e.released_by_failures,
+        e.work_walls,
+        s.broken_bonds(),
+        s.bonds().len(),
+    );
+    assert!(e.work_walls > 0.0 && e.dissipated > 0.0 && s.broken_bonds() > 0);
+    err
+}
+
+#[test]
+fn energy_account_closes_to_first_order() {
+    let coarse = energy_imbalance(0.3);
+    let fine = energy_imbalance(0.075);
+    assert!(coarse < 0.25, "imbalance {coarse}");
+    assert!(
+        fine < 0.5 * coarse,
+        "imbalance {fine} vs {coarse}: not converging"
+    );
+}

@@ -6,6 +6,31 @@
 //! [`System::run`], read wall forces, bond counts, failure events and
 //! energies through its accessors. Laws live in [`laws`] behind
 //! [`laws::ContactLaw`] and [`laws::BondLaw`].
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use shsdem::dem::{SystemBuilder, Wall, DEFAULT_BOND_GAP_RATIO};
+//! use shsdem::space::PeriodicBox;
+//!
+//! // A short column of touching spheres between two walls, the top one moving down.
+//! let r = 0.05;
+//! let positions: Vec<Vector3<f64>> =
+//!     (0..4).map(|k| Vector3::new(0.5, 0.5, r + 2.0 * r * k as f64)).collect();
+//! let bx = PeriodicBox { lengths: [1.0; 3], periodic: [true, true, false] };
+//! let mut sim = SystemBuilder::new(bx)
+//!     .spheres(&positions, r)
+//!     .bonds_by_gap(DEFAULT_BOND_GAP_RATIO)
+//!     .wall(Wall::bottom(0.0, 0.0))
+//!     .wall(Wall::top(8.0 * r, -0.01))
+//!     .build()?;
+//! assert_eq!(sim.bonds().len(), 3);
+//! sim.run(1000)?;
+//! let top_force = sim.wall_forces()[1].z; // force of the particles on the top wall, N
+//! assert!(top_force > 0.0);
+//! let events = sim.drain_failure_events();
+//! println!("{} intact, {} broken, {} events", sim.intact_bonds(), sim.broken_bonds(), events.len());
+//! # Ok::<(), shsdem::Error>(())
+//! ```
 
 pub mod bench;
 pub mod laws;

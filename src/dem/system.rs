@@ -92,7 +92,12 @@ pub struct Energies {
     pub work_walls: f64,
     /// Work done by external forces/torques and by prescribed motion since the start.
     pub work_external: f64,
-    /// Energy dissipated by dashpots, friction slip and local damping.
+    /// Energy dissipated by dashpots, friction slip and local damping. The
+    /// dashpot part is booked as c v_n^2 dt with half-step velocities, a
+    /// first-order estimate (error O(w0 dt) per impact, ~15 % of the total at
+    /// f = 0.3 in a compressed packing, 4 % at f = 0.075; see
+    /// `tests/dem_invariants.rs`). The shear-spring energy left in a contact
+    /// when it opens is dropped without being booked.
     pub dissipated: f64,
     /// Elastic energy lost when bonds failed.
     pub released_by_failures: f64,
