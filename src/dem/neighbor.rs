@@ -47,6 +47,17 @@ impl NeighborList {
         &self.pairs
     }
 
+    /// Positions at the last build.
+    pub fn reference(&self) -> &[Vector3<f64>] {
+        &self.reference
+    }
+
+    /// True when a squared displacement since the last build exceeds (skin/2)^2.
+    pub fn exceeded(&self, disp2: &[f64]) -> bool {
+        let lim2 = 0.25 * self.skin * self.skin;
+        disp2.len() != self.reference.len() || disp2.iter().fold(0.0f64, |a, &b| a.max(b)) > lim2
+    }
+
     /// True when some particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, bx: &PeriodicBox, pos: &[Vector3<f64>]) -> bool {
         if self.reference.len() != pos.len() {

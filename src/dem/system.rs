@@ -119,6 +119,50 @@ struct Slot {
     energy: f64,
     dissipated: f64,
     overlap_ratio: f64,
+    /// Evaluated by the law at the last step (in range); out-of-range slots
+    /// and states are already default and need no write.
+    in_range: bool,
+}
+
+/// Per-chunk partial sums of a step (fixed chunks of [`CHUNK`] items, summed
+/// in chunk order afterwards: deterministic for any thread count).
+#[derive(Debug, Clone, Copy, Default)]
+struct Partial {
+    work: f64,
+    dissipated: f64,
+    max_overlap: f64,
+    non_finite: bool,
+    wall_force: [Vector3<f64>; MAX_WALLS],
+}
+
+/// Items per chunk of the deterministic reductions.
+const CHUNK: usize = 512;
+
+/// Most walls a system may have (fixed-size per-step buffers).
+pub const MAX_WALLS: usize = 8;
+
+/// Sum partials over `n` items in fixed chunks, in parallel, into `buf`
+/// (reused), and fold them in chunk order.
+fn chunked<F>(n: usize, buf: &mut Vec<Partial>, f: F) -> Partial
+where
+    F: Fn(std::ops::Range<usize>) -> Partial + Sync + Send,
+{
+    let chunks = n.div_ceil(CHUNK);
+    (0..chunks)
+        .into_par_iter()
+        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
+        .collect_into_vec(buf);
+    let mut t = Partial::default();
+    for p in buf.iter() {
+        t.work += p.work;
+        t.dissipated += p.dissipated;
+        t.max_overlap = t.max_overlap.max(p.max_overlap);
+        t.non_finite |= p.non_finite;
+        for (a, b) in t.wall_force.iter_mut().zip(&p.wall_force) {
+            *a += b;
+        }
+    }
+    t
 }
 
 /// Builder of a [`System`].
@@ -241,8 +285,12 @@ impl SystemBuilder {
             s.position = bx.wrap(s.position);
             state.push(&s, rho);
         }
-        if self.walls.len() > 8 {
-            return Err(Error::invalid("walls", self.walls.len(), "at most 8 walls"));
+        if self.walls.len() > MAX_WALLS {
+            return Err(Error::invalid(
+                "walls",
+                self.walls.len(),
+                format!("at most {MAX_WALLS} walls"),
+            ));
         }
         for w in &self.walls {
             w.validate()?;
@@ -360,6 +408,8 @@ impl SystemBuilder {
             energy_budget: 0.0,
             energy_floor,
             state_touched: false,
+            partials: Vec::new(),
+            forces_totals: Partial::default(),
             pool,
         };
         sys.rebuild_contacts();
@@ -367,7 +417,8 @@ impl SystemBuilder {
             Some(dt) => dt,
             None => sys.solver.dt_factor * sys.critical_time_scale(),
         };
-        sys.run_in_pool(|s| s.compute_forces());
+        // bonds are created stress-free: no failure at the first evaluation
+        let _ = sys.run_in_pool(|s| s.compute_forces());
         let e = sys.energies();
         sys.energy_budget = e.mechanical();
         Ok(sys)
@@ -406,6 +457,8 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_budget: f64,
     energy_floor: f64,
     state_touched: bool,
+    partials: Vec<Partial>,
+    forces_totals: Partial,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
 
@@ -442,6 +495,8 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
+            partials: self.partials.clone(),
+            forces_totals: self.forces_totals,
             pool: self.pool.clone(),
         }
     }
@@ -669,7 +724,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         })
     }
 
-    fn bond_pass(&mut self) {
+    /// Returns true when some bond failed in this pass.
+    fn bond_pass(&mut self) -> bool {
+        let failed = std::sync::atomic::AtomicBool::new(false);
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
@@ -687,13 +744,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 *out = o.force;
                 if let Some(f) = o.failure {
                     b.pending = Some((f, k.contact_point));
+                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
             });
+        failed.into_inner()
     }
 
     /// Evaluate all interactions and accumulate forces and torques.
-    fn compute_forces(&mut self) {
-        self.bond_pass();
+    fn compute_forces(&mut self) -> bool {
+        let failed = self.bond_pass();
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
@@ -713,8 +772,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     .norm_squared()
                     >= cut * cut
                 {
-                    *s = C::State::default();
-                    *out = Slot::default();
+                    if out.in_range {
+                        *s = C::State::default();
+                        *out = Slot::default();
+                    }
                     return;
                 }
                 let k = sphere_pair(st, bx, i, j, dt);
@@ -724,6 +785,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     energy: o.energy,
                     dissipated: o.dissipated,
                     overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+                    in_range: true,
                 };
             });
         let nw = self.walls.len();
@@ -738,8 +800,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     for ((w, s), out) in walls.iter().zip(ss).zip(outs) {
                         let r1 = st.radius[i];
                         if w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0) {
-                            *s = C::State::default();
-                            *out = Slot::default();
+                            if out.in_range {
+                                *s = C::State::default();
+                                *out = Slot::default();
+                            }
                             continue;
                         }
                         let k = sphere_wall(st, w, i, dt);
@@ -749,6 +813,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             energy: o.energy,
                             dissipated: o.dissipated,
                             overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                            in_range: true,
                         };
                     }
                 });
@@ -808,13 +873,37 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 *f = fi;
                 *t = ti;
             });
-        for (w, wf) in self.wall_forces.iter_mut().enumerate() {
-            let mut s = Vector3::zeros();
-            for i in 0..self.state.len() {
-                s += self.wall_out[i * nw + w].force.force;
+        // Wall forces, dissipation and the largest overlap: fixed-chunk sums.
+        let wall_out = &self.wall_out;
+        let mut tw = chunked(self.state.len(), &mut self.partials, |r| {
+            let mut p = Partial::default();
+            for slot in &wall_out[r.start * nw..r.end * nw] {
+                p.dissipated += slot.dissipated;
+                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
             }
-            *wf = s;
+            for i in r {
+                for (w, slot) in wall_out[i * nw..(i + 1) * nw].iter().enumerate() {
+                    p.wall_force[w] += slot.force.force;
+                }
+            }
+            p
+        });
+        let contact_out = &self.contact_out;
+        let tc = chunked(contact_out.len(), &mut self.partials, |r| {
+            let mut p = Partial::default();
+            for slot in &contact_out[r] {
+                p.dissipated += slot.dissipated;
+                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+            }
+            p
+        });
+        tw.dissipated += tc.dissipated;
+        tw.max_overlap = tw.max_overlap.max(tc.max_overlap);
+        for (w, wf) in self.wall_forces.iter_mut().enumerate() {
+            *wf = tw.wall_force[w];
         }
+        self.forces_totals = tw;
+        failed
     }
 
     /// Advance one step. On `Err(Unstable)` the state is the failing one; keep
@@ -838,7 +927,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let h = 0.5 * dt;
         let bx = self.bx;
         // wall forces on the particles before the step (for the work)
-        let wall_f_old: [f64; 8] = self.wall_force_z_on_particles();
+        let wall_f_old = self.wall_force_z_on_particles();
         if self.state_touched {
             self.state_touched = false;
             self.energy_budget += self.energies().mechanical();
@@ -848,15 +937,17 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
             let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
             let (ef, et) = (&st.external_force, &st.external_torque);
+            let reference = self.neighbors.reference();
             st.position
                 .par_iter_mut()
                 .zip(st.velocity.par_iter_mut())
                 .zip(st.angular_velocity.par_iter_mut())
                 .zip(st.orientation.par_iter_mut())
                 .zip(self.work_buf.par_iter_mut())
+                .zip(self.disp_buf.par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_LEN)
-                .for_each(|(i, ((((x, v), w), q), work))| {
+                .for_each(|(i, (((((x, v), w), q), work), disp2))| {
                     if !ft[i] {
                         *v += force[i] * (h / mass[i]);
                     }
@@ -866,6 +957,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     let dx = *v * dt;
                     let dth = *w * dt;
                     *x = bx.wrap_near(*x + dx);
+                    *disp2 = bx.delta_wrapped(&reference[i], x).norm_squared();
                     *q = rotate_by(q, &dth);
                     // work of external loads; prescribed motion: the constraint
                     // balances the other forces (half now, half after the new forces)
@@ -884,12 +976,13 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         }
         self.time += dt;
         self.step += 1;
-        if self.neighbors.needs_rebuild(&self.bx, &self.state.position) {
+        if self.neighbors.exceeded(&self.disp_buf) {
             self.rebuild_contacts();
         }
-        self.compute_forces();
-        // failures (serial, rare)
-        for (idx, b) in self.bonds.iter_mut().enumerate() {
+        let failed = self.compute_forces();
+        // failures (serial, rare: the scan runs only when some bond failed)
+        let bonds = if failed { &mut self.bonds[..] } else { &mut [] };
+        for (idx, b) in bonds.iter_mut().enumerate() {
             if let Some((f, cp)) = b.pending.take() {
                 b.intact = false;
                 b.failure = Some(f);
@@ -937,10 +1030,23 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         for (k, w) in self.walls.iter().enumerate() {
             w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
         }
-        let w_ext: f64 = self.work_buf.iter().sum();
-        let mut diss: f64 = self.diss_buf.iter().sum();
-        diss += self.contact_out.iter().map(|s| s.dissipated).sum::<f64>();
-        diss += self.wall_out.iter().map(|s| s.dissipated).sum::<f64>();
+        let (work_buf, diss_buf) = (&self.work_buf, &self.diss_buf);
+        let st = &self.state;
+        let tp = chunked(st.len(), &mut self.partials, |r| {
+            let mut p = Partial::default();
+            let finite = |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+            for i in r {
+                p.work += work_buf[i];
+                p.dissipated += diss_buf[i];
+                p.non_finite |= !(finite(&st.position[i])
+                    && finite(&st.velocity[i])
+                    && finite(&st.angular_velocity[i]));
+            }
+            p
+        });
+        let w_ext = tp.work;
+        let diss = tp.dissipated + self.forces_totals.dissipated;
+        self.forces_totals.non_finite = tp.non_finite;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
         self.energy.dissipated += diss;
@@ -948,9 +1054,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.check()
     }
 
-    fn wall_force_z_on_particles(&self) -> [f64; 8] {
-        let mut out = [0.0; 8];
-        for (k, f) in self.wall_forces.iter().enumerate().take(8) {
+    fn wall_force_z_on_particles(&self) -> [f64; MAX_WALLS] {
+        let mut out = [0.0; MAX_WALLS];
+        for (k, f) in self.wall_forces.iter().enumerate() {
             out[k] = -f.z;
         }
         out
@@ -958,12 +1064,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
 
     fn check(&self) -> Result<()> {
         let st = &self.state;
-        stability::check_finite(self.step, &st.position, &st.velocity, &st.angular_velocity)?;
-        let mut max_ov: f64 = 0.0;
-        for s in self.contact_out.iter().chain(&self.wall_out) {
-            max_ov = max_ov.max(s.overlap_ratio);
+        if self.forces_totals.non_finite {
+            // find and name the particle (rare path)
+            stability::check_finite(self.step, &st.position, &st.velocity, &st.angular_velocity)?;
         }
-        stability::check_overlap(self.step, max_ov, self.solver.max_overlap_ratio)?;
+        stability::check_overlap(
+            self.step,
+            self.forces_totals.max_overlap,
+            self.solver.max_overlap_ratio,
+        )?;
         let every = self.solver.energy_check_interval;
         if every > 0 && self.step % every == 0 {
             let e = self.energies();
