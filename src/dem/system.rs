@@ -51,7 +51,6 @@ pub struct Bond<S> {
     pub state: S,
     /// How it failed.
     pub failure: Option<Failure>,
-    pending: Option<(Failure, Vector3<f64>)>,
 }
 
 /// A bond failure.
@@ -351,7 +350,6 @@ impl SystemBuilder {
                 intact: true,
                 state: bond.create(&k),
                 failure: None,
-                pending: None,
             });
         }
         let mut bond_csr = Csr::default();
@@ -386,6 +384,7 @@ impl SystemBuilder {
             bond_law: bond,
             bonds,
             bond_out: vec![PairForce::default(); pairs.len()],
+            bond_failure_point: vec![Vector3::zeros(); pairs.len()],
             bond_csr,
             neighbors,
             contact_states: Vec::new(),
@@ -435,6 +434,7 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     bond_law: B,
     bonds: Vec<Bond<B::State>>,
     bond_out: Vec<PairForce>,
+    bond_failure_point: Vec<Vector3<f64>>,
     bond_csr: Csr,
     neighbors: NeighborList,
     contact_states: Vec<C::State>,
@@ -473,6 +473,7 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             bond_law: self.bond_law.clone(),
             bonds: self.bonds.clone(),
             bond_out: self.bond_out.clone(),
+            bond_failure_point: self.bond_failure_point.clone(),
             bond_csr: self.bond_csr.clone(),
             neighbors: self.neighbors.clone(),
             contact_states: self.contact_states.clone(),
@@ -734,8 +735,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.bonds
             .par_iter_mut()
             .zip(self.bond_out.par_iter_mut())
+            .zip(self.bond_failure_point.par_iter_mut())
             .with_min_len(MIN_LEN)
-            .for_each(|(b, out)| {
+            .for_each(|((b, out), point)| {
                 if !b.intact {
                     return;
                 }
@@ -743,7 +745,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 let o = bl.evaluate(&mut b.state, &k);
                 *out = o.force;
                 if let Some(f) = o.failure {
-                    b.pending = Some((f, k.contact_point));
+                    // still `intact` until the serial pass of this step records it
+                    b.failure = Some(f);
+                    *point = k.contact_point;
                     failed.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
             });
@@ -983,9 +987,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         // failures (serial, rare: the scan runs only when some bond failed)
         let bonds = if failed { &mut self.bonds[..] } else { &mut [] };
         for (idx, b) in bonds.iter_mut().enumerate() {
-            if let Some((f, cp)) = b.pending.take() {
+            if let (true, Some(f)) = (b.intact, b.failure) {
+                let cp = self.bond_failure_point[idx];
                 b.intact = false;
-                b.failure = Some(f);
                 self.energy.released_by_failures += f.energy;
                 self.bond_out[idx] = PairForce::default();
                 self.events.push(FailureEvent {

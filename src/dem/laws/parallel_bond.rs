@@ -183,16 +183,25 @@ impl BondLaw for ParallelBond {
         s.normal_force = g.kn * g.area * (s.d0 - k.distance);
         s.shear_force = fs;
         s.bending_moment = mb;
-        let st = s.sigma_t_max();
-        let ss = s.sigma_s_max();
-        let mode = if st >= self.tensile_strength {
+        // Eqs. 4-5 without square roots on the (common) intact path:
+        // -N/A + |Mb| r_b/I >= sigma_t  <=>  |Mb|^2 (r_b/I)^2 >= (sigma_t + N/A)^2 when
+        // sigma_t + N/A > 0 (and always when it is <= 0); likewise for shear.
+        let t_room = self.tensile_strength + s.normal_force * g.inv_area;
+        let tension = t_room <= 0.0
+            || s.bending_moment.norm_squared() * g.rb_over_i * g.rb_over_i >= t_room * t_room;
+        let s_room = self.shear_strength - s.twist_moment.abs() * g.rb_over_j;
+        let shear = s_room <= 0.0
+            || s.shear_force.norm_squared() * g.inv_area * g.inv_area >= s_room * s_room;
+        let mode = if tension {
             Some(FailureMode::Tension)
-        } else if ss >= self.shear_strength {
+        } else if shear {
             Some(FailureMode::Shear)
         } else {
             None
         };
         if let Some(mode) = mode {
+            let st = s.sigma_t_max();
+            let ss = s.sigma_s_max();
             return BondOutcome {
                 force: PairForce::default(),
                 failure: Some(Failure {
