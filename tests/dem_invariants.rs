@@ -254,13 +254,13 @@ fn periodic_images() {
     assert!(crossed || straddle.last().unwrap().3.x < 0.2);
 }
 
-/// Energy account of a damped, frictional, compressed bonded packing:
-/// kinetic + elastic + dissipated + released by failures against initial +
-/// work of walls and external loads. The dashpot dissipation is booked as
-/// c v_n^2 dt with half-step velocities, an O(w0 dt) estimate (w0 dt ~ 0.3 for
-/// a sphere-sphere contact at the default f), so the account closes only to
-/// first order in dt: check that the imbalance is small and shrinks at least
-/// twofold when dt is divided by 4 (same physical loading).
+/// Energy account of a damped, frictional, compressed bonded packing (bonds
+/// weak enough that a quarter fail): kinetic + elastic + dissipated + released
+/// by failures against initial + work of walls and external loads. The laws
+/// book the exact discrete work of the dashpot and of friction slip, so what
+/// remains is the O((w dt)^2) energy error of Verlet at contact onsets: check
+/// that the imbalance is small and falls at least eightfold (second order:
+/// sixteen) when dt is divided by 4 (same physical loading).
 fn energy_imbalance(dt_factor: f64) -> f64 {
     use shsdem::dem::Wall;
     use shsdem::dem::testpack::radius_for;
@@ -309,7 +309,7 @@ fn energy_imbalance(dt_factor: f64) -> f64 {
 }
 
 #[test]
-fn energy_account_closes_to_first_order() {
+fn energy_account_closes_to_second_order() {
     let coarse = energy_imbalance(0.3);
     let fine = energy_imbalance(0.075);
     assert!(coarse < 0.25, "imbalance {coarse}");

@@ -91,12 +91,10 @@ pub struct Energies {
     pub work_walls: f64,
     /// Work done by external forces/torques and by prescribed motion since the start.
     pub work_external: f64,
-    /// Energy dissipated by dashpots, friction slip and local damping. The
-    /// dashpot part is booked as c v_n^2 dt with half-step velocities, a
-    /// first-order estimate (error O(w0 dt) per impact, ~15 % of the total at
-    /// f = 0.3 in a compressed packing, 4 % at f = 0.075; see
-    /// `tests/dem_invariants.rs`). The shear-spring energy left in a contact
-    /// when it opens is dropped without being booked.
+    /// Energy dissipated by dashpots, friction slip, contact opening (shear
+    /// spring energy) and local damping, as booked by the laws (see
+    /// [`crate::dem::laws::linear_contact`]); the account closes to the
+    /// O(dt^2) energy error of Verlet (`tests/dem_invariants.rs`).
     pub dissipated: f64,
     /// Elastic energy lost when bonds failed.
     pub released_by_failures: f64,
@@ -771,15 +769,14 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 let (i, j) = (i as usize, j as usize);
                 let (r1, r2) = (st.radius[i], st.radius[j]);
                 let cut = r1 + r2 + cl.range(r1, r2);
-                if bx
+                let far = bx
                     .delta_wrapped(&st.position[i], &st.position[j])
                     .norm_squared()
-                    >= cut * cut
-                {
-                    if out.in_range {
-                        *s = C::State::default();
-                        *out = Slot::default();
-                    }
+                    >= cut * cut;
+                // Out of range and already out last step, with nothing left
+                // in the slot: nothing to do (the law saw the separating step,
+                // reset its state and booked its last dissipation then).
+                if far && !out.in_range && out.dissipated == 0.0 {
                     return;
                 }
                 let k = sphere_pair(st, bx, i, j, dt);
@@ -789,7 +786,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     energy: o.energy,
                     dissipated: o.dissipated,
                     overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-                    in_range: true,
+                    in_range: !far,
                 };
             });
         let nw = self.walls.len();
@@ -803,11 +800,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 .for_each(|(i, (ss, outs))| {
                     for ((w, s), out) in walls.iter().zip(ss).zip(outs) {
                         let r1 = st.radius[i];
-                        if w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0) {
-                            if out.in_range {
-                                *s = C::State::default();
-                                *out = Slot::default();
-                            }
+                        let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+                        if far && !out.in_range && out.dissipated == 0.0 {
                             continue;
                         }
                         let k = sphere_wall(st, w, i, dt);
@@ -817,7 +811,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             energy: o.energy,
                             dissipated: o.dissipated,
                             overlap_ratio: (-k.gap).max(0.0) / k.r1,
-                            in_range: true,
+                            in_range: !far,
                         };
                     }
                 });

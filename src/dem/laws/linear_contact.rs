@@ -21,8 +21,12 @@
 //!   then the mean spin about n); then |Fs| <= mu kn u (Coulomb, on the
 //!   elastic normal force, as PFC), scaling Fs back onto the cone when it slips;
 //! - history reset when the bodies separate;
-//! - energy: kn u^2 / 2 + |Fs|^2 / (2 ks); dissipation per step: c_n v_n^2 dt
-//!   plus the spring energy lost at a slip, (|Fs_trial|^2 - |Fs|^2) / (2 ks).
+//! - energy: kn u^2 / 2 + |Fs|^2 / (2 ks); dissipation: the work of each
+//!   step's viscous force over the two half kicks it drives,
+//!   c_n v_n (v_n + v_n') dt / 2 (v_n' the next half-step velocity, booked one
+//!   step later), the friction work at a slip, mu kn u (|Fs_trial| - |Fs|) / ks
+//!   (force times slip distance), and the shear-spring energy left when the
+//!   contact opens.
 
 use super::{
     ContactLaw, ContactOutcome, PairForce, PairKind, PairKinematics, Stiffness, carry_tangential,
@@ -54,6 +58,10 @@ pub struct LinearContactState {
     pub normal: Vector3<f64>,
     /// In contact at the last evaluation.
     pub active: bool,
+    /// Viscous force c_n v_n of the last evaluation (along n, resisting opening), N.
+    pub damping_force: f64,
+    /// Normal relative velocity v_n at the last evaluation, m/s.
+    pub vn: f64,
 }
 
 impl LinearContact {
@@ -91,11 +99,26 @@ impl ContactLaw for LinearContact {
 
     #[inline]
     fn evaluate(&self, s: &mut LinearContactState, k: &PairKinematics) -> ContactOutcome {
+        let vn = k.rel_velocity.dot(&k.normal);
+        // Work of last step's viscous force over its two half kicks: the
+        // relative velocity went from vn_prev to vn (v at the full step is the
+        // exact midpoint), so it dissipated c vn_prev (vn_prev + vn)/2 dt.
+        let mut dissipated = if s.active {
+            s.damping_force * 0.5 * (s.vn + vn) * k.dt
+        } else {
+            0.0
+        };
         if k.gap >= 0.0 {
             if s.active {
+                // the shear-spring energy left at separation is lost
+                let ks = self.kn(k.kind, k.r1, k.r2) / self.kappa;
+                dissipated += s.shear_force.norm_squared() / (2.0 * ks);
                 *s = LinearContactState::default();
             }
-            return ContactOutcome::default();
+            return ContactOutcome {
+                dissipated,
+                ..Default::default()
+            };
         }
         let n = k.normal;
         let overlap = -k.gap;
@@ -113,22 +136,22 @@ impl ContactLaw for LinearContact {
         fs -= dus * ks;
         let fn_el = kn * overlap;
         let cap = self.friction * fn_el;
-        let mut dissipated = 0.0;
         let fs2 = fs.norm_squared();
         if fs2 > cap * cap {
             let scaled = if fs2 > 0.0 { cap / fs2.sqrt() } else { 0.0 };
             let fc = fs * scaled;
-            dissipated += (fs2 - fc.norm_squared()) / (2.0 * ks);
+            // friction force times slip distance (|Fs_trial| - |Fs|) / ks
+            dissipated += cap * (fs2.sqrt() - cap) / ks;
             fs = fc;
         }
         s.shear_force = fs;
-        let vn = k.rel_velocity.dot(&n);
         let cn = if self.beta > 0.0 {
             self.cn(kn, k.m_eff)
         } else {
             0.0
         };
-        dissipated += cn * vn * vn * k.dt;
+        s.damping_force = cn * vn;
+        s.vn = vn;
         let fnorm = fn_el - cn * vn;
         let f = n * fnorm + fs;
         ContactOutcome {
