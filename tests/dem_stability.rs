@@ -209,3 +209,33 @@ fn bad_parameters_are_named() {
         assert_eq!(name_of(err), name);
     }
 }
+
+/// The Verlet-skin neighbour list never misses a contact: after a compression
+/// with a thin skin (many rebuilds), the touching pairs it reports equal a
+/// brute-force search over all pairs with the minimum image.
+#[test]
+fn neighbour_list_misses_no_contact() {
+    let solver = SolverParams {
+        skin_ratio: 0.05,
+        ..Default::default()
+    };
+    let mut s = scene(400, 13, solver, MaterialParams::default());
+    let bx = *s.periodic_box();
+    for _ in 0..10 {
+        s.run(300).unwrap();
+        let st = s.state();
+        let mut brute = Vec::new();
+        for i in 0..st.len() {
+            for j in i + 1..st.len() {
+                if bx.delta(&st.position[i], &st.position[j]).norm() < st.radius[i] + st.radius[j] {
+                    brute.push((i, j));
+                }
+            }
+        }
+        let mut listed: Vec<(usize, usize)> = s.contact_forces().map(|(p, _)| p).collect();
+        listed.sort();
+        assert_eq!(listed, brute);
+    }
+    assert!(s.neighbor_builds() > 3, "only {} builds", s.neighbor_builds());
+    assert!(s.touching_contacts() > 0);
+}
