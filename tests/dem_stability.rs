@@ -236,6 +236,10 @@ fn neighbour_list_misses_no_contact() {
         listed.sort();
         assert_eq!(listed, brute);
     }
-    assert!(s.neighbor_builds() > 3, "only {} builds", s.neighbor_builds());
+    assert!(
+        s.neighbor_builds() > 3,
+        "only {} builds",
+        s.neighbor_builds()
+    );
     assert!(s.touching_contacts() > 0);
 }

@@ -510,9 +510,19 @@ fn rotate_by(q: &UnitQuaternion<f64>, dth: &Vector3<f64>) -> UnitQuaternion<f64>
     if a2 == 0.0 {
         return *q;
     }
-    let a = a2.sqrt();
-    let (s, c) = crate::dem::laws::small_sin_cos(0.5 * a);
-    let v = dth * (s / a);
+    // exp(dth/2) = (cos(a/2), sin(a/2)/a dth); series below a = 1e-2
+    // (truncation ~a^6/1e5 < 1e-17), no square root or division.
+    let (c, s_over_a) = if a2 < 1e-4 {
+        (
+            1.0 - a2 / 8.0 * (1.0 - a2 / 48.0),
+            0.5 * (1.0 - a2 / 24.0 * (1.0 - a2 / 80.0)),
+        )
+    } else {
+        let a = a2.sqrt();
+        let (s, c) = (0.5 * a).sin_cos();
+        (c, s / a)
+    };
+    let v = dth * s_over_a;
     let r = nalgebra::Quaternion::new(c, v.x, v.y, v.z);
     let mut out = UnitQuaternion::new_unchecked(r * q.quaternion());
     out.renormalize_fast();
@@ -1249,5 +1259,23 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 + st.angular_velocity[i] * st.inertia[i];
         }
         l
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotate_by_matches_exponential_map() {
+        let q0 = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.9));
+        for dth in [
+            Vector3::new(1e-3, -2e-3, 4e-3),
+            Vector3::new(0.2, 0.1, -0.3),
+            Vector3::zeros(),
+        ] {
+            let want = UnitQuaternion::from_scaled_axis(dth) * q0;
+            assert!(rotate_by(&q0, &dth).angle_to(&want) < 1e-14);
+        }
     }
 }

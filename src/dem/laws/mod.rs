@@ -265,11 +265,9 @@ impl PlaneCarry {
         // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
         let v1 = v * self.c + self.w.cross(v) + self.w * (self.w.dot(v) * self.w_over);
         let n = &self.n_new;
-        let v2 = if self.sin != 0.0 {
-            v1 * self.cos + n.cross(&v1) * self.sin + n * (n.dot(&v1) * (1.0 - self.cos))
-        } else {
-            v1
-        };
+        // v1 is tangent to n (up to round-off), so the twist is a plane
+        // rotation; the projection then removes the round-off.
+        let v2 = v1 * self.cos + n.cross(&v1) * self.sin;
         v2 - n * n.dot(&v2)
     }
 }
@@ -299,4 +297,33 @@ pub fn carry_tangential(
     twist: f64,
 ) -> Vector3<f64> {
     PlaneCarry::new(n_old, n_new, twist).apply(&v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_sin_cos_matches_libm() {
+        for t in [0.0, 1e-8, -3e-4, 5e-3, -9.9e-3, 0.02, 1.3] {
+            let (s, c) = small_sin_cos(t);
+            assert!((s - t.sin()).abs() < 1e-17 + 1e-16 * t.abs());
+            assert!((c - t.cos()).abs() < 2e-16);
+        }
+    }
+
+    #[test]
+    fn carry_is_the_rotation_of_the_plane() {
+        // n turns by 0.3 rad about z, then twists by 0.1 rad: a tangent vector
+        // follows the exact composite rotation and keeps its norm.
+        let n0 = Vector3::x();
+        let rz = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3);
+        let n1 = rz * n0;
+        let v = Vector3::new(0.0, 0.6, 0.8);
+        let got = carry_tangential(v, &n0, &n1, 0.1);
+        let tw = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(n1), 0.1);
+        let want = tw * (rz * v);
+        assert!((got - want).norm() < 1e-15, "{got:?} vs {want:?}");
+        assert!(got.dot(&n1).abs() < 1e-15);
+    }
 }
