@@ -391,8 +391,8 @@ impl SystemBuilder {
             old_pairs: Vec::new(),
             old_states: Vec::new(),
             walls: self.walls,
-            wall_states: vec![C::State::default(); n * nw],
-            wall_out: vec![Slot::default(); n * nw],
+            wall_states: vec![C::State::default(); n * nw.max(1)],
+            wall_out: vec![Slot::default(); n * nw.max(1)],
             wall_forces: vec![Vector3::zeros(); nw],
             work_buf: vec![0.0; n],
             diss_buf: vec![0.0; n],
@@ -406,6 +406,7 @@ impl SystemBuilder {
             energy_floor,
             state_touched: false,
             partials: Vec::new(),
+            partials2: Vec::new(),
             forces_totals: Partial::default(),
             pool,
         };
@@ -456,6 +457,7 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_floor: f64,
     state_touched: bool,
     partials: Vec<Partial>,
+    partials2: Vec<Partial>,
     forces_totals: Partial,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -495,6 +497,7 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
             partials: self.partials.clone(),
+            partials2: self.partials2.clone(),
             forces_totals: self.forces_totals,
             pool: self.pool.clone(),
         }
@@ -581,6 +584,40 @@ fn sphere_pair(
         m_eff: m1 * m2 / (m1 + m2),
         dt,
     }
+}
+
+/// The bond pass (free function so it can run beside the contact pass).
+/// Returns true when some bond failed.
+fn bond_pass<B: BondLaw>(
+    bonds: &mut [Bond<B::State>],
+    bond_out: &mut [PairForce],
+    failure_point: &mut [Vector3<f64>],
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    bl: &B,
+    dt: f64,
+) -> bool {
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    bonds
+        .par_iter_mut()
+        .zip(bond_out.par_iter_mut())
+        .zip(failure_point.par_iter_mut())
+        .with_min_len(MIN_LEN)
+        .for_each(|((b, out), point)| {
+            if !b.intact {
+                return;
+            }
+            let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+            let o = bl.evaluate(&mut b.state, &k);
+            *out = o.force;
+            if let Some(f) = o.failure {
+                // still `intact` until the serial pass of this step records it
+                b.failure = Some(f);
+                *point = k.contact_point;
+                failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        });
+    failed.into_inner()
 }
 
 /// Kinematics of sphere i against wall w.
@@ -696,6 +733,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         t
     }
 
+    /// Wall slots per particle (at least 1, so per-particle chunks exist
+    /// without walls).
+    fn wall_stride(&self) -> usize {
+        self.walls.len().max(1)
+    }
+
     fn rebuild_contacts(&mut self) {
         self.old_pairs.clear();
         self.old_pairs.extend_from_slice(self.neighbors.pairs());
@@ -735,116 +778,114 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
 
     /// Returns true when some bond failed in this pass.
     fn bond_pass(&mut self) -> bool {
-        let failed = std::sync::atomic::AtomicBool::new(false);
-        let dt = self.dt;
-        let st = &self.state;
-        let bx = &self.bx;
-        let bl = &self.bond_law;
-        self.bonds
-            .par_iter_mut()
-            .zip(self.bond_out.par_iter_mut())
-            .zip(self.bond_failure_point.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|((b, out), point)| {
-                if !b.intact {
-                    return;
-                }
-                let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-                let o = bl.evaluate(&mut b.state, &k);
-                *out = o.force;
-                if let Some(f) = o.failure {
-                    // still `intact` until the serial pass of this step records it
-                    b.failure = Some(f);
-                    *point = k.contact_point;
-                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
-                }
-            });
-        failed.into_inner()
+        bond_pass(
+            &mut self.bonds,
+            &mut self.bond_out,
+            &mut self.bond_failure_point,
+            &self.state,
+            &self.bx,
+            &self.bond_law,
+            self.dt,
+        )
     }
 
     /// Evaluate all interactions and accumulate forces and torques.
     fn compute_forces(&mut self) -> bool {
-        let failed = self.bond_pass();
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
         let cl = &self.contact_law;
-        self.neighbors
-            .pairs()
-            .par_iter()
-            .zip(self.contact_states.par_iter_mut())
-            .zip(self.contact_out.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .for_each(|((&(i, j), s), out)| {
-                let (i, j) = (i as usize, j as usize);
-                let (r1, r2) = (st.radius[i], st.radius[j]);
-                let cut = r1 + r2 + cl.range(r1, r2);
-                let far = bx
-                    .delta_wrapped(&st.position[i], &st.position[j])
-                    .norm_squared()
-                    >= cut * cut;
-                // Out of range and already out last step, with nothing left
-                // in the slot: nothing to do (the law saw the separating step,
-                // reset its state and booked its last dissipation then).
-                if far && !out.in_range && out.dissipated == 0.0 {
-                    return;
-                }
-                let k = sphere_pair(st, bx, i, j, dt);
-                let o = cl.evaluate(s, &k);
-                *out = Slot {
-                    force: o.force,
-                    energy: o.energy,
-                    dissipated: o.dissipated,
-                    overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-                    in_range: !far,
-                };
-            });
-        let nw = self.walls.len();
-        if nw > 0 {
-            let walls = &self.walls;
-            self.wall_states
-                .par_chunks_mut(nw)
-                .zip(self.wall_out.par_chunks_mut(nw))
-                .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, (ss, outs))| {
-                    for ((w, s), out) in walls.iter().zip(ss).zip(outs) {
-                        let r1 = st.radius[i];
-                        let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+        // Bonds and contacts in one parallel region.
+        let (failed, ()) = rayon::join(
+            || {
+                bond_pass(
+                    &mut self.bonds,
+                    &mut self.bond_out,
+                    &mut self.bond_failure_point,
+                    st,
+                    bx,
+                    &self.bond_law,
+                    dt,
+                )
+            },
+            || {
+                self.neighbors
+                    .pairs()
+                    .par_iter()
+                    .zip(self.contact_states.par_iter_mut())
+                    .zip(self.contact_out.par_iter_mut())
+                    .with_min_len(MIN_LEN)
+                    .for_each(|((&(i, j), s), out)| {
+                        let (i, j) = (i as usize, j as usize);
+                        let (r1, r2) = (st.radius[i], st.radius[j]);
+                        let cut = r1 + r2 + cl.range(r1, r2);
+                        let far = bx
+                            .delta_wrapped(&st.position[i], &st.position[j])
+                            .norm_squared()
+                            >= cut * cut;
+                        // Out of range and already out last step, with nothing
+                        // left in the slot: nothing to do (the law saw the
+                        // separating step, reset its state and booked its last
+                        // dissipation then).
                         if far && !out.in_range && out.dissipated == 0.0 {
-                            continue;
+                            return;
                         }
-                        let k = sphere_wall(st, w, i, dt);
+                        let k = sphere_pair(st, bx, i, j, dt);
                         let o = cl.evaluate(s, &k);
                         *out = Slot {
                             force: o.force,
                             energy: o.energy,
                             dissipated: o.dissipated,
-                            overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
                             in_range: !far,
                         };
-                    }
-                });
-        }
-        // Accumulate in a fixed order: bonds, contacts, walls.
+                    });
+            },
+        );
+        // Per particle: its wall contacts, then the sum of its slots in a fixed
+        // order (bonds, contacts, walls), then local damping.
+        let nw = self.walls.len();
+        let stride = self.wall_stride();
+        let walls = &self.walls;
         let alpha = self.solver.local_damping;
         let bond_out = &self.bond_out;
         let bond_csr = &self.bond_csr;
         let contact_out = &self.contact_out;
         let contact_csr = &self.contact_csr;
-        let wall_out = &self.wall_out;
         let vel = &self.state.velocity;
         let omega = &self.state.angular_velocity;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
-        self.state
-            .force
+        // force/torque move out of the state for the pass (no copy), so the
+        // wall kinematics can read the rest of it
+        let mut force = std::mem::take(&mut self.state.force);
+        let mut torque = std::mem::take(&mut self.state.torque);
+        let st = &self.state;
+        force
             .par_iter_mut()
-            .zip(self.state.torque.par_iter_mut())
+            .zip(torque.par_iter_mut())
             .zip(self.diss_buf.par_iter_mut())
+            .zip(self.wall_states.par_chunks_mut(stride))
+            .zip(self.wall_out.par_chunks_mut(stride))
             .enumerate()
             .with_min_len(MIN_LEN)
-            .for_each(|(i, ((f, t), diss))| {
+            .for_each(|(i, ((((f, t), diss), wss), wos))| {
+                for ((w, s), out) in walls.iter().zip(wss.iter_mut()).zip(wos.iter_mut()) {
+                    let r1 = st.radius[i];
+                    let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+                    if far && !out.in_range && out.dissipated == 0.0 {
+                        continue;
+                    }
+                    let k = sphere_wall(st, w, i, dt);
+                    let o = cl.evaluate(s, &k);
+                    *out = Slot {
+                        force: o.force,
+                        energy: o.energy,
+                        dissipated: o.dissipated,
+                        overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                        in_range: !far,
+                    };
+                }
                 let mut fi = ext_f[i];
                 let mut ti = ext_t[i];
                 let mut add = |f: &PairForce, body2: bool| {
@@ -862,10 +903,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 for &(k, b2) in contact_csr.of(i) {
                     add(&contact_out[k as usize].force, b2);
                 }
-                if nw > 0 {
-                    for slot in &wall_out[i * nw..(i + 1) * nw] {
-                        add(&slot.force, false);
-                    }
+                for slot in &wos[..nw] {
+                    add(&slot.force, false);
                 }
                 *diss = 0.0;
                 if alpha > 0.0 {
@@ -881,30 +920,38 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 *f = fi;
                 *t = ti;
             });
+        self.state.force = force;
+        self.state.torque = torque;
         // Wall forces, dissipation and the largest overlap: fixed-chunk sums.
         let wall_out = &self.wall_out;
-        let mut tw = chunked(self.state.len(), &mut self.partials, |r| {
-            let mut p = Partial::default();
-            for slot in &wall_out[r.start * nw..r.end * nw] {
-                p.dissipated += slot.dissipated;
-                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
-            }
-            for i in r {
-                for (w, slot) in wall_out[i * nw..(i + 1) * nw].iter().enumerate() {
-                    p.wall_force[w] += slot.force.force;
-                }
-            }
-            p
-        });
         let contact_out = &self.contact_out;
-        let tc = chunked(contact_out.len(), &mut self.partials, |r| {
-            let mut p = Partial::default();
-            for slot in &contact_out[r] {
-                p.dissipated += slot.dissipated;
-                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
-            }
-            p
-        });
+        let n = self.state.len();
+        let (partials, partials2) = (&mut self.partials, &mut self.partials2);
+        let (mut tw, tc) = rayon::join(
+            || {
+                chunked(n, partials, |r| {
+                    let mut p = Partial::default();
+                    for i in r {
+                        for (w, slot) in wall_out[i * stride..i * stride + nw].iter().enumerate() {
+                            p.dissipated += slot.dissipated;
+                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                            p.wall_force[w] += slot.force.force;
+                        }
+                    }
+                    p
+                })
+            },
+            || {
+                chunked(contact_out.len(), partials2, |r| {
+                    let mut p = Partial::default();
+                    for slot in &contact_out[r] {
+                        p.dissipated += slot.dissipated;
+                        p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                    }
+                    p
+                })
+            },
+        );
         tw.dissipated += tc.dissipated;
         tw.max_overlap = tw.max_overlap.max(tc.max_overlap);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
