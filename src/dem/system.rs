@@ -116,9 +116,6 @@ struct Slot {
     energy: f64,
     dissipated: f64,
     overlap_ratio: f64,
-    /// Evaluated by the law at the last step (in range); out-of-range slots
-    /// and states are already default and need no write.
-    in_range: bool,
 }
 
 /// Per-chunk partial sums of a step (fixed chunks of [`CHUNK`] items, summed
@@ -387,12 +384,14 @@ impl SystemBuilder {
             neighbors,
             contact_states: Vec::new(),
             contact_out: Vec::new(),
+            contact_live: Vec::new(),
             contact_csr: Csr::default(),
             old_pairs: Vec::new(),
             old_states: Vec::new(),
             walls: self.walls,
             wall_states: vec![C::State::default(); n * nw.max(1)],
             wall_out: vec![Slot::default(); n * nw.max(1)],
+            wall_live: vec![false; n * nw.max(1)],
             wall_forces: vec![Vector3::zeros(); nw],
             work_buf: vec![0.0; n],
             diss_buf: vec![0.0; n],
@@ -438,12 +437,17 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     neighbors: NeighborList,
     contact_states: Vec<C::State>,
     contact_out: Vec<Slot>,
+    /// Per pair: its slot is non-default (touching, or holding the last
+    /// dissipation of a separation). A byte per pair, so passes skip idle
+    /// pairs without touching their slots (memory traffic bounds the step).
+    contact_live: Vec<bool>,
     contact_csr: Csr,
     old_pairs: Vec<(u32, u32)>,
     old_states: Vec<C::State>,
     walls: Vec<Wall>,
     wall_states: Vec<C::State>,
     wall_out: Vec<Slot>,
+    wall_live: Vec<bool>,
     wall_forces: Vec<Vector3<f64>>,
     work_buf: Vec<f64>,
     diss_buf: Vec<f64>,
@@ -478,12 +482,14 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             neighbors: self.neighbors.clone(),
             contact_states: self.contact_states.clone(),
             contact_out: self.contact_out.clone(),
+            contact_live: self.contact_live.clone(),
             contact_csr: self.contact_csr.clone(),
             old_pairs: self.old_pairs.clone(),
             old_states: self.old_states.clone(),
             walls: self.walls.clone(),
             wall_states: self.wall_states.clone(),
             wall_out: self.wall_out.clone(),
+            wall_live: self.wall_live.clone(),
             wall_forces: self.wall_forces.clone(),
             work_buf: self.work_buf.clone(),
             diss_buf: self.diss_buf.clone(),
@@ -760,6 +766,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let np = self.neighbors.pairs().len();
         self.contact_out.clear();
         self.contact_out.resize(np, Slot::default());
+        // a carried active state is live (it is evaluated next step)
+        self.contact_live.clear();
+        self.contact_live.resize(np, true);
         self.contact_csr
             .build(self.state.len(), self.neighbors.pairs().iter().copied());
     }
@@ -814,8 +823,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     .par_iter()
                     .zip(self.contact_states.par_iter_mut())
                     .zip(self.contact_out.par_iter_mut())
+                    .zip(self.contact_live.par_iter_mut())
                     .with_min_len(MIN_LEN)
-                    .for_each(|((&(i, j), s), out)| {
+                    .for_each(|(((&(i, j), s), out), live)| {
                         let (i, j) = (i as usize, j as usize);
                         let (r1, r2) = (st.radius[i], st.radius[j]);
                         let cut = r1 + r2 + cl.range(r1, r2);
@@ -827,7 +837,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         // left in the slot: nothing to do (the law saw the
                         // separating step, reset its state and booked its last
                         // dissipation then).
-                        if far && !out.in_range && out.dissipated == 0.0 {
+                        if far && !*live {
                             return;
                         }
                         let k = sphere_pair(st, bx, i, j, dt);
@@ -837,8 +847,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             energy: o.energy,
                             dissipated: o.dissipated,
                             overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-                            in_range: !far,
                         };
+                        *live = !far || o.dissipated != 0.0;
                     });
             },
         );
@@ -852,6 +862,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bond_csr = &self.bond_csr;
         let contact_out = &self.contact_out;
         let contact_csr = &self.contact_csr;
+        let contact_live = &self.contact_live;
         let vel = &self.state.velocity;
         let omega = &self.state.angular_velocity;
         let ext_f = &self.state.external_force;
@@ -867,13 +878,19 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .zip(self.diss_buf.par_iter_mut())
             .zip(self.wall_states.par_chunks_mut(stride))
             .zip(self.wall_out.par_chunks_mut(stride))
+            .zip(self.wall_live.par_chunks_mut(stride))
             .enumerate()
             .with_min_len(MIN_LEN)
-            .for_each(|(i, ((((f, t), diss), wss), wos))| {
-                for ((w, s), out) in walls.iter().zip(wss.iter_mut()).zip(wos.iter_mut()) {
+            .for_each(|(i, (((((f, t), diss), wss), wos), wls))| {
+                for (((w, s), out), live) in walls
+                    .iter()
+                    .zip(wss.iter_mut())
+                    .zip(wos.iter_mut())
+                    .zip(wls.iter_mut())
+                {
                     let r1 = st.radius[i];
                     let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
-                    if far && !out.in_range && out.dissipated == 0.0 {
+                    if far && !*live {
                         continue;
                     }
                     let k = sphere_wall(st, w, i, dt);
@@ -883,8 +900,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         energy: o.energy,
                         dissipated: o.dissipated,
                         overlap_ratio: (-k.gap).max(0.0) / k.r1,
-                        in_range: !far,
                     };
+                    *live = !far || o.dissipated != 0.0;
                 }
                 let mut fi = ext_f[i];
                 let mut ti = ext_t[i];
@@ -901,10 +918,14 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     add(&bond_out[k as usize], b2);
                 }
                 for &(k, b2) in contact_csr.of(i) {
-                    add(&contact_out[k as usize].force, b2);
+                    if contact_live[k as usize] {
+                        add(&contact_out[k as usize].force, b2);
+                    }
                 }
-                for slot in &wos[..nw] {
-                    add(&slot.force, false);
+                for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
+                    if *live {
+                        add(&slot.force, false);
+                    }
                 }
                 *diss = 0.0;
                 if alpha > 0.0 {
@@ -924,7 +945,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.state.torque = torque;
         // Wall forces, dissipation and the largest overlap: fixed-chunk sums.
         let wall_out = &self.wall_out;
+        let wall_live = &self.wall_live;
         let contact_out = &self.contact_out;
+        let contact_live = &self.contact_live;
         let n = self.state.len();
         let (partials, partials2) = (&mut self.partials, &mut self.partials2);
         let (mut tw, tc) = rayon::join(
@@ -933,6 +956,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     let mut p = Partial::default();
                     for i in r {
                         for (w, slot) in wall_out[i * stride..i * stride + nw].iter().enumerate() {
+                            if !wall_live[i * stride + w] {
+                                continue;
+                            }
                             p.dissipated += slot.dissipated;
                             p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
                             p.wall_force[w] += slot.force.force;
@@ -944,7 +970,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             || {
                 chunked(contact_out.len(), partials2, |r| {
                     let mut p = Partial::default();
-                    for slot in &contact_out[r] {
+                    for (slot, _) in contact_out[r.clone()]
+                        .iter()
+                        .zip(&contact_live[r])
+                        .filter(|(_, l)| **l)
+                    {
                         p.dissipated += slot.dissipated;
                         p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
                     }
