@@ -42,6 +42,22 @@ pub fn bench_system(positions: &[Vector3<f64>], radius: f64) -> Result<Simulatio
         .build()
 }
 
+/// Order centres by cells of side `cell` (z, then y, then x) so that
+/// neighbours have nearby indices: bonds and contacts then read particle
+/// data mostly from the cache lines the same thread wrote in the drift pass.
+/// (A packing in sampler order is random; this is the bench's choice, the
+/// solver keeps whatever order it is given.)
+pub fn sort_spatially(pos: &mut [Vector3<f64>], cell: f64) {
+    let key = |p: &Vector3<f64>| {
+        (
+            (p.z / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.x / cell).floor() as i64,
+        )
+    };
+    pos.sort_by(|a, b| key(a).cmp(&key(b)));
+}
+
 #[derive(Serialize)]
 struct Row {
     metric: String,
@@ -120,7 +136,8 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
         lengths: [1.0; 3],
         periodic: [true, true, false],
     };
-    let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 2017);
+    let mut pos = random_aggregate(n, r, &bx, 0.0, 1.0, 2017);
+    sort_spatially(&mut pos, 4.0 * r);
     let base = bench_system(&pos, r)?;
     let nb = base.bonds().len();
     let (warm, steps, reps) = if quick {
