@@ -550,7 +550,11 @@ fn sphere_pair(
     let x1 = st.position[i];
     let d = bx.delta_wrapped(&x1, &st.position[j]);
     let dist = d.norm();
-    let normal = if dist > 0.0 { d / dist } else { Vector3::z() };
+    let normal = if dist > 0.0 {
+        d * (1.0 / dist)
+    } else {
+        Vector3::z()
+    };
     let (r1, r2) = (st.radius[i], st.radius[j]);
     let (v1, v2) = (st.velocity[i], st.velocity[j]);
     let gap = dist - r1 - r2;
@@ -565,7 +569,7 @@ fn sphere_pair(
     // leaves an O((w dt)^2) tangential error per step, which accumulates to
     // O(w dt) over a large rotation and spoils objectivity).
     let d_mid = d - (v2 - v1) * (0.5 * dt);
-    let n_mid = d_mid / d_mid.norm().max(f64::MIN_POSITIVE);
+    let n_mid = d_mid * (1.0 / d_mid.norm().max(f64::MIN_POSITIVE));
     let b1m = n_mid * (r1 + 0.5 * gap);
     let b2m = -n_mid * (r2 + 0.5 * gap);
     let rel_velocity = (v2 + w2.cross(&b2m)) - (v1 + w1.cross(&b1m));
