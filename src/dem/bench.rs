@@ -55,7 +55,7 @@ pub fn sort_spatially(pos: &mut [Vector3<f64>], cell: f64) {
             (p.x / cell).floor() as i64,
         )
     };
-    pos.sort_by(|a, b| key(a).cmp(&key(b)));
+    pos.sort_by_key(key);
 }
 
 #[derive(Serialize)]
