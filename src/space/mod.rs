@@ -43,6 +43,25 @@ impl PeriodicBox {
         d
     }
 
+    /// Minimum image of `b - a` for two points already wrapped into the box
+    /// (so each periodic component of `b - a` lies in (-L, L)): one compare
+    /// and shift per axis instead of a rounding, for hot loops.
+    #[inline]
+    pub fn delta_wrapped(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+        let mut d = b - a;
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.lengths[ax];
+                if d[ax] > 0.5 * l {
+                    d[ax] -= l;
+                } else if d[ax] < -0.5 * l {
+                    d[ax] += l;
+                }
+            }
+        }
+        d
+    }
+
     /// Separation `b - a` under the minimum image convention.
     #[inline]
     pub fn delta(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
@@ -59,6 +78,27 @@ impl PeriodicBox {
                 // floor can leave p == l after rounding; keep the half-open interval.
                 if p[a] >= l {
                     p[a] -= l;
+                }
+            }
+        }
+        p
+    }
+
+    /// [`PeriodicBox::wrap`] for a point at most one box length outside the
+    /// primary cell (a particle after one time step): compare and shift
+    /// instead of `floor`, for hot loops. Falls back to `wrap` further out.
+    #[inline]
+    pub fn wrap_near(&self, mut p: Vector3<f64>) -> Vector3<f64> {
+        for a in 0..3 {
+            if self.periodic[a] {
+                let l = self.lengths[a];
+                if p[a] >= l {
+                    p[a] -= l;
+                } else if p[a] < 0.0 {
+                    p[a] += l;
+                }
+                if !(p[a] >= 0.0 && p[a] < l) {
+                    return self.wrap(p);
                 }
             }
         }
@@ -88,6 +128,18 @@ mod tests {
         let d = b.min_image(Vector3::new(0.9, -1.6, 2.9));
         assert!((d - Vector3::new(-0.1, 0.4, 2.9)).norm() < 1e-12);
         let p = b.wrap(Vector3::new(-0.25, 4.5, -1.0));
+        let (u, w) = (
+            b.wrap(Vector3::new(0.95, 1.9, 0.1)),
+            b.wrap(Vector3::new(0.02, 0.1, 2.0)),
+        );
+        assert!((b.delta_wrapped(&u, &w) - b.delta(&u, &w)).norm() < 1e-12);
+        for q in [
+            Vector3::new(1.05, -0.1, 0.3),
+            Vector3::new(-0.25, 4.5, -1.0),
+            Vector3::new(-1e-17, 2.0, 0.0),
+        ] {
+            assert_eq!(b.wrap_near(q), b.wrap(q));
+        }
         assert!((p - Vector3::new(0.75, 0.5, -1.0)).norm() < 1e-12);
     }
 }
