@@ -21,12 +21,15 @@ pub struct BenchArgs {
     /// A shorter run (smoke test, numbers not for quoting).
     #[arg(long)]
     pub quick: bool,
+    /// DEM only: benchmark on this SHS packing (unit box) instead of sampling one.
+    #[arg(long)]
+    pub packing: Option<PathBuf>,
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.target {
         Target::Shs => shsdem::shs::bench::run(&a.out, a.quick)?,
-        Target::Dem => shsdem::dem::bench::run(&a.out, a.quick)?,
+        Target::Dem => shsdem::dem::bench::run(&a.out, a.quick, a.packing.as_deref())?,
     }
     Ok(())
 }

@@ -2,11 +2,10 @@
 //! periodic in x and y, bonds from the 1.5 % gap rule, walls at bottom and
 //! top, the top one compressing, Table I), timed at 1 and 2 threads.
 //!
-//! Until an SHS packing is wired in, the packing is the random aggregate of
-//! [`crate::dem::testpack`]; [`bench_system`] takes positions and a radius so
+//! The packing is an SHS packing (sampled at the paper's reference point, or
+//! given with `--packing`); [`bench_system`] takes positions and a radius so
 //! any packing can be swapped in.
 
-use crate::dem::testpack::{radius_for, random_aggregate};
 use crate::dem::{Simulation, SystemBuilder, Wall};
 use crate::error::{Error, Result};
 use crate::io::{program_version, write_csv};
@@ -128,16 +127,54 @@ fn time_at(
     })
 }
 
-/// Run the DEM benchmark, print a table and write `out` as CSV.
-pub fn run(out: &Path, quick: bool) -> Result<()> {
-    let n = 2048;
-    let r = radius_for(n, 0.3, 1.0);
-    let bx = PeriodicBox {
-        lengths: [1.0; 3],
-        periodic: [true, true, false],
+/// The benchmark packing: the SHS packing in `packing` if given, else one
+/// sampled now at the paper's reference point (N = 2048, phi = 0.3,
+/// tau = 0.13, seed 1, default passes; N = 512 and 300 passes when `quick`).
+/// Returns centres (spatially sorted), radius and a description.
+fn bench_packing(packing: Option<&Path>, quick: bool) -> Result<(Vec<Vector3<f64>>, f64, String)> {
+    let p = match packing {
+        Some(path) => crate::shs::Packing::load(path)?,
+        None => {
+            let cfg = crate::shs::SamplerConfig {
+                n: if quick { 512 } else { 2048 },
+                phi: 0.3,
+                tau: 0.13,
+                seed: 1,
+                passes: if quick {
+                    300
+                } else {
+                    crate::shs::SamplerConfig::default().passes
+                },
+                ..Default::default()
+            };
+            eprintln!(
+                "sampling the benchmark packing (N = {}, phi = 0.3, tau = 0.13, seed 1, {} passes)...",
+                cfg.n, cfg.passes
+            );
+            let sample = crate::shs::sample(&cfg, |_| {})?;
+            crate::shs::Packing::from_sample(&cfg, &sample)?
+        }
     };
-    let mut pos = random_aggregate(n, r, &bx, 0.0, 1.0, 2017);
+    if p.box_lengths != [1.0; 3] {
+        return Err(Error::Other(format!(
+            "the DEM benchmark needs a packing in the unit box, got box {:?}",
+            p.box_lengths
+        )));
+    }
+    let r = p.radius;
+    let mut pos = p.centres();
     sort_spatially(&mut pos, 4.0 * r);
+    let what = format!(
+        "SHS packing phi = {}, tau = {}, seed {}, SHS z_c = {:.3}",
+        p.phi, p.tau, p.seed, p.z_c
+    );
+    Ok((pos, r, what))
+}
+
+/// Run the DEM benchmark on an SHS packing (see [`bench_packing`]), print a
+/// table and write `out` as CSV.
+pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
+    let (pos, r, what) = bench_packing(packing, quick)?;
     let base = bench_system(&pos, r)?;
     let nb = base.bonds().len();
     let (warm, steps, reps) = if quick {
@@ -146,7 +183,7 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
         (200, 2000, 500)
     };
     println!(
-        "DEM benchmark: N = {} spheres (R = {r:.4} m, phi = 0.3, random aggregate), {nb} bonds (z_c = {:.2}), dt = {:.3e} s, {steps} steps",
+        "DEM benchmark: N = {} spheres (R = {r:.4} m, {what}), {nb} bonds (z_c = {:.2}), dt = {:.3e} s, {steps} steps",
         pos.len(),
         2.0 * nb as f64 / pos.len() as f64,
         base.dt()
