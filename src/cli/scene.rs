@@ -1,5 +1,5 @@
 //! `shsdem scene SCENE.json --out DIR`: run a DEM scene (format in
-//! `docs/scene-format.md`).
+//! the README, "Scene format").
 
 use clap::Args;
 use std::path::PathBuf;

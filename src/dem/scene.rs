@@ -1,6 +1,6 @@
 //! Scene files: a small DEM problem described in JSON, run to completion,
 //! with a trajectory of probed particles and a final state. The format is
-//! documented in `docs/scene-format.md`.
+//! documented in the README ("Scene format").
 //!
 //! Every object is read with `deny_unknown_fields`, so a misspelt key is an
 //! error naming it; missing required keys are named too (serde's messages,
