@@ -549,6 +549,19 @@ fn sphere_pair(
 ) -> PairKinematics {
     let x1 = st.position[i];
     let d = bx.delta_wrapped(&x1, &st.position[j]);
+    sphere_pair_d(st, i, j, x1, d, dt)
+}
+
+/// [`sphere_pair`] with the minimum-image separation `d` = x2 - x1 given.
+#[inline(always)]
+fn sphere_pair_d(
+    st: &ParticleState,
+    i: usize,
+    j: usize,
+    x1: Vector3<f64>,
+    d: Vector3<f64>,
+    dt: f64,
+) -> PairKinematics {
     let dist = d.norm();
     let normal = if dist > 0.0 {
         d * (1.0 / dist)
@@ -558,21 +571,19 @@ fn sphere_pair(
     let (r1, r2) = (st.radius[i], st.radius[j]);
     let (v1, v2) = (st.velocity[i], st.velocity[j]);
     let gap = dist - r1 - r2;
-    let branch1 = normal * (r1 + 0.5 * gap);
-    let x2 = x1 + d;
-    let contact_point = x1 + branch1;
-    let branch2 = contact_point - x2;
+    let (l1, l2) = (r1 + 0.5 * gap, r2 + 0.5 * gap);
     let (w1, w2) = (st.angular_velocity[i], st.angular_velocity[j]);
     // The spin terms use the branch vectors of the mid-step configuration
     // d - (v2 - v1) dt/2: with the half-step velocities this makes V_c dt the
     // displacement of a rigid motion to second order (the end-of-step branch
     // leaves an O((w dt)^2) tangential error per step, which accumulates to
     // O(w dt) over a large rotation and spoils objectivity).
-    let d_mid = d - (v2 - v1) * (0.5 * dt);
+    // With b1 = l1 n_mid, b2 = -l2 n_mid:
+    // (v2 + w2 x b2) - (v1 + w1 x b1) = (v2 - v1) - (l1 w1 + l2 w2) x n_mid.
+    let dv = v2 - v1;
+    let d_mid = d - dv * (0.5 * dt);
     let n_mid = d_mid * (1.0 / d_mid.norm().max(f64::MIN_POSITIVE));
-    let b1m = n_mid * (r1 + 0.5 * gap);
-    let b2m = -n_mid * (r2 + 0.5 * gap);
-    let rel_velocity = (v2 + w2.cross(&b2m)) - (v1 + w1.cross(&b1m));
+    let rel_velocity = dv - (w1 * l1 + w2 * l2).cross(&n_mid);
     let (m1, m2) = (st.mass[i], st.mass[j]);
     PairKinematics {
         kind: PairKind::SphereSphere,
@@ -581,16 +592,15 @@ fn sphere_pair(
         gap,
         r1,
         r2,
-        contact_point,
-        branch1,
-        branch2,
+        lever1: l1,
+        lever2: l2,
         rel_velocity,
         w1,
         w2,
         q1: st.orientation[i],
         q2: st.orientation[j],
         x1,
-        x2,
+        x2: x1 + d,
         m_eff: m1 * m2 / (m1 + m2),
         dt,
     }
@@ -623,7 +633,7 @@ fn bond_pass<B: BondLaw>(
             if let Some(f) = o.failure {
                 // still `intact` until the serial pass of this step records it
                 b.failure = Some(f);
-                *point = k.contact_point;
+                *point = k.contact_point();
                 failed.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         });
@@ -638,11 +648,10 @@ fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematic
     let dist = w.distance(x1.z);
     let normal = Vector3::new(0.0, 0.0, w.normal_z);
     let gap = dist - r1;
-    let branch1 = normal * (r1 + 0.5 * gap);
-    let contact_point = x1 + branch1;
-    let x2 = x1 + normal * dist;
+    let l1 = r1 + 0.5 * gap;
     let w1 = st.angular_velocity[i];
-    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (st.velocity[i] + w1.cross(&branch1));
+    let rel_velocity =
+        Vector3::new(0.0, 0.0, w.velocity_z) - (st.velocity[i] + w1.cross(&(normal * l1)));
     PairKinematics {
         kind: PairKind::SphereWall,
         normal,
@@ -650,16 +659,15 @@ fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematic
         gap,
         r1,
         r2: 0.0,
-        contact_point,
-        branch1,
-        branch2: contact_point - x2,
+        lever1: l1,
+        lever2: 0.5 * gap,
         rel_velocity,
         w1,
         w2: Vector3::zeros(),
         q1: st.orientation[i],
         q2: UnitQuaternion::identity(),
         x1,
-        x2,
+        x2: x1 + normal * dist,
         m_eff: st.mass[i],
         dt,
     }

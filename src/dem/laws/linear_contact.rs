@@ -97,7 +97,7 @@ impl LinearContact {
 impl ContactLaw for LinearContact {
     type State = LinearContactState;
 
-    #[inline]
+    #[inline(always)]
     fn evaluate(&self, s: &mut LinearContactState, k: &PairKinematics) -> ContactOutcome {
         let vn = k.rel_velocity.dot(&k.normal);
         // Work of last step's viscous force over its two half kicks: the

@@ -45,12 +45,11 @@ pub struct PairKinematics {
     pub r1: f64,
     /// Radius of body 2 (0 for a wall), m.
     pub r2: f64,
-    /// Contact point x_c = x1 + (R1 + g/2) n (middle of the gap or overlap), m.
-    pub contact_point: Vector3<f64>,
-    /// x_c - x1, m.
-    pub branch1: Vector3<f64>,
-    /// x_c - x2, m.
-    pub branch2: Vector3<f64>,
+    /// Lever of body 1: x_c - x1 = l1 n with l1 = R1 + g/2 (contact point in
+    /// the middle of the gap or overlap), m. See [`PairKinematics::branch1`].
+    pub lever1: f64,
+    /// Lever of body 2: x_c - x2 = -l2 n with l2 = R2 + g/2, m.
+    pub lever2: f64,
     /// Relative velocity of body 2 to body 1 at the contact point,
     /// (v2 + w2 x b2) - (v1 + w1 x b1), m/s.
     pub rel_velocity: Vector3<f64>,
@@ -73,6 +72,21 @@ pub struct PairKinematics {
 }
 
 impl PairKinematics {
+    /// Branch vector of body 1, x_c - x1 = (R1 + g/2) n, m.
+    #[inline(always)]
+    pub fn branch1(&self) -> Vector3<f64> {
+        self.normal * self.lever1
+    }
+    /// Branch vector of body 2, x_c - x2 = -(R2 + g/2) n, m.
+    #[inline(always)]
+    pub fn branch2(&self) -> Vector3<f64> {
+        self.normal * (-self.lever2)
+    }
+    /// Contact point x_c = x1 + (R1 + g/2) n (middle of the gap or overlap), m.
+    #[inline(always)]
+    pub fn contact_point(&self) -> Vector3<f64> {
+        self.x1 + self.branch1()
+    }
     /// Incremental relative displacement at the contact point in this step, V_c dt.
     #[inline]
     pub fn d_u(&self) -> Vector3<f64> {
@@ -104,12 +118,15 @@ pub struct PairForce {
 
 impl PairForce {
     /// Force `f` on body 2 at the contact point plus couple `m` on body 2 (-m on body 1).
-    #[inline]
+    /// Both branch vectors lie along n, so the torques share one cross
+    /// product: b1 x f = l1 (n x f), b2 x f = -l2 (n x f).
+    #[inline(always)]
     pub fn at_contact(k: &PairKinematics, f: Vector3<f64>, m: Vector3<f64>) -> Self {
+        let nxf = k.normal.cross(&f);
         Self {
             force: f,
-            torque1: -k.branch1.cross(&f) - m,
-            torque2: k.branch2.cross(&f) + m,
+            torque1: -(nxf * k.lever1) - m,
+            torque2: -(nxf * k.lever2) + m,
         }
     }
 }
@@ -228,12 +245,16 @@ pub trait BondLaw: Send + Sync {
 /// rotations are exact (norm-preserving), so a rigid-body rotation of a pair
 /// leaves carried forces unchanged in the body frame (objectivity) instead of
 /// ratcheting. Built once per pair and step, applied to each carried vector.
+///
+/// The carried vectors are tangent to `n_old` (every law stores them
+/// projected), for which the rotation n_old -> n_new reduces to
+/// R v = v - (v . n_new) (n_old + n_new) / (1 + c), c = n_old . n_new
+/// (Rodrigues with v . n_old = 0; a round-off normal component stays at
+/// round-off and is projected out).
 #[derive(Debug, Clone, Copy)]
 pub struct PlaneCarry {
     n_new: Vector3<f64>,
-    c: f64,
-    w: Vector3<f64>,
-    w_over: f64,
+    a: Vector3<f64>,
     sin: f64,
     cos: f64,
 }
@@ -243,28 +264,26 @@ impl PlaneCarry {
     #[inline(always)]
     pub fn new(n_old: &Vector3<f64>, n_new: &Vector3<f64>, twist: f64) -> Self {
         let c = n_old.dot(n_new);
-        let (w, w_over) = if c > -0.999_999 {
-            (n_old.cross(n_new), 1.0 / (1.0 + c))
+        // a half turn has no unique axis: keep the vector (then project)
+        let a = if c > -0.999_999 {
+            (n_old + n_new) * (1.0 / (1.0 + c))
         } else {
-            (Vector3::zeros(), 0.0)
+            Vector3::zeros()
         };
         let (sin, cos) = small_sin_cos(twist);
         Self {
             n_new: *n_new,
-            c: if w_over == 0.0 { 1.0 } else { c },
-            w,
-            w_over,
+            a,
             sin,
             cos,
         }
     }
 
-    /// Apply to `v`.
+    /// Apply to `v` (tangent to `n_old`).
     #[inline(always)]
     pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
-        // Rodrigues without trigonometry: R v = c v + w x v + w (w.v) / (1 + c).
-        let v1 = v * self.c + self.w.cross(v) + self.w * (self.w.dot(v) * self.w_over);
         let n = &self.n_new;
+        let v1 = v - self.a * v.dot(n);
         // v1 is tangent to n (up to round-off), so the twist is a plane
         // rotation; the projection then removes the round-off.
         let v2 = v1 * self.cos + n.cross(&v1) * self.sin;
@@ -287,8 +306,9 @@ pub fn small_sin_cos(t: f64) -> (f64, f64) {
     }
 }
 
-/// One-shot form of [`PlaneCarry`]: carry `v` from the plane normal to
-/// `n_old` into the plane normal to `n_new`, then twist about `n_new`.
+/// One-shot form of [`PlaneCarry`]: carry `v` (tangent to `n_old`) from the
+/// plane normal to `n_old` into the plane normal to `n_new`, then twist about
+/// `n_new`.
 #[inline]
 pub fn carry_tangential(
     v: Vector3<f64>,
