@@ -130,24 +130,15 @@ struct Partial {
 }
 
 /// Items per chunk of the deterministic reductions.
-const CHUNK: usize = 512;
+const CHUNK: usize = 256;
 
 /// Most walls a system may have (fixed-size per-step buffers).
 pub const MAX_WALLS: usize = 8;
 
-/// Sum partials over `n` items in fixed chunks, in parallel, into `buf`
-/// (reused), and fold them in chunk order.
-fn chunked<F>(n: usize, buf: &mut Vec<Partial>, f: F) -> Partial
-where
-    F: Fn(std::ops::Range<usize>) -> Partial + Sync + Send,
-{
-    let chunks = n.div_ceil(CHUNK);
-    (0..chunks)
-        .into_par_iter()
-        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
-        .collect_into_vec(buf);
+/// Fold partials in their (chunk) order.
+fn fold_partials(buf: &[Partial]) -> Partial {
     let mut t = Partial::default();
-    for p in buf.iter() {
+    for p in buf {
         t.work += p.work;
         t.dissipated += p.dissipated;
         t.max_overlap = t.max_overlap.max(p.max_overlap);
@@ -394,7 +385,6 @@ impl SystemBuilder {
             wall_live: vec![false; n * nw.max(1)],
             wall_forces: vec![Vector3::zeros(); nw],
             work_buf: vec![0.0; n],
-            diss_buf: vec![0.0; n],
             disp_buf: vec![0.0; n],
             dt: 0.0,
             step: 0,
@@ -405,7 +395,6 @@ impl SystemBuilder {
             energy_floor,
             state_touched: false,
             partials: Vec::new(),
-            partials2: Vec::new(),
             forces_totals: Partial::default(),
             pool,
         };
@@ -450,7 +439,6 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     wall_live: Vec<bool>,
     wall_forces: Vec<Vector3<f64>>,
     work_buf: Vec<f64>,
-    diss_buf: Vec<f64>,
     disp_buf: Vec<f64>,
     dt: f64,
     step: u64,
@@ -461,7 +449,6 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_floor: f64,
     state_touched: bool,
     partials: Vec<Partial>,
-    partials2: Vec<Partial>,
     forces_totals: Partial,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -492,7 +479,6 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             wall_live: self.wall_live.clone(),
             wall_forces: self.wall_forces.clone(),
             work_buf: self.work_buf.clone(),
-            diss_buf: self.diss_buf.clone(),
             disp_buf: self.disp_buf.clone(),
             dt: self.dt,
             step: self.step,
@@ -503,7 +489,6 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
             partials: self.partials.clone(),
-            partials2: self.partials2.clone(),
             forces_totals: self.forces_totals,
             pool: self.pool.clone(),
         }
@@ -865,7 +850,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             },
         );
         // Per particle: its wall contacts, then the sum of its slots in a fixed
-        // order (bonds, contacts, walls), then local damping.
+        // order (bonds, contacts, walls), then local damping; in the same pass
+        // (fixed chunks of particles) the wall forces, the dissipation and the
+        // largest overlap (each contact booked by its body 1).
         let nw = self.walls.len();
         let stride = self.wall_stride();
         let walls = &self.walls;
@@ -885,117 +872,90 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let mut torque = std::mem::take(&mut self.state.torque);
         let st = &self.state;
         force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .zip(self.diss_buf.par_iter_mut())
-            .zip(self.wall_states.par_chunks_mut(stride))
-            .zip(self.wall_out.par_chunks_mut(stride))
-            .zip(self.wall_live.par_chunks_mut(stride))
+            .par_chunks_mut(CHUNK)
+            .zip(torque.par_chunks_mut(CHUNK))
+            .zip(self.wall_states.par_chunks_mut(CHUNK * stride))
+            .zip(self.wall_out.par_chunks_mut(CHUNK * stride))
+            .zip(self.wall_live.par_chunks_mut(CHUNK * stride))
             .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, (((((f, t), diss), wss), wos), wls))| {
-                for (((w, s), out), live) in walls
-                    .iter()
-                    .zip(wss.iter_mut())
-                    .zip(wos.iter_mut())
-                    .zip(wls.iter_mut())
-                {
-                    let r1 = st.radius[i];
-                    let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
-                    if far && !*live {
-                        continue;
-                    }
-                    let k = sphere_wall(st, w, i, dt);
-                    let o = cl.evaluate(s, &k);
-                    *out = Slot {
-                        force: o.force,
-                        energy: o.energy,
-                        dissipated: o.dissipated,
-                        overlap_ratio: (-k.gap).max(0.0) / k.r1,
-                    };
-                    *live = !far || o.dissipated != 0.0;
-                }
-                let mut fi = ext_f[i];
-                let mut ti = ext_t[i];
-                let mut add = |f: &PairForce, body2: bool| {
-                    if body2 {
-                        fi += f.force;
-                        ti += f.torque2;
-                    } else {
-                        fi -= f.force;
-                        ti += f.torque1;
-                    }
-                };
-                for &(k, b2) in bond_csr.of(i) {
-                    add(&bond_out[k as usize], b2);
-                }
-                for &(k, b2) in contact_csr.of(i) {
-                    if contact_live[k as usize] {
-                        add(&contact_out[k as usize].force, b2);
-                    }
-                }
-                for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
-                    if *live {
-                        add(&slot.force, false);
-                    }
-                }
-                *diss = 0.0;
-                if alpha > 0.0 {
-                    let (v, w) = (vel[i], omega[i]);
-                    for a in 0..3 {
-                        let df = alpha * fi[a].abs();
-                        let dtq = alpha * ti[a].abs();
-                        fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
-                        ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
-                        *diss += (df * v[a].abs() + dtq * w[a].abs()) * dt;
-                    }
-                }
-                *f = fi;
-                *t = ti;
-            });
-        self.state.force = force;
-        self.state.torque = torque;
-        // Wall forces, dissipation and the largest overlap: fixed-chunk sums.
-        let wall_out = &self.wall_out;
-        let wall_live = &self.wall_live;
-        let contact_out = &self.contact_out;
-        let contact_live = &self.contact_live;
-        let n = self.state.len();
-        let (partials, partials2) = (&mut self.partials, &mut self.partials2);
-        let (mut tw, tc) = rayon::join(
-            || {
-                chunked(n, partials, |r| {
-                    let mut p = Partial::default();
-                    for i in r {
-                        for (w, slot) in wall_out[i * stride..i * stride + nw].iter().enumerate() {
-                            if !wall_live[i * stride + w] {
-                                continue;
-                            }
-                            p.dissipated += slot.dissipated;
-                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
-                            p.wall_force[w] += slot.force.force;
+            .map(|(c, ((((fc, tc), wsc), woc), wlc))| {
+                let mut p = Partial::default();
+                for (ii, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    let i = c * CHUNK + ii;
+                    let wr = ii * stride..ii * stride + nw;
+                    let (wss, wos, wls) =
+                        (&mut wsc[wr.clone()], &mut woc[wr.clone()], &mut wlc[wr]);
+                    for (w, ((wall, s), (out, live))) in walls
+                        .iter()
+                        .zip(wss.iter_mut())
+                        .zip(wos.iter_mut().zip(wls.iter_mut()))
+                        .enumerate()
+                    {
+                        let r1 = st.radius[i];
+                        let far = wall.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+                        if far && !*live {
+                            continue;
+                        }
+                        let k = sphere_wall(st, wall, i, dt);
+                        let o = cl.evaluate(s, &k);
+                        *out = Slot {
+                            force: o.force,
+                            energy: o.energy,
+                            dissipated: o.dissipated,
+                            overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                        };
+                        *live = !far || o.dissipated != 0.0;
+                        if *live {
+                            p.dissipated += out.dissipated;
+                            p.max_overlap = p.max_overlap.max(out.overlap_ratio);
+                            p.wall_force[w] += out.force.force;
                         }
                     }
-                    p
-                })
-            },
-            || {
-                chunked(contact_out.len(), partials2, |r| {
-                    let mut p = Partial::default();
-                    for (slot, _) in contact_out[r.clone()]
-                        .iter()
-                        .zip(&contact_live[r])
-                        .filter(|(_, l)| **l)
-                    {
-                        p.dissipated += slot.dissipated;
-                        p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                    let mut fi = ext_f[i];
+                    let mut ti = ext_t[i];
+                    // branch-free on the side (fi - f == fi + (-f) exactly)
+                    let mut add = |f: &PairForce, body2: bool| {
+                        let sign = if body2 { 1.0 } else { -1.0 };
+                        fi += f.force * sign;
+                        ti += if body2 { f.torque2 } else { f.torque1 };
+                    };
+                    for &(k, b2) in bond_csr.of(i) {
+                        add(&bond_out[k as usize], b2);
                     }
-                    p
-                })
-            },
-        );
-        tw.dissipated += tc.dissipated;
-        tw.max_overlap = tw.max_overlap.max(tc.max_overlap);
+                    for &(k, b2) in contact_csr.of(i) {
+                        if contact_live[k as usize] {
+                            let slot = &contact_out[k as usize];
+                            add(&slot.force, b2);
+                            if !b2 {
+                                p.dissipated += slot.dissipated;
+                                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                            }
+                        }
+                    }
+                    for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
+                        if *live {
+                            add(&slot.force, false);
+                        }
+                    }
+                    if alpha > 0.0 {
+                        let (v, w) = (vel[i], omega[i]);
+                        for a in 0..3 {
+                            let df = alpha * fi[a].abs();
+                            let dtq = alpha * ti[a].abs();
+                            fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
+                            ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
+                            p.dissipated += (df * v[a].abs() + dtq * w[a].abs()) * dt;
+                        }
+                    }
+                    *f = fi;
+                    *t = ti;
+                }
+                p
+            })
+            .collect_into_vec(&mut self.partials);
+        self.state.force = force;
+        self.state.torque = torque;
+        let tw = fold_partials(&self.partials);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
             *wf = tw.wall_force[w];
         }
@@ -1098,17 +1058,28 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 });
             }
         }
-        {
-            let st = &mut self.state;
-            let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
-            let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
-            st.velocity
-                .par_iter_mut()
-                .zip(st.angular_velocity.par_iter_mut())
-                .zip(self.work_buf.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, ((v, w), work))| {
+        // second half kick, with the work of external loads and the finite
+        // check in the same pass (fixed chunks, summed in chunk order)
+        let st = &mut self.state;
+        let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
+        let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
+        let pos = &st.position;
+        st.velocity
+            .par_chunks_mut(CHUNK)
+            .zip(st.angular_velocity.par_chunks_mut(CHUNK))
+            .zip(self.work_buf.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((vc, wc), workc))| {
+                let mut p = Partial::default();
+                let finite =
+                    |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+                for (ii, ((v, w), work)) in vc
+                    .iter_mut()
+                    .zip(wc.iter_mut())
+                    .zip(workc.iter_mut())
+                    .enumerate()
+                {
+                    let i = c * CHUNK + ii;
                     if ft[i] {
                         *work -= 0.5 * force[i].dot(&(*v * dt));
                     } else {
@@ -1119,30 +1090,21 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     } else {
                         *w += torque[i] * (h / inertia[i]);
                     }
-                });
-        }
-        // bookkeeping (serial sums in a fixed order)
+                    p.work += *work;
+                    p.non_finite |= !(finite(&pos[i]) && finite(v) && finite(w));
+                }
+                p
+            })
+            .collect_into_vec(&mut self.partials);
+        let tp = fold_partials(&self.partials);
+        // bookkeeping
         let wall_f_new = self.wall_force_z_on_particles();
         let mut w_walls = 0.0;
         for (k, w) in self.walls.iter().enumerate() {
             w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
         }
-        let (work_buf, diss_buf) = (&self.work_buf, &self.diss_buf);
-        let st = &self.state;
-        let tp = chunked(st.len(), &mut self.partials, |r| {
-            let mut p = Partial::default();
-            let finite = |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
-            for i in r {
-                p.work += work_buf[i];
-                p.dissipated += diss_buf[i];
-                p.non_finite |= !(finite(&st.position[i])
-                    && finite(&st.velocity[i])
-                    && finite(&st.angular_velocity[i]));
-            }
-            p
-        });
         let w_ext = tp.work;
-        let diss = tp.dissipated + self.forces_totals.dissipated;
+        let diss = self.forces_totals.dissipated;
         self.forces_totals.non_finite = tp.non_finite;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
