@@ -58,6 +58,12 @@ impl NeighborList {
         disp2.len() != self.reference.len() || disp2.iter().fold(0.0f64, |a, &b| a.max(b)) > lim2
     }
 
+    /// True when the largest squared displacement since the last build,
+    /// `max_disp2`, exceeds (skin/2)^2.
+    pub fn exceeded_max(&self, max_disp2: f64) -> bool {
+        max_disp2 > 0.25 * self.skin * self.skin
+    }
+
     /// True when some particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, bx: &PeriodicBox, pos: &[Vector3<f64>]) -> bool {
         if self.reference.len() != pos.len() {

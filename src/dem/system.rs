@@ -125,6 +125,7 @@ struct Partial {
     work: f64,
     dissipated: f64,
     max_overlap: f64,
+    max_disp2: f64,
     non_finite: bool,
     wall_force: [Vector3<f64>; MAX_WALLS],
 }
@@ -142,6 +143,7 @@ fn fold_partials(buf: &[Partial]) -> Partial {
         t.work += p.work;
         t.dissipated += p.dissipated;
         t.max_overlap = t.max_overlap.max(p.max_overlap);
+        t.max_disp2 = t.max_disp2.max(p.max_disp2);
         t.non_finite |= p.non_finite;
         for (a, b) in t.wall_force.iter_mut().zip(&p.wall_force) {
             *a += b;
@@ -385,7 +387,6 @@ impl SystemBuilder {
             wall_live: vec![false; n * nw.max(1)],
             wall_forces: vec![Vector3::zeros(); nw],
             work_buf: vec![0.0; n],
-            disp_buf: vec![0.0; n],
             dt: 0.0,
             step: 0,
             time: 0.0,
@@ -395,6 +396,7 @@ impl SystemBuilder {
             energy_floor,
             state_touched: false,
             partials: Vec::new(),
+            energy_buf: Vec::new(),
             forces_totals: Partial::default(),
             pool,
         };
@@ -439,7 +441,6 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     wall_live: Vec<bool>,
     wall_forces: Vec<Vector3<f64>>,
     work_buf: Vec<f64>,
-    disp_buf: Vec<f64>,
     dt: f64,
     step: u64,
     time: f64,
@@ -449,6 +450,7 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_floor: f64,
     state_touched: bool,
     partials: Vec<Partial>,
+    energy_buf: Vec<f64>,
     forces_totals: Partial,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -479,7 +481,6 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             wall_live: self.wall_live.clone(),
             wall_forces: self.wall_forces.clone(),
             work_buf: self.work_buf.clone(),
-            disp_buf: self.disp_buf.clone(),
             dt: self.dt,
             step: self.step,
             time: self.time,
@@ -489,6 +490,7 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
             partials: self.partials.clone(),
+            energy_buf: self.energy_buf.clone(),
             forces_totals: self.forces_totals,
             pool: self.pool.clone(),
         }
@@ -826,10 +828,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         let (i, j) = (i as usize, j as usize);
                         let (r1, r2) = (st.radius[i], st.radius[j]);
                         let cut = r1 + r2 + cl.range(r1, r2);
-                        let far = bx
-                            .delta_wrapped(&st.position[i], &st.position[j])
-                            .norm_squared()
-                            >= cut * cut;
+                        let x1 = st.position[i];
+                        let d = bx.delta_wrapped(&x1, &st.position[j]);
+                        let far = d.norm_squared() >= cut * cut;
                         // Out of range and already out last step, with nothing
                         // left in the slot: nothing to do (the law saw the
                         // separating step, reset its state and booked its last
@@ -837,7 +838,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         if far && !*live {
                             return;
                         }
-                        let k = sphere_pair(st, bx, i, j, dt);
+                        let k = sphere_pair_d(st, i, j, x1, d, dt);
                         let o = cl.evaluate(s, &k);
                         *out = Slot {
                             force: o.force,
@@ -995,45 +996,61 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
             let (ef, et) = (&st.external_force, &st.external_torque);
             let reference = self.neighbors.reference();
+            // first half kick and drift; the largest squared displacement since
+            // the last neighbour build is reduced in the same pass
             st.position
-                .par_iter_mut()
-                .zip(st.velocity.par_iter_mut())
-                .zip(st.angular_velocity.par_iter_mut())
-                .zip(st.orientation.par_iter_mut())
-                .zip(self.work_buf.par_iter_mut())
-                .zip(self.disp_buf.par_iter_mut())
+                .par_chunks_mut(CHUNK)
+                .zip(st.velocity.par_chunks_mut(CHUNK))
+                .zip(st.angular_velocity.par_chunks_mut(CHUNK))
+                .zip(st.orientation.par_chunks_mut(CHUNK))
+                .zip(self.work_buf.par_chunks_mut(CHUNK))
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, (((((x, v), w), q), work), disp2))| {
-                    if !ft[i] {
-                        *v += force[i] * (h / mass[i]);
+                .map(|(c, ((((xc, vc), wc), qc), workc))| {
+                    let mut p = Partial::default();
+                    for (ii, ((((x, v), w), q), work)) in xc
+                        .iter_mut()
+                        .zip(vc.iter_mut())
+                        .zip(wc.iter_mut())
+                        .zip(qc.iter_mut())
+                        .zip(workc.iter_mut())
+                        .enumerate()
+                    {
+                        let i = c * CHUNK + ii;
+                        if !ft[i] {
+                            *v += force[i] * (h / mass[i]);
+                        }
+                        if !fr[i] {
+                            *w += torque[i] * (h / inertia[i]);
+                        }
+                        let dx = *v * dt;
+                        let dth = *w * dt;
+                        *x = bx.wrap_near(*x + dx);
+                        p.max_disp2 = p
+                            .max_disp2
+                            .max(bx.delta_wrapped(&reference[i], x).norm_squared());
+                        *q = rotate_by(q, &dth);
+                        // work of external loads; prescribed motion: the constraint
+                        // balances the other forces (half now, half after the new forces)
+                        let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);
+                        if ft[i] {
+                            wk -= 0.5 * force[i].dot(&dx);
+                        }
+                        if fr[i] {
+                            wk -= 0.5 * torque[i].dot(&dth);
+                        }
+                        *work = wk;
                     }
-                    if !fr[i] {
-                        *w += torque[i] * (h / inertia[i]);
-                    }
-                    let dx = *v * dt;
-                    let dth = *w * dt;
-                    *x = bx.wrap_near(*x + dx);
-                    *disp2 = bx.delta_wrapped(&reference[i], x).norm_squared();
-                    *q = rotate_by(q, &dth);
-                    // work of external loads; prescribed motion: the constraint
-                    // balances the other forces (half now, half after the new forces)
-                    let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);
-                    if ft[i] {
-                        wk -= 0.5 * force[i].dot(&dx);
-                    }
-                    if fr[i] {
-                        wk -= 0.5 * torque[i].dot(&dth);
-                    }
-                    *work = wk;
-                });
+                    p
+                })
+                .collect_into_vec(&mut self.partials);
         }
+        let max_disp2 = fold_partials(&self.partials).max_disp2;
         for w in &mut self.walls {
             w.z += w.velocity_z * dt;
         }
         self.time += dt;
         self.step += 1;
-        if self.neighbors.exceeded(&self.disp_buf) {
+        if self.neighbors.exceeded_max(max_disp2) {
             self.rebuild_contacts();
         }
         let failed = self.compute_forces();
@@ -1121,7 +1138,57 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         out
     }
 
-    fn check(&self) -> Result<()> {
+    /// Kinetic + elastic energy (as [`Energies::mechanical`]) by fixed-chunk
+    /// parallel sums (deterministic for any thread count), for the energy check.
+    fn mechanical_energy(&mut self) -> f64 {
+        let buf = &mut self.energy_buf;
+        let bl = &self.bond_law;
+        let mut total = 0.0;
+        let st = &self.state;
+        st.velocity
+            .par_chunks(CHUNK)
+            .zip(st.angular_velocity.par_chunks(CHUNK))
+            .zip(st.mass.par_chunks(CHUNK))
+            .zip(st.inertia.par_chunks(CHUNK))
+            .map(|(((v, w), m), i)| {
+                let mut e = 0.0;
+                for k in 0..v.len() {
+                    e += 0.5 * m[k] * v[k].norm_squared() + 0.5 * i[k] * w[k].norm_squared();
+                }
+                e
+            })
+            .collect_into_vec(buf);
+        total += buf.iter().sum::<f64>();
+        self.bonds
+            .par_chunks(CHUNK)
+            .map(|c| {
+                c.iter()
+                    .filter(|b| b.intact)
+                    .map(|b| bl.energy(&b.state))
+                    .sum::<f64>()
+            })
+            .collect_into_vec(buf);
+        total += buf.iter().sum::<f64>();
+        // slots that are not live hold no energy
+        let slots = |out: &[Slot], live: &[bool], buf: &mut Vec<f64>| {
+            out.par_chunks(CHUNK)
+                .zip(live.par_chunks(CHUNK))
+                .map(|(o, l)| {
+                    o.iter()
+                        .zip(l)
+                        .filter(|(_, l)| **l)
+                        .map(|(s, _)| s.energy)
+                        .sum::<f64>()
+                })
+                .collect_into_vec(buf);
+            buf.iter().sum::<f64>()
+        };
+        total += slots(&self.contact_out, &self.contact_live, buf);
+        total += slots(&self.wall_out, &self.wall_live, buf);
+        total
+    }
+
+    fn check(&mut self) -> Result<()> {
         let st = &self.state;
         if self.forces_totals.non_finite {
             // find and name the particle (rare path)
@@ -1134,10 +1201,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         )?;
         let every = self.solver.energy_check_interval;
         if every > 0 && self.step % every == 0 {
-            let e = self.energies();
+            let e = self.mechanical_energy();
             stability::check_energy(
                 self.step,
-                e.mechanical(),
+                e,
                 self.energy_budget,
                 self.solver.energy_growth_factor,
                 self.energy_floor,

@@ -234,6 +234,11 @@ pub trait BondLaw: Send + Sync {
     /// Loads, stresses and elastic energy after the last evaluation (the
     /// solver calls it only for outputs and the energy account, not per step).
     fn report(&self, state: &Self::State) -> BondReport;
+    /// Elastic energy after the last evaluation, J (the `energy` of
+    /// [`BondLaw::report`]; a law may compute it alone, for the energy check).
+    fn energy(&self, state: &Self::State) -> f64 {
+        self.report(state).energy
+    }
     /// Translational and rotational stiffnesses (for the time step).
     fn stiffness(&self, state: &Self::State) -> Stiffness;
 }

@@ -232,6 +232,10 @@ impl BondLaw for ParallelBond {
         }
     }
 
+    fn energy(&self, s: &ParallelBondState) -> f64 {
+        s.energy()
+    }
+
     fn stiffness(&self, s: &ParallelBondState) -> Stiffness {
         let g = &s.geometry;
         Stiffness {
