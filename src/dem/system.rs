@@ -406,7 +406,7 @@ impl SystemBuilder {
             None => sys.solver.dt_factor * sys.critical_time_scale(),
         };
         // bonds are created stress-free: no failure at the first evaluation
-        let _ = sys.run_in_pool(|s| s.compute_forces());
+        let _ = sys.run_in_pool(|s| s.compute_forces(false));
         let e = sys.energies();
         sys.energy_budget = e.mechanical();
         Ok(sys)
@@ -627,18 +627,24 @@ fn bond_pass<B: BondLaw>(
     failed.into_inner()
 }
 
-/// Kinematics of sphere i against wall w.
+/// Kinematics of sphere i against wall w
+/// (`v1`, `w1`: its velocity and angular velocity.)
 #[inline(always)]
-fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematics {
+fn sphere_wall(
+    st: &ParticleState,
+    w: &Wall,
+    i: usize,
+    v1: Vector3<f64>,
+    w1: Vector3<f64>,
+    dt: f64,
+) -> PairKinematics {
     let x1 = st.position[i];
     let r1 = st.radius[i];
     let dist = w.distance(x1.z);
     let normal = Vector3::new(0.0, 0.0, w.normal_z);
     let gap = dist - r1;
     let l1 = r1 + 0.5 * gap;
-    let w1 = st.angular_velocity[i];
-    let rel_velocity =
-        Vector3::new(0.0, 0.0, w.velocity_z) - (st.velocity[i] + w1.cross(&(normal * l1)));
+    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (v1 + w1.cross(&(normal * l1)));
     PairKinematics {
         kind: PairKind::SphereWall,
         normal,
@@ -798,7 +804,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     }
 
     /// Evaluate all interactions and accumulate forces and torques.
-    fn compute_forces(&mut self) -> bool {
+    /// With `kick`, the pass over the particles also does the second half
+    /// kick of the step, the work of prescribed motion and the finite check
+    /// (totals in `forces_totals`).
+    fn compute_forces(&mut self, kick: bool) -> bool {
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
@@ -863,30 +872,42 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let contact_out = &self.contact_out;
         let contact_csr = &self.contact_csr;
         let contact_live = &self.contact_live;
-        let vel = &self.state.velocity;
-        let omega = &self.state.angular_velocity;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
-        // force/torque move out of the state for the pass (no copy), so the
-        // wall kinematics can read the rest of it
+        let h = 0.5 * dt;
+        // force, torque and velocities move out of the state for the pass (no
+        // copy), so the wall kinematics can read the rest of it
         let mut force = std::mem::take(&mut self.state.force);
         let mut torque = std::mem::take(&mut self.state.torque);
+        let mut velocity = std::mem::take(&mut self.state.velocity);
+        let mut omega = std::mem::take(&mut self.state.angular_velocity);
         let st = &self.state;
         force
             .par_chunks_mut(CHUNK)
             .zip(torque.par_chunks_mut(CHUNK))
+            .zip(velocity.par_chunks_mut(CHUNK))
+            .zip(omega.par_chunks_mut(CHUNK))
+            .zip(self.work_buf.par_chunks_mut(CHUNK))
             .zip(self.wall_states.par_chunks_mut(CHUNK * stride))
             .zip(self.wall_out.par_chunks_mut(CHUNK * stride))
             .zip(self.wall_live.par_chunks_mut(CHUNK * stride))
             .enumerate()
-            .map(|(c, ((((fc, tc), wsc), woc), wlc))| {
+            .map(|(c, (((((((fc, tc), vc), wc), workc), wsc), woc), wlc))| {
                 let mut p = Partial::default();
-                for (ii, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                let finite =
+                    |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+                for (ii, (((f, t), v), w)) in fc
+                    .iter_mut()
+                    .zip(tc.iter_mut())
+                    .zip(vc.iter_mut())
+                    .zip(wc.iter_mut())
+                    .enumerate()
+                {
                     let i = c * CHUNK + ii;
                     let wr = ii * stride..ii * stride + nw;
                     let (wss, wos, wls) =
                         (&mut wsc[wr.clone()], &mut woc[wr.clone()], &mut wlc[wr]);
-                    for (w, ((wall, s), (out, live))) in walls
+                    for (wk, ((wall, s), (out, live))) in walls
                         .iter()
                         .zip(wss.iter_mut())
                         .zip(wos.iter_mut().zip(wls.iter_mut()))
@@ -897,7 +918,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         if far && !*live {
                             continue;
                         }
-                        let k = sphere_wall(st, wall, i, dt);
+                        let k = sphere_wall(st, wall, i, *v, *w, dt);
                         let o = cl.evaluate(s, &k);
                         *out = Slot {
                             force: o.force,
@@ -909,7 +930,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         if *live {
                             p.dissipated += out.dissipated;
                             p.max_overlap = p.max_overlap.max(out.overlap_ratio);
-                            p.wall_force[w] += out.force.force;
+                            p.wall_force[wk] += out.force.force;
                         }
                     }
                     let mut fi = ext_f[i];
@@ -939,7 +960,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         }
                     }
                     if alpha > 0.0 {
-                        let (v, w) = (vel[i], omega[i]);
+                        let (v, w) = (*v, *w);
                         for a in 0..3 {
                             let df = alpha * fi[a].abs();
                             let dtq = alpha * ti[a].abs();
@@ -950,12 +971,29 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     }
                     *f = fi;
                     *t = ti;
+                    if kick {
+                        let work = &mut workc[ii];
+                        if st.fixed_translation[i] {
+                            *work -= 0.5 * fi.dot(&(*v * dt));
+                        } else {
+                            *v += fi * (h / st.mass[i]);
+                        }
+                        if st.fixed_rotation[i] {
+                            *work -= 0.5 * ti.dot(&(*w * dt));
+                        } else {
+                            *w += ti * (h / st.inertia[i]);
+                        }
+                        p.work += *work;
+                        p.non_finite |= !(finite(&st.position[i]) && finite(v) && finite(w));
+                    }
                 }
                 p
             })
             .collect_into_vec(&mut self.partials);
         self.state.force = force;
         self.state.torque = torque;
+        self.state.velocity = velocity;
+        self.state.angular_velocity = omega;
         let tw = fold_partials(&self.partials);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
             *wf = tw.wall_force[w];
@@ -1053,7 +1091,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         if self.neighbors.exceeded_max(max_disp2) {
             self.rebuild_contacts();
         }
-        let failed = self.compute_forces();
+        let failed = self.compute_forces(true);
         // failures (serial, rare: the scan runs only when some bond failed)
         let bonds = if failed { &mut self.bonds[..] } else { &mut [] };
         for (idx, b) in bonds.iter_mut().enumerate() {
@@ -1075,45 +1113,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 });
             }
         }
-        // second half kick, with the work of external loads and the finite
-        // check in the same pass (fixed chunks, summed in chunk order)
-        let st = &mut self.state;
-        let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
-        let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
-        let pos = &st.position;
-        st.velocity
-            .par_chunks_mut(CHUNK)
-            .zip(st.angular_velocity.par_chunks_mut(CHUNK))
-            .zip(self.work_buf.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, ((vc, wc), workc))| {
-                let mut p = Partial::default();
-                let finite =
-                    |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
-                for (ii, ((v, w), work)) in vc
-                    .iter_mut()
-                    .zip(wc.iter_mut())
-                    .zip(workc.iter_mut())
-                    .enumerate()
-                {
-                    let i = c * CHUNK + ii;
-                    if ft[i] {
-                        *work -= 0.5 * force[i].dot(&(*v * dt));
-                    } else {
-                        *v += force[i] * (h / mass[i]);
-                    }
-                    if fr[i] {
-                        *work -= 0.5 * torque[i].dot(&(*w * dt));
-                    } else {
-                        *w += torque[i] * (h / inertia[i]);
-                    }
-                    p.work += *work;
-                    p.non_finite |= !(finite(&pos[i]) && finite(v) && finite(w));
-                }
-                p
-            })
-            .collect_into_vec(&mut self.partials);
-        let tp = fold_partials(&self.partials);
+        // (the second half kick ran in the force pass)
+        let tp = self.forces_totals;
         // bookkeeping
         let wall_f_new = self.wall_force_z_on_particles();
         let mut w_walls = 0.0;
@@ -1122,7 +1123,6 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         }
         let w_ext = tp.work;
         let diss = self.forces_totals.dissipated;
-        self.forces_totals.non_finite = tp.non_finite;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
         self.energy.dissipated += diss;
