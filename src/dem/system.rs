@@ -627,6 +627,150 @@ fn bond_pass<B: BondLaw>(
     failed.into_inner()
 }
 
+/// Shared inputs of the pair passes.
+struct PairCtx<'a, C, B> {
+    st: &'a ParticleState,
+    bx: &'a PeriodicBox,
+    bl: &'a B,
+    cl: &'a C,
+    dt: f64,
+}
+
+/// A contiguous range of bonds with their outputs.
+struct BondSlices<'a, S> {
+    bonds: &'a mut [Bond<S>],
+    out: &'a mut [PairForce],
+    point: &'a mut [Vector3<f64>],
+}
+
+impl<'a, S> BondSlices<'a, S> {
+    /// Split before the first bond with body 1 >= `p`.
+    fn split(self, p: usize) -> (Self, Self) {
+        let k = self.bonds.partition_point(|b| (b.i as usize) < p);
+        let (b0, b1) = self.bonds.split_at_mut(k);
+        let (o0, o1) = self.out.split_at_mut(k);
+        let (p0, p1) = self.point.split_at_mut(k);
+        (
+            Self {
+                bonds: b0,
+                out: o0,
+                point: p0,
+            },
+            Self {
+                bonds: b1,
+                out: o1,
+                point: p1,
+            },
+        )
+    }
+}
+
+/// A contiguous range of listed contact pairs with their states and slots.
+struct ContactSlices<'a, S> {
+    pairs: &'a [(u32, u32)],
+    states: &'a mut [S],
+    out: &'a mut [Slot],
+    live: &'a mut [bool],
+}
+
+impl<'a, S> ContactSlices<'a, S> {
+    /// Split before the first pair with body 1 >= `p`.
+    fn split(self, p: usize) -> (Self, Self) {
+        let k = self.pairs.partition_point(|&(i, _)| (i as usize) < p);
+        let (q0, q1) = self.pairs.split_at(k);
+        let (s0, s1) = self.states.split_at_mut(k);
+        let (o0, o1) = self.out.split_at_mut(k);
+        let (l0, l1) = self.live.split_at_mut(k);
+        (
+            Self {
+                pairs: q0,
+                states: s0,
+                out: o0,
+                live: l0,
+            },
+            Self {
+                pairs: q1,
+                states: s1,
+                out: o1,
+                live: l1,
+            },
+        )
+    }
+}
+
+/// Evaluate the bonds and contact pairs whose body 1 lies in the particle
+/// chunks `chunks` (halving recursively with `rayon::join`; no allocation).
+/// Returns true when some bond failed.
+fn pair_region<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    chunks: std::ops::Range<usize>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
+    if chunks.len() > 1 {
+        let mid = chunks.start + chunks.len() / 2;
+        let (b0, b1) = bonds.split(mid * CHUNK);
+        let (c0, c1) = contacts.split(mid * CHUNK);
+        let (f0, f1) = rayon::join(
+            || pair_region(ctx, chunks.start..mid, b0, c0),
+            || pair_region(ctx, mid..chunks.end, b1, c1),
+        );
+        return f0 || f1;
+    }
+    let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
+    let mut failed = false;
+    for ((b, out), point) in bonds
+        .bonds
+        .iter_mut()
+        .zip(bonds.out.iter_mut())
+        .zip(bonds.point.iter_mut())
+    {
+        if !b.intact {
+            continue;
+        }
+        let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+        let o = ctx.bl.evaluate(&mut b.state, &k);
+        *out = o.force;
+        if let Some(f) = o.failure {
+            // still `intact` until the serial pass of this step records it
+            b.failure = Some(f);
+            *point = k.contact_point();
+            failed = true;
+        }
+    }
+    let cl = ctx.cl;
+    for (((&(i, j), s), out), live) in contacts
+        .pairs
+        .iter()
+        .zip(contacts.states.iter_mut())
+        .zip(contacts.out.iter_mut())
+        .zip(contacts.live.iter_mut())
+    {
+        let (i, j) = (i as usize, j as usize);
+        let (r1, r2) = (st.radius[i], st.radius[j]);
+        let cut = r1 + r2 + cl.range(r1, r2);
+        let x1 = st.position[i];
+        let d = bx.delta_wrapped(&x1, &st.position[j]);
+        let far = d.norm_squared() >= cut * cut;
+        // Out of range and already out last step, with nothing left in the
+        // slot: nothing to do (the law saw the separating step, reset its
+        // state and booked its last dissipation then).
+        if far && !*live {
+            continue;
+        }
+        let k = sphere_pair_d(st, i, j, x1, d, dt);
+        let o = cl.evaluate(s, &k);
+        *out = Slot {
+            force: o.force,
+            energy: o.energy,
+            dissipated: o.dissipated,
+            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+        };
+        *live = !far || o.dissipated != 0.0;
+    }
+    failed
+}
+
 /// Kinematics of sphere i against wall w
 /// (`v1`, `w1`: its velocity and angular velocity.)
 #[inline(always)]
@@ -812,51 +956,30 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let st = &self.state;
         let bx = &self.bx;
         let cl = &self.contact_law;
-        // Bonds and contacts in one parallel region.
-        let (failed, ()) = rayon::join(
-            || {
-                bond_pass(
-                    &mut self.bonds,
-                    &mut self.bond_out,
-                    &mut self.bond_failure_point,
-                    st,
-                    bx,
-                    &self.bond_law,
-                    dt,
-                )
+        // Bonds and contacts in one parallel region, split by contiguous
+        // ranges of body 1 aligned with the particle chunks of the other
+        // passes, so that a thread mostly reads the particles it moved.
+        let ctx = PairCtx {
+            st,
+            bx,
+            bl: &self.bond_law,
+            cl,
+            dt,
+        };
+        let chunks = st.len().div_ceil(CHUNK);
+        let failed = pair_region(
+            &ctx,
+            0..chunks,
+            BondSlices {
+                bonds: &mut self.bonds,
+                out: &mut self.bond_out,
+                point: &mut self.bond_failure_point,
             },
-            || {
-                self.neighbors
-                    .pairs()
-                    .par_iter()
-                    .zip(self.contact_states.par_iter_mut())
-                    .zip(self.contact_out.par_iter_mut())
-                    .zip(self.contact_live.par_iter_mut())
-                    .with_min_len(MIN_LEN)
-                    .for_each(|(((&(i, j), s), out), live)| {
-                        let (i, j) = (i as usize, j as usize);
-                        let (r1, r2) = (st.radius[i], st.radius[j]);
-                        let cut = r1 + r2 + cl.range(r1, r2);
-                        let x1 = st.position[i];
-                        let d = bx.delta_wrapped(&x1, &st.position[j]);
-                        let far = d.norm_squared() >= cut * cut;
-                        // Out of range and already out last step, with nothing
-                        // left in the slot: nothing to do (the law saw the
-                        // separating step, reset its state and booked its last
-                        // dissipation then).
-                        if far && !*live {
-                            return;
-                        }
-                        let k = sphere_pair_d(st, i, j, x1, d, dt);
-                        let o = cl.evaluate(s, &k);
-                        *out = Slot {
-                            force: o.force,
-                            energy: o.energy,
-                            dissipated: o.dissipated,
-                            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-                        };
-                        *live = !far || o.dissipated != 0.0;
-                    });
+            ContactSlices {
+                pairs: self.neighbors.pairs(),
+                states: &mut self.contact_states,
+                out: &mut self.contact_out,
+                live: &mut self.contact_live,
             },
         );
         // Per particle: its wall contacts, then the sum of its slots in a fixed
