@@ -130,8 +130,12 @@ struct Partial {
     wall_force: [Vector3<f64>; MAX_WALLS],
 }
 
-/// Items per chunk of the deterministic reductions.
-const CHUNK: usize = 256;
+/// Particles per chunk of the parallel passes and of their deterministic
+/// reductions. Small chunks keep the threads evenly loaded, so none idles
+/// long enough within a pass to go to sleep (waking a thread costs tens of
+/// microseconds, a large part of a step): 64 measured best on the benchmark
+/// (2 threads 1.5x -> 1.85x with 256).
+const CHUNK: usize = 64;
 
 /// Most walls a system may have (fixed-size per-step buffers).
 pub const MAX_WALLS: usize = 8;
