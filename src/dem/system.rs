@@ -998,7 +998,6 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bond_csr = &self.bond_csr;
         let contact_out = &self.contact_out;
         let contact_csr = &self.contact_csr;
-        let contact_live = &self.contact_live;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
         let h = 0.5 * dt;
@@ -1071,14 +1070,14 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     for &(k, b2) in bond_csr.of(i) {
                         add(&bond_out[k as usize], b2);
                     }
+                    // A slot that is not live is all zero (the law returned
+                    // nothing out of range): added without a test.
                     for &(k, b2) in contact_csr.of(i) {
-                        if contact_live[k as usize] {
-                            let slot = &contact_out[k as usize];
-                            add(&slot.force, b2);
-                            if !b2 {
-                                p.dissipated += slot.dissipated;
-                                p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
-                            }
+                        let slot = &contact_out[k as usize];
+                        add(&slot.force, b2);
+                        if !b2 {
+                            p.dissipated += slot.dissipated;
+                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
                         }
                     }
                     for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {

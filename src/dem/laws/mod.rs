@@ -158,7 +158,10 @@ pub trait ContactLaw: Send + Sync {
     /// Per-contact history, reset (`Default`) when the bodies separate.
     type State: Clone + Default + Send + Sync + std::fmt::Debug;
     /// Forces of one step; called for listed pairs with gap < [`ContactLaw::range`]
-    /// (a law should still return zero and reset the state when out of its range).
+    /// (a law should still return zero and reset the state when out of its range:
+    /// the solver sums the slots of pairs out of range without looking, so their
+    /// force, dissipation and overlap must be zero once the law has booked the
+    /// separation).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> ContactOutcome;
     /// Stiffness of this pair when in contact (for the time step).
     fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness;
