@@ -10,6 +10,15 @@
 //!    number of rayon threads; optional local damping;
 //! 4. half kick; work/energy bookkeeping; stability checks.
 //!
+//! Three parallel passes per step, each over fixed chunks of `CHUNK` (64)
+//! particles (reductions summed per chunk, then in chunk order): (1) kick,
+//! drift and the largest displacement; (3a) bonds and contact pairs, split
+//! by the chunk of body 1 (bonds and pairs are sorted by (i, j)); (3b) wall
+//! contacts, accumulation, local damping, the wall forces, dissipation and
+//! largest overlap, and the second half kick (4) with the work and the
+//! finite check. Nothing is allocated in a step (buffers are reused; a
+//! neighbour rebuild may grow them).
+//!
 //! Forces are evaluated with the half-step velocities, so the incremental
 //! displacements V_c dt are exactly the displacements of the drift.
 
@@ -433,8 +442,8 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     contact_states: Vec<C::State>,
     contact_out: Vec<Slot>,
     /// Per pair: its slot is non-default (touching, or holding the last
-    /// dissipation of a separation). A byte per pair, so passes skip idle
-    /// pairs without touching their slots (memory traffic bounds the step).
+    /// dissipation of a separation). A byte per pair, so the pair pass skips
+    /// idle pairs after the gap test; a slot that is not live is all zero.
     contact_live: Vec<bool>,
     contact_csr: Csr,
     old_pairs: Vec<(u32, u32)>,
