@@ -523,8 +523,8 @@ fn rotate_by(q: &UnitQuaternion<f64>, dth: &Vector3<f64>) -> UnitQuaternion<f64>
     // (truncation ~a^6/1e5 < 1e-17), no square root or division.
     let (c, s_over_a) = if a2 < 1e-4 {
         (
-            1.0 - a2 / 8.0 * (1.0 - a2 / 48.0),
-            0.5 * (1.0 - a2 / 24.0 * (1.0 - a2 / 80.0)),
+            1.0 - a2 * 0.125 * (1.0 - a2 * (1.0 / 48.0)),
+            0.5 * (1.0 - a2 * (1.0 / 24.0) * (1.0 - a2 * (1.0 / 80.0))),
         )
     } else {
         let a = a2.sqrt();

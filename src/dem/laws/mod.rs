@@ -306,8 +306,9 @@ impl PlaneCarry {
 pub fn small_sin_cos(t: f64) -> (f64, f64) {
     if t.abs() < 1e-2 {
         let t2 = t * t;
-        let s = t * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0));
-        let c = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0));
+        // reciprocal constants: a division by a constant is a real division
+        let s = t * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0)));
+        let c = 1.0 - t2 * 0.5 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
         (s, c)
     } else {
         t.sin_cos()
