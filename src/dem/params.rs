@@ -159,13 +159,7 @@ pub struct SolverParams {
     /// Cundall local damping coefficient alpha in [0, 1): each force/torque
     /// component is reduced by alpha |F| sign(v). 0 (off) by default.
     pub local_damping: f64,
-    /// Verlet skin of the contact neighbour list, as a fraction of the largest
-    /// radius. Default 0.15: on the benchmark (loose bonded packing, walls
-    /// compressing at 0.1 m/s) the step is fastest between 0.15 and 0.2,
-    /// ~4 % faster than with 0.3 (a rebuild every ~80 steps instead of ~170,
-    /// but fewer idle pairs to scan each step; 0.1 rebuilds too often).
-    /// Results do not depend on it beyond the sign of zero (idle pairs add
-    /// exact zeros).
+    /// Verlet skin of the contact neighbour list, as a fraction of the largest radius.
     pub skin_ratio: f64,
     /// Stability: largest allowed overlap over the smaller radius of the pair.
     pub max_overlap_ratio: f64,
@@ -185,7 +179,7 @@ impl Default for SolverParams {
             dt_factor: DEFAULT_DT_FACTOR,
             dt: None,
             local_damping: 0.0,
-            skin_ratio: 0.15,
+            skin_ratio: 0.3,
             max_overlap_ratio: 0.5,
             energy_check_interval: 10,
             energy_growth_factor: 2.0,
