@@ -111,6 +111,12 @@ impl ParticleState {
         self.external_torque.push(s.external_torque);
     }
 
+    /// True when some particle has a non-zero external force or torque.
+    pub fn has_external_loads(&self) -> bool {
+        let nz = |v: &Vector3<f64>| v.x != 0.0 || v.y != 0.0 || v.z != 0.0;
+        self.external_force.iter().any(nz) || self.external_torque.iter().any(nz)
+    }
+
     /// Translational kinetic energy, J (fixed order sum: deterministic).
     pub fn kinetic_translational(&self) -> f64 {
         self.velocity

@@ -408,11 +408,13 @@ impl SystemBuilder {
             energy_budget: 0.0,
             energy_floor,
             state_touched: false,
+            external_loads: true,
             partials: Vec::new(),
             energy_buf: Vec::new(),
             forces_totals: Partial::default(),
             pool,
         };
+        sys.external_loads = sys.state.has_external_loads();
         sys.rebuild_contacts();
         sys.dt = match sys.solver.dt {
             Some(dt) => dt,
@@ -462,6 +464,9 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_budget: f64,
     energy_floor: f64,
     state_touched: bool,
+    /// Some particle has a non-zero external force or torque (refreshed when
+    /// the state was handed out mutably); passes skip reading them otherwise.
+    external_loads: bool,
     partials: Vec<Partial>,
     energy_buf: Vec<f64>,
     forces_totals: Partial,
@@ -502,6 +507,7 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
+            external_loads: self.external_loads,
             partials: self.partials.clone(),
             energy_buf: self.energy_buf.clone(),
             forces_totals: self.forces_totals,
@@ -1009,6 +1015,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let contact_csr = &self.contact_csr;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
+        let external = self.external_loads;
         let h = 0.5 * dt;
         // force, torque and velocities move out of the state for the pass (no
         // copy), so the wall kinematics can read the rest of it
@@ -1068,8 +1075,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             p.wall_force[wk] += out.force.force;
                         }
                     }
-                    let mut fi = ext_f[i];
-                    let mut ti = ext_t[i];
+                    let (mut fi, mut ti) = if external {
+                        (ext_f[i], ext_t[i])
+                    } else {
+                        (Vector3::zeros(), Vector3::zeros())
+                    };
                     // branch-free on the side (fi - f == fi + (-f) exactly)
                     let mut add = |f: &PairForce, body2: bool| {
                         let sign = if body2 { 1.0 } else { -1.0 };
@@ -1161,6 +1171,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let wall_f_old = self.wall_force_z_on_particles();
         if self.state_touched {
             self.state_touched = false;
+            self.external_loads = self.state.has_external_loads();
             self.energy_budget += self.energies().mechanical();
         }
         {
@@ -1168,6 +1179,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
             let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
             let (ef, et) = (&st.external_force, &st.external_torque);
+            let external = self.external_loads;
             let reference = self.neighbors.reference();
             // first half kick and drift; the largest squared displacement since
             // the last neighbour build is reduced in the same pass
@@ -1204,7 +1216,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         *q = rotate_by(q, &dth);
                         // work of external loads; prescribed motion: the constraint
                         // balances the other forces (half now, half after the new forces)
-                        let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);
+                        let mut wk = if external {
+                            ef[i].dot(&dx) + et[i].dot(&dth)
+                        } else {
+                            0.0
+                        };
                         if ft[i] {
                             wk -= 0.5 * force[i].dot(&dx);
                         }
