@@ -44,7 +44,7 @@ pub type Simulation = System<LinearContact, ParallelBond>;
 /// Default bond creation rule: gap < 1.5 % of the mean diameter R1 + R2.
 pub const DEFAULT_BOND_GAP_RATIO: f64 = 0.015;
 
-/// Minimum slice length per rayon task (small systems stay on one thread).
+/// Minimum slice length per rayon task of the bond-only benchmark pass.
 const MIN_LEN: usize = 128;
 
 /// One bond: a pair i < j, its law state, intact flag and failure (if any).
@@ -612,8 +612,8 @@ fn sphere_pair_d(
     }
 }
 
-/// The bond pass (free function so it can run beside the contact pass).
-/// Returns true when some bond failed.
+/// The bond pass alone (the benchmark hook [`System::bench_bond_pass`]; a step
+/// evaluates bonds in [`pair_region`]). Returns true when some bond failed.
 fn bond_pass<B: BondLaw>(
     bonds: &mut [Bond<B::State>],
     bond_out: &mut [PairForce],
