@@ -10,6 +10,15 @@
 //!    number of rayon threads; optional local damping;
 //! 4. half kick; work/energy bookkeeping; stability checks.
 //!
+//! Three parallel passes per step, each over fixed chunks of `CHUNK` (64)
+//! particles (reductions summed per chunk, then in chunk order): (1) kick,
+//! drift and the largest displacement; (3a) bonds and contact pairs, split
+//! by the chunk of body 1 (bonds and pairs are sorted by (i, j)); (3b) wall
+//! contacts, accumulation, local damping, the wall forces, dissipation and
+//! largest overlap, and the second half kick (4) with the work and the
+//! finite check. Nothing is allocated in a step (buffers are reused; a
+//! neighbour rebuild may grow them).
+//!
 //! Forces are evaluated with the half-step velocities, so the incremental
 //! displacements V_c dt are exactly the displacements of the drift.
 
@@ -35,7 +44,7 @@ pub type Simulation = System<LinearContact, ParallelBond>;
 /// Default bond creation rule: gap < 1.5 % of the mean diameter R1 + R2.
 pub const DEFAULT_BOND_GAP_RATIO: f64 = 0.015;
 
-/// Minimum slice length per rayon task (small systems stay on one thread).
+/// Minimum slice length per rayon task of the bond-only benchmark pass.
 const MIN_LEN: usize = 128;
 
 /// One bond: a pair i < j, its law state, intact flag and failure (if any).
@@ -125,32 +134,29 @@ struct Partial {
     work: f64,
     dissipated: f64,
     max_overlap: f64,
+    max_disp2: f64,
     non_finite: bool,
     wall_force: [Vector3<f64>; MAX_WALLS],
 }
 
-/// Items per chunk of the deterministic reductions.
-const CHUNK: usize = 512;
+/// Particles per chunk of the parallel passes and of their deterministic
+/// reductions. Small chunks keep the threads evenly loaded, so none idles
+/// long enough within a pass to go to sleep (waking a thread costs tens of
+/// microseconds, a large part of a step): 64 measured best on the benchmark
+/// (2 threads 1.5x -> 1.85x with 256).
+const CHUNK: usize = 64;
 
 /// Most walls a system may have (fixed-size per-step buffers).
 pub const MAX_WALLS: usize = 8;
 
-/// Sum partials over `n` items in fixed chunks, in parallel, into `buf`
-/// (reused), and fold them in chunk order.
-fn chunked<F>(n: usize, buf: &mut Vec<Partial>, f: F) -> Partial
-where
-    F: Fn(std::ops::Range<usize>) -> Partial + Sync + Send,
-{
-    let chunks = n.div_ceil(CHUNK);
-    (0..chunks)
-        .into_par_iter()
-        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
-        .collect_into_vec(buf);
+/// Fold partials in their (chunk) order.
+fn fold_partials(buf: &[Partial]) -> Partial {
     let mut t = Partial::default();
-    for p in buf.iter() {
+    for p in buf {
         t.work += p.work;
         t.dissipated += p.dissipated;
         t.max_overlap = t.max_overlap.max(p.max_overlap);
+        t.max_disp2 = t.max_disp2.max(p.max_disp2);
         t.non_finite |= p.non_finite;
         for (a, b) in t.wall_force.iter_mut().zip(&p.wall_force) {
             *a += b;
@@ -394,8 +400,6 @@ impl SystemBuilder {
             wall_live: vec![false; n * nw.max(1)],
             wall_forces: vec![Vector3::zeros(); nw],
             work_buf: vec![0.0; n],
-            diss_buf: vec![0.0; n],
-            disp_buf: vec![0.0; n],
             dt: 0.0,
             step: 0,
             time: 0.0,
@@ -404,18 +408,20 @@ impl SystemBuilder {
             energy_budget: 0.0,
             energy_floor,
             state_touched: false,
+            external_loads: true,
             partials: Vec::new(),
-            partials2: Vec::new(),
+            energy_buf: Vec::new(),
             forces_totals: Partial::default(),
             pool,
         };
+        sys.external_loads = sys.state.has_external_loads();
         sys.rebuild_contacts();
         sys.dt = match sys.solver.dt {
             Some(dt) => dt,
             None => sys.solver.dt_factor * sys.critical_time_scale(),
         };
         // bonds are created stress-free: no failure at the first evaluation
-        let _ = sys.run_in_pool(|s| s.compute_forces());
+        let _ = sys.run_in_pool(|s| s.compute_forces(false));
         let e = sys.energies();
         sys.energy_budget = e.mechanical();
         Ok(sys)
@@ -438,8 +444,8 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     contact_states: Vec<C::State>,
     contact_out: Vec<Slot>,
     /// Per pair: its slot is non-default (touching, or holding the last
-    /// dissipation of a separation). A byte per pair, so passes skip idle
-    /// pairs without touching their slots (memory traffic bounds the step).
+    /// dissipation of a separation). A byte per pair, so the pair pass skips
+    /// idle pairs after the gap test; a slot that is not live is all zero.
     contact_live: Vec<bool>,
     contact_csr: Csr,
     old_pairs: Vec<(u32, u32)>,
@@ -450,8 +456,6 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     wall_live: Vec<bool>,
     wall_forces: Vec<Vector3<f64>>,
     work_buf: Vec<f64>,
-    diss_buf: Vec<f64>,
-    disp_buf: Vec<f64>,
     dt: f64,
     step: u64,
     time: f64,
@@ -460,8 +464,11 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_budget: f64,
     energy_floor: f64,
     state_touched: bool,
+    /// Some particle has a non-zero external force or torque (refreshed when
+    /// the state was handed out mutably); passes skip reading them otherwise.
+    external_loads: bool,
     partials: Vec<Partial>,
-    partials2: Vec<Partial>,
+    energy_buf: Vec<f64>,
     forces_totals: Partial,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -492,8 +499,6 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             wall_live: self.wall_live.clone(),
             wall_forces: self.wall_forces.clone(),
             work_buf: self.work_buf.clone(),
-            diss_buf: self.diss_buf.clone(),
-            disp_buf: self.disp_buf.clone(),
             dt: self.dt,
             step: self.step,
             time: self.time,
@@ -502,8 +507,9 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
+            external_loads: self.external_loads,
             partials: self.partials.clone(),
-            partials2: self.partials2.clone(),
+            energy_buf: self.energy_buf.clone(),
             forces_totals: self.forces_totals,
             pool: self.pool.clone(),
         }
@@ -523,8 +529,8 @@ fn rotate_by(q: &UnitQuaternion<f64>, dth: &Vector3<f64>) -> UnitQuaternion<f64>
     // (truncation ~a^6/1e5 < 1e-17), no square root or division.
     let (c, s_over_a) = if a2 < 1e-4 {
         (
-            1.0 - a2 / 8.0 * (1.0 - a2 / 48.0),
-            0.5 * (1.0 - a2 / 24.0 * (1.0 - a2 / 80.0)),
+            1.0 - a2 * 0.125 * (1.0 - a2 * (1.0 / 48.0)),
+            0.5 * (1.0 - a2 * (1.0 / 24.0) * (1.0 - a2 * (1.0 / 80.0))),
         )
     } else {
         let a = a2.sqrt();
@@ -549,6 +555,19 @@ fn sphere_pair(
 ) -> PairKinematics {
     let x1 = st.position[i];
     let d = bx.delta_wrapped(&x1, &st.position[j]);
+    sphere_pair_d(st, i, j, x1, d, dt)
+}
+
+/// [`sphere_pair`] with the minimum-image separation `d` = x2 - x1 given.
+#[inline(always)]
+fn sphere_pair_d(
+    st: &ParticleState,
+    i: usize,
+    j: usize,
+    x1: Vector3<f64>,
+    d: Vector3<f64>,
+    dt: f64,
+) -> PairKinematics {
     let dist = d.norm();
     let normal = if dist > 0.0 {
         d * (1.0 / dist)
@@ -558,21 +577,19 @@ fn sphere_pair(
     let (r1, r2) = (st.radius[i], st.radius[j]);
     let (v1, v2) = (st.velocity[i], st.velocity[j]);
     let gap = dist - r1 - r2;
-    let branch1 = normal * (r1 + 0.5 * gap);
-    let x2 = x1 + d;
-    let contact_point = x1 + branch1;
-    let branch2 = contact_point - x2;
+    let (l1, l2) = (r1 + 0.5 * gap, r2 + 0.5 * gap);
     let (w1, w2) = (st.angular_velocity[i], st.angular_velocity[j]);
     // The spin terms use the branch vectors of the mid-step configuration
     // d - (v2 - v1) dt/2: with the half-step velocities this makes V_c dt the
     // displacement of a rigid motion to second order (the end-of-step branch
     // leaves an O((w dt)^2) tangential error per step, which accumulates to
     // O(w dt) over a large rotation and spoils objectivity).
-    let d_mid = d - (v2 - v1) * (0.5 * dt);
+    // With b1 = l1 n_mid, b2 = -l2 n_mid:
+    // (v2 + w2 x b2) - (v1 + w1 x b1) = (v2 - v1) - (l1 w1 + l2 w2) x n_mid.
+    let dv = v2 - v1;
+    let d_mid = d - dv * (0.5 * dt);
     let n_mid = d_mid * (1.0 / d_mid.norm().max(f64::MIN_POSITIVE));
-    let b1m = n_mid * (r1 + 0.5 * gap);
-    let b2m = -n_mid * (r2 + 0.5 * gap);
-    let rel_velocity = (v2 + w2.cross(&b2m)) - (v1 + w1.cross(&b1m));
+    let rel_velocity = dv - (w1 * l1 + w2 * l2).cross(&n_mid);
     let (m1, m2) = (st.mass[i], st.mass[j]);
     PairKinematics {
         kind: PairKind::SphereSphere,
@@ -581,23 +598,22 @@ fn sphere_pair(
         gap,
         r1,
         r2,
-        contact_point,
-        branch1,
-        branch2,
+        lever1: l1,
+        lever2: l2,
         rel_velocity,
         w1,
         w2,
         q1: st.orientation[i],
         q2: st.orientation[j],
         x1,
-        x2,
+        x2: x1 + d,
         m_eff: m1 * m2 / (m1 + m2),
         dt,
     }
 }
 
-/// The bond pass (free function so it can run beside the contact pass).
-/// Returns true when some bond failed.
+/// The bond pass alone (the benchmark hook [`System::bench_bond_pass`]; a step
+/// evaluates bonds in [`pair_region`]). Returns true when some bond failed.
 fn bond_pass<B: BondLaw>(
     bonds: &mut [Bond<B::State>],
     bond_out: &mut [PairForce],
@@ -623,26 +639,175 @@ fn bond_pass<B: BondLaw>(
             if let Some(f) = o.failure {
                 // still `intact` until the serial pass of this step records it
                 b.failure = Some(f);
-                *point = k.contact_point;
+                *point = k.contact_point();
                 failed.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         });
     failed.into_inner()
 }
 
-/// Kinematics of sphere i against wall w.
+/// Shared inputs of the pair passes.
+struct PairCtx<'a, C, B> {
+    st: &'a ParticleState,
+    bx: &'a PeriodicBox,
+    bl: &'a B,
+    cl: &'a C,
+    dt: f64,
+}
+
+/// A contiguous range of bonds with their outputs.
+struct BondSlices<'a, S> {
+    bonds: &'a mut [Bond<S>],
+    out: &'a mut [PairForce],
+    point: &'a mut [Vector3<f64>],
+}
+
+impl<'a, S> BondSlices<'a, S> {
+    /// Split before the first bond with body 1 >= `p`.
+    fn split(self, p: usize) -> (Self, Self) {
+        let k = self.bonds.partition_point(|b| (b.i as usize) < p);
+        let (b0, b1) = self.bonds.split_at_mut(k);
+        let (o0, o1) = self.out.split_at_mut(k);
+        let (p0, p1) = self.point.split_at_mut(k);
+        (
+            Self {
+                bonds: b0,
+                out: o0,
+                point: p0,
+            },
+            Self {
+                bonds: b1,
+                out: o1,
+                point: p1,
+            },
+        )
+    }
+}
+
+/// A contiguous range of listed contact pairs with their states and slots.
+struct ContactSlices<'a, S> {
+    pairs: &'a [(u32, u32)],
+    states: &'a mut [S],
+    out: &'a mut [Slot],
+    live: &'a mut [bool],
+}
+
+impl<'a, S> ContactSlices<'a, S> {
+    /// Split before the first pair with body 1 >= `p`.
+    fn split(self, p: usize) -> (Self, Self) {
+        let k = self.pairs.partition_point(|&(i, _)| (i as usize) < p);
+        let (q0, q1) = self.pairs.split_at(k);
+        let (s0, s1) = self.states.split_at_mut(k);
+        let (o0, o1) = self.out.split_at_mut(k);
+        let (l0, l1) = self.live.split_at_mut(k);
+        (
+            Self {
+                pairs: q0,
+                states: s0,
+                out: o0,
+                live: l0,
+            },
+            Self {
+                pairs: q1,
+                states: s1,
+                out: o1,
+                live: l1,
+            },
+        )
+    }
+}
+
+/// Evaluate the bonds and contact pairs whose body 1 lies in the particle
+/// chunks `chunks` (halving recursively with `rayon::join`; no allocation).
+/// Returns true when some bond failed.
+fn pair_region<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    chunks: std::ops::Range<usize>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
+    if chunks.len() > 1 {
+        let mid = chunks.start + chunks.len() / 2;
+        let (b0, b1) = bonds.split(mid * CHUNK);
+        let (c0, c1) = contacts.split(mid * CHUNK);
+        let (f0, f1) = rayon::join(
+            || pair_region(ctx, chunks.start..mid, b0, c0),
+            || pair_region(ctx, mid..chunks.end, b1, c1),
+        );
+        return f0 || f1;
+    }
+    let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
+    let mut failed = false;
+    for ((b, out), point) in bonds
+        .bonds
+        .iter_mut()
+        .zip(bonds.out.iter_mut())
+        .zip(bonds.point.iter_mut())
+    {
+        if !b.intact {
+            continue;
+        }
+        let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+        let o = ctx.bl.evaluate(&mut b.state, &k);
+        *out = o.force;
+        if let Some(f) = o.failure {
+            // still `intact` until the serial pass of this step records it
+            b.failure = Some(f);
+            *point = k.contact_point();
+            failed = true;
+        }
+    }
+    let cl = ctx.cl;
+    for (((&(i, j), s), out), live) in contacts
+        .pairs
+        .iter()
+        .zip(contacts.states.iter_mut())
+        .zip(contacts.out.iter_mut())
+        .zip(contacts.live.iter_mut())
+    {
+        let (i, j) = (i as usize, j as usize);
+        let (r1, r2) = (st.radius[i], st.radius[j]);
+        let cut = r1 + r2 + cl.range(r1, r2);
+        let x1 = st.position[i];
+        let d = bx.delta_wrapped(&x1, &st.position[j]);
+        let far = d.norm_squared() >= cut * cut;
+        // Out of range and already out last step, with nothing left in the
+        // slot: nothing to do (the law saw the separating step, reset its
+        // state and booked its last dissipation then).
+        if far && !*live {
+            continue;
+        }
+        let k = sphere_pair_d(st, i, j, x1, d, dt);
+        let o = cl.evaluate(s, &k);
+        *out = Slot {
+            force: o.force,
+            energy: o.energy,
+            dissipated: o.dissipated,
+            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+        };
+        *live = !far || o.dissipated != 0.0;
+    }
+    failed
+}
+
+/// Kinematics of sphere i against wall w
+/// (`v1`, `w1`: its velocity and angular velocity.)
 #[inline(always)]
-fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematics {
+fn sphere_wall(
+    st: &ParticleState,
+    w: &Wall,
+    i: usize,
+    v1: Vector3<f64>,
+    w1: Vector3<f64>,
+    dt: f64,
+) -> PairKinematics {
     let x1 = st.position[i];
     let r1 = st.radius[i];
     let dist = w.distance(x1.z);
     let normal = Vector3::new(0.0, 0.0, w.normal_z);
     let gap = dist - r1;
-    let branch1 = normal * (r1 + 0.5 * gap);
-    let contact_point = x1 + branch1;
-    let x2 = x1 + normal * dist;
-    let w1 = st.angular_velocity[i];
-    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (st.velocity[i] + w1.cross(&branch1));
+    let l1 = r1 + 0.5 * gap;
+    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (v1 + w1.cross(&(normal * l1)));
     PairKinematics {
         kind: PairKind::SphereWall,
         normal,
@@ -650,16 +815,15 @@ fn sphere_wall(st: &ParticleState, w: &Wall, i: usize, dt: f64) -> PairKinematic
         gap,
         r1,
         r2: 0.0,
-        contact_point,
-        branch1,
-        branch2: contact_point - x2,
+        lever1: l1,
+        lever2: 0.5 * gap,
         rel_velocity,
         w1,
         w2: Vector3::zeros(),
         q1: st.orientation[i],
         q2: UnitQuaternion::identity(),
         x1,
-        x2,
+        x2: x1 + normal * dist,
         m_eff: st.mass[i],
         dt,
     }
@@ -803,61 +967,44 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     }
 
     /// Evaluate all interactions and accumulate forces and torques.
-    fn compute_forces(&mut self) -> bool {
+    /// With `kick`, the pass over the particles also does the second half
+    /// kick of the step, the work of prescribed motion and the finite check
+    /// (totals in `forces_totals`).
+    fn compute_forces(&mut self, kick: bool) -> bool {
         let dt = self.dt;
         let st = &self.state;
         let bx = &self.bx;
         let cl = &self.contact_law;
-        // Bonds and contacts in one parallel region.
-        let (failed, ()) = rayon::join(
-            || {
-                bond_pass(
-                    &mut self.bonds,
-                    &mut self.bond_out,
-                    &mut self.bond_failure_point,
-                    st,
-                    bx,
-                    &self.bond_law,
-                    dt,
-                )
+        // Bonds and contacts in one parallel region, split by contiguous
+        // ranges of body 1 aligned with the particle chunks of the other
+        // passes, so that a thread mostly reads the particles it moved.
+        let ctx = PairCtx {
+            st,
+            bx,
+            bl: &self.bond_law,
+            cl,
+            dt,
+        };
+        let chunks = st.len().div_ceil(CHUNK);
+        let failed = pair_region(
+            &ctx,
+            0..chunks,
+            BondSlices {
+                bonds: &mut self.bonds,
+                out: &mut self.bond_out,
+                point: &mut self.bond_failure_point,
             },
-            || {
-                self.neighbors
-                    .pairs()
-                    .par_iter()
-                    .zip(self.contact_states.par_iter_mut())
-                    .zip(self.contact_out.par_iter_mut())
-                    .zip(self.contact_live.par_iter_mut())
-                    .with_min_len(MIN_LEN)
-                    .for_each(|(((&(i, j), s), out), live)| {
-                        let (i, j) = (i as usize, j as usize);
-                        let (r1, r2) = (st.radius[i], st.radius[j]);
-                        let cut = r1 + r2 + cl.range(r1, r2);
-                        let far = bx
-                            .delta_wrapped(&st.position[i], &st.position[j])
-                            .norm_squared()
-                            >= cut * cut;
-                        // Out of range and already out last step, with nothing
-                        // left in the slot: nothing to do (the law saw the
-                        // separating step, reset its state and booked its last
-                        // dissipation then).
-                        if far && !*live {
-                            return;
-                        }
-                        let k = sphere_pair(st, bx, i, j, dt);
-                        let o = cl.evaluate(s, &k);
-                        *out = Slot {
-                            force: o.force,
-                            energy: o.energy,
-                            dissipated: o.dissipated,
-                            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-                        };
-                        *live = !far || o.dissipated != 0.0;
-                    });
+            ContactSlices {
+                pairs: self.neighbors.pairs(),
+                states: &mut self.contact_states,
+                out: &mut self.contact_out,
+                live: &mut self.contact_live,
             },
         );
         // Per particle: its wall contacts, then the sum of its slots in a fixed
-        // order (bonds, contacts, walls), then local damping.
+        // order (bonds, contacts, walls), then local damping; in the same pass
+        // (fixed chunks of particles) the wall forces, the dissipation and the
+        // largest overlap (each contact booked by its body 1).
         let nw = self.walls.len();
         let stride = self.wall_stride();
         let walls = &self.walls;
@@ -866,128 +1013,133 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bond_csr = &self.bond_csr;
         let contact_out = &self.contact_out;
         let contact_csr = &self.contact_csr;
-        let contact_live = &self.contact_live;
-        let vel = &self.state.velocity;
-        let omega = &self.state.angular_velocity;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
-        // force/torque move out of the state for the pass (no copy), so the
-        // wall kinematics can read the rest of it
+        let external = self.external_loads;
+        let h = 0.5 * dt;
+        // force, torque and velocities move out of the state for the pass (no
+        // copy), so the wall kinematics can read the rest of it
         let mut force = std::mem::take(&mut self.state.force);
         let mut torque = std::mem::take(&mut self.state.torque);
+        let mut velocity = std::mem::take(&mut self.state.velocity);
+        let mut omega = std::mem::take(&mut self.state.angular_velocity);
         let st = &self.state;
         force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .zip(self.diss_buf.par_iter_mut())
-            .zip(self.wall_states.par_chunks_mut(stride))
-            .zip(self.wall_out.par_chunks_mut(stride))
-            .zip(self.wall_live.par_chunks_mut(stride))
+            .par_chunks_mut(CHUNK)
+            .zip(torque.par_chunks_mut(CHUNK))
+            .zip(velocity.par_chunks_mut(CHUNK))
+            .zip(omega.par_chunks_mut(CHUNK))
+            .zip(self.work_buf.par_chunks_mut(CHUNK))
+            .zip(self.wall_states.par_chunks_mut(CHUNK * stride))
+            .zip(self.wall_out.par_chunks_mut(CHUNK * stride))
+            .zip(self.wall_live.par_chunks_mut(CHUNK * stride))
             .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, (((((f, t), diss), wss), wos), wls))| {
-                for (((w, s), out), live) in walls
-                    .iter()
-                    .zip(wss.iter_mut())
-                    .zip(wos.iter_mut())
-                    .zip(wls.iter_mut())
+            .map(|(c, (((((((fc, tc), vc), wc), workc), wsc), woc), wlc))| {
+                let mut p = Partial::default();
+                let finite =
+                    |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+                for (ii, (((f, t), v), w)) in fc
+                    .iter_mut()
+                    .zip(tc.iter_mut())
+                    .zip(vc.iter_mut())
+                    .zip(wc.iter_mut())
+                    .enumerate()
                 {
-                    let r1 = st.radius[i];
-                    let far = w.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
-                    if far && !*live {
-                        continue;
-                    }
-                    let k = sphere_wall(st, w, i, dt);
-                    let o = cl.evaluate(s, &k);
-                    *out = Slot {
-                        force: o.force,
-                        energy: o.energy,
-                        dissipated: o.dissipated,
-                        overlap_ratio: (-k.gap).max(0.0) / k.r1,
-                    };
-                    *live = !far || o.dissipated != 0.0;
-                }
-                let mut fi = ext_f[i];
-                let mut ti = ext_t[i];
-                let mut add = |f: &PairForce, body2: bool| {
-                    if body2 {
-                        fi += f.force;
-                        ti += f.torque2;
-                    } else {
-                        fi -= f.force;
-                        ti += f.torque1;
-                    }
-                };
-                for &(k, b2) in bond_csr.of(i) {
-                    add(&bond_out[k as usize], b2);
-                }
-                for &(k, b2) in contact_csr.of(i) {
-                    if contact_live[k as usize] {
-                        add(&contact_out[k as usize].force, b2);
-                    }
-                }
-                for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
-                    if *live {
-                        add(&slot.force, false);
-                    }
-                }
-                *diss = 0.0;
-                if alpha > 0.0 {
-                    let (v, w) = (vel[i], omega[i]);
-                    for a in 0..3 {
-                        let df = alpha * fi[a].abs();
-                        let dtq = alpha * ti[a].abs();
-                        fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
-                        ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
-                        *diss += (df * v[a].abs() + dtq * w[a].abs()) * dt;
-                    }
-                }
-                *f = fi;
-                *t = ti;
-            });
-        self.state.force = force;
-        self.state.torque = torque;
-        // Wall forces, dissipation and the largest overlap: fixed-chunk sums.
-        let wall_out = &self.wall_out;
-        let wall_live = &self.wall_live;
-        let contact_out = &self.contact_out;
-        let contact_live = &self.contact_live;
-        let n = self.state.len();
-        let (partials, partials2) = (&mut self.partials, &mut self.partials2);
-        let (mut tw, tc) = rayon::join(
-            || {
-                chunked(n, partials, |r| {
-                    let mut p = Partial::default();
-                    for i in r {
-                        for (w, slot) in wall_out[i * stride..i * stride + nw].iter().enumerate() {
-                            if !wall_live[i * stride + w] {
-                                continue;
-                            }
-                            p.dissipated += slot.dissipated;
-                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
-                            p.wall_force[w] += slot.force.force;
+                    let i = c * CHUNK + ii;
+                    let wr = ii * stride..ii * stride + nw;
+                    let (wss, wos, wls) =
+                        (&mut wsc[wr.clone()], &mut woc[wr.clone()], &mut wlc[wr]);
+                    for (wk, ((wall, s), (out, live))) in walls
+                        .iter()
+                        .zip(wss.iter_mut())
+                        .zip(wos.iter_mut().zip(wls.iter_mut()))
+                        .enumerate()
+                    {
+                        let r1 = st.radius[i];
+                        let far = wall.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+                        if far && !*live {
+                            continue;
+                        }
+                        let k = sphere_wall(st, wall, i, *v, *w, dt);
+                        let o = cl.evaluate(s, &k);
+                        *out = Slot {
+                            force: o.force,
+                            energy: o.energy,
+                            dissipated: o.dissipated,
+                            overlap_ratio: (-k.gap).max(0.0) / k.r1,
+                        };
+                        *live = !far || o.dissipated != 0.0;
+                        if *live {
+                            p.dissipated += out.dissipated;
+                            p.max_overlap = p.max_overlap.max(out.overlap_ratio);
+                            p.wall_force[wk] += out.force.force;
                         }
                     }
-                    p
-                })
-            },
-            || {
-                chunked(contact_out.len(), partials2, |r| {
-                    let mut p = Partial::default();
-                    for (slot, _) in contact_out[r.clone()]
-                        .iter()
-                        .zip(&contact_live[r])
-                        .filter(|(_, l)| **l)
-                    {
-                        p.dissipated += slot.dissipated;
-                        p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                    let (mut fi, mut ti) = if external {
+                        (ext_f[i], ext_t[i])
+                    } else {
+                        (Vector3::zeros(), Vector3::zeros())
+                    };
+                    // branch-free on the side (fi - f == fi + (-f) exactly)
+                    let mut add = |f: &PairForce, body2: bool| {
+                        let sign = if body2 { 1.0 } else { -1.0 };
+                        fi += f.force * sign;
+                        ti += if body2 { f.torque2 } else { f.torque1 };
+                    };
+                    for &(k, b2) in bond_csr.of(i) {
+                        add(&bond_out[k as usize], b2);
                     }
-                    p
-                })
-            },
-        );
-        tw.dissipated += tc.dissipated;
-        tw.max_overlap = tw.max_overlap.max(tc.max_overlap);
+                    // A slot that is not live is all zero (the law returned
+                    // nothing out of range): added without a test.
+                    for &(k, b2) in contact_csr.of(i) {
+                        let slot = &contact_out[k as usize];
+                        add(&slot.force, b2);
+                        if !b2 {
+                            p.dissipated += slot.dissipated;
+                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                        }
+                    }
+                    for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
+                        if *live {
+                            add(&slot.force, false);
+                        }
+                    }
+                    if alpha > 0.0 {
+                        let (v, w) = (*v, *w);
+                        for a in 0..3 {
+                            let df = alpha * fi[a].abs();
+                            let dtq = alpha * ti[a].abs();
+                            fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
+                            ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
+                            p.dissipated += (df * v[a].abs() + dtq * w[a].abs()) * dt;
+                        }
+                    }
+                    *f = fi;
+                    *t = ti;
+                    if kick {
+                        let work = &mut workc[ii];
+                        if st.fixed_translation[i] {
+                            *work -= 0.5 * fi.dot(&(*v * dt));
+                        } else {
+                            *v += fi * (h / st.mass[i]);
+                        }
+                        if st.fixed_rotation[i] {
+                            *work -= 0.5 * ti.dot(&(*w * dt));
+                        } else {
+                            *w += ti * (h / st.inertia[i]);
+                        }
+                        p.work += *work;
+                        p.non_finite |= !(finite(&st.position[i]) && finite(v) && finite(w));
+                    }
+                }
+                p
+            })
+            .collect_into_vec(&mut self.partials);
+        self.state.force = force;
+        self.state.torque = torque;
+        self.state.velocity = velocity;
+        self.state.angular_velocity = omega;
+        let tw = fold_partials(&self.partials);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
             *wf = tw.wall_force[w];
         }
@@ -1019,6 +1171,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let wall_f_old = self.wall_force_z_on_particles();
         if self.state_touched {
             self.state_touched = false;
+            self.external_loads = self.state.has_external_loads();
             self.energy_budget += self.energies().mechanical();
         }
         {
@@ -1026,49 +1179,70 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
             let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
             let (ef, et) = (&st.external_force, &st.external_torque);
+            let external = self.external_loads;
             let reference = self.neighbors.reference();
+            // first half kick and drift; the largest squared displacement since
+            // the last neighbour build is reduced in the same pass
             st.position
-                .par_iter_mut()
-                .zip(st.velocity.par_iter_mut())
-                .zip(st.angular_velocity.par_iter_mut())
-                .zip(st.orientation.par_iter_mut())
-                .zip(self.work_buf.par_iter_mut())
-                .zip(self.disp_buf.par_iter_mut())
+                .par_chunks_mut(CHUNK)
+                .zip(st.velocity.par_chunks_mut(CHUNK))
+                .zip(st.angular_velocity.par_chunks_mut(CHUNK))
+                .zip(st.orientation.par_chunks_mut(CHUNK))
+                .zip(self.work_buf.par_chunks_mut(CHUNK))
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, (((((x, v), w), q), work), disp2))| {
-                    if !ft[i] {
-                        *v += force[i] * (h / mass[i]);
+                .map(|(c, ((((xc, vc), wc), qc), workc))| {
+                    let mut p = Partial::default();
+                    for (ii, ((((x, v), w), q), work)) in xc
+                        .iter_mut()
+                        .zip(vc.iter_mut())
+                        .zip(wc.iter_mut())
+                        .zip(qc.iter_mut())
+                        .zip(workc.iter_mut())
+                        .enumerate()
+                    {
+                        let i = c * CHUNK + ii;
+                        if !ft[i] {
+                            *v += force[i] * (h / mass[i]);
+                        }
+                        if !fr[i] {
+                            *w += torque[i] * (h / inertia[i]);
+                        }
+                        let dx = *v * dt;
+                        let dth = *w * dt;
+                        *x = bx.wrap_near(*x + dx);
+                        p.max_disp2 = p
+                            .max_disp2
+                            .max(bx.delta_wrapped(&reference[i], x).norm_squared());
+                        *q = rotate_by(q, &dth);
+                        // work of external loads; prescribed motion: the constraint
+                        // balances the other forces (half now, half after the new forces)
+                        let mut wk = if external {
+                            ef[i].dot(&dx) + et[i].dot(&dth)
+                        } else {
+                            0.0
+                        };
+                        if ft[i] {
+                            wk -= 0.5 * force[i].dot(&dx);
+                        }
+                        if fr[i] {
+                            wk -= 0.5 * torque[i].dot(&dth);
+                        }
+                        *work = wk;
                     }
-                    if !fr[i] {
-                        *w += torque[i] * (h / inertia[i]);
-                    }
-                    let dx = *v * dt;
-                    let dth = *w * dt;
-                    *x = bx.wrap_near(*x + dx);
-                    *disp2 = bx.delta_wrapped(&reference[i], x).norm_squared();
-                    *q = rotate_by(q, &dth);
-                    // work of external loads; prescribed motion: the constraint
-                    // balances the other forces (half now, half after the new forces)
-                    let mut wk = ef[i].dot(&dx) + et[i].dot(&dth);
-                    if ft[i] {
-                        wk -= 0.5 * force[i].dot(&dx);
-                    }
-                    if fr[i] {
-                        wk -= 0.5 * torque[i].dot(&dth);
-                    }
-                    *work = wk;
-                });
+                    p
+                })
+                .collect_into_vec(&mut self.partials);
         }
+        let max_disp2 = fold_partials(&self.partials).max_disp2;
         for w in &mut self.walls {
             w.z += w.velocity_z * dt;
         }
         self.time += dt;
         self.step += 1;
-        if self.neighbors.exceeded(&self.disp_buf) {
+        if self.neighbors.exceeded_max(max_disp2) {
             self.rebuild_contacts();
         }
-        let failed = self.compute_forces();
+        let failed = self.compute_forces(true);
         // failures (serial, rare: the scan runs only when some bond failed)
         let bonds = if failed { &mut self.bonds[..] } else { &mut [] };
         for (idx, b) in bonds.iter_mut().enumerate() {
@@ -1090,52 +1264,16 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 });
             }
         }
-        {
-            let st = &mut self.state;
-            let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
-            let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
-            st.velocity
-                .par_iter_mut()
-                .zip(st.angular_velocity.par_iter_mut())
-                .zip(self.work_buf.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, ((v, w), work))| {
-                    if ft[i] {
-                        *work -= 0.5 * force[i].dot(&(*v * dt));
-                    } else {
-                        *v += force[i] * (h / mass[i]);
-                    }
-                    if fr[i] {
-                        *work -= 0.5 * torque[i].dot(&(*w * dt));
-                    } else {
-                        *w += torque[i] * (h / inertia[i]);
-                    }
-                });
-        }
-        // bookkeeping (serial sums in a fixed order)
+        // (the second half kick ran in the force pass)
+        let tp = self.forces_totals;
+        // bookkeeping
         let wall_f_new = self.wall_force_z_on_particles();
         let mut w_walls = 0.0;
         for (k, w) in self.walls.iter().enumerate() {
             w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
         }
-        let (work_buf, diss_buf) = (&self.work_buf, &self.diss_buf);
-        let st = &self.state;
-        let tp = chunked(st.len(), &mut self.partials, |r| {
-            let mut p = Partial::default();
-            let finite = |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
-            for i in r {
-                p.work += work_buf[i];
-                p.dissipated += diss_buf[i];
-                p.non_finite |= !(finite(&st.position[i])
-                    && finite(&st.velocity[i])
-                    && finite(&st.angular_velocity[i]));
-            }
-            p
-        });
         let w_ext = tp.work;
-        let diss = tp.dissipated + self.forces_totals.dissipated;
-        self.forces_totals.non_finite = tp.non_finite;
+        let diss = self.forces_totals.dissipated;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
         self.energy.dissipated += diss;
@@ -1151,7 +1289,57 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         out
     }
 
-    fn check(&self) -> Result<()> {
+    /// Kinetic + elastic energy (as [`Energies::mechanical`]) by fixed-chunk
+    /// parallel sums (deterministic for any thread count), for the energy check.
+    fn mechanical_energy(&mut self) -> f64 {
+        let buf = &mut self.energy_buf;
+        let bl = &self.bond_law;
+        let mut total = 0.0;
+        let st = &self.state;
+        st.velocity
+            .par_chunks(CHUNK)
+            .zip(st.angular_velocity.par_chunks(CHUNK))
+            .zip(st.mass.par_chunks(CHUNK))
+            .zip(st.inertia.par_chunks(CHUNK))
+            .map(|(((v, w), m), i)| {
+                let mut e = 0.0;
+                for k in 0..v.len() {
+                    e += 0.5 * m[k] * v[k].norm_squared() + 0.5 * i[k] * w[k].norm_squared();
+                }
+                e
+            })
+            .collect_into_vec(buf);
+        total += buf.iter().sum::<f64>();
+        self.bonds
+            .par_chunks(CHUNK)
+            .map(|c| {
+                c.iter()
+                    .filter(|b| b.intact)
+                    .map(|b| bl.energy(&b.state))
+                    .sum::<f64>()
+            })
+            .collect_into_vec(buf);
+        total += buf.iter().sum::<f64>();
+        // slots that are not live hold no energy
+        let slots = |out: &[Slot], live: &[bool], buf: &mut Vec<f64>| {
+            out.par_chunks(CHUNK)
+                .zip(live.par_chunks(CHUNK))
+                .map(|(o, l)| {
+                    o.iter()
+                        .zip(l)
+                        .filter(|(_, l)| **l)
+                        .map(|(s, _)| s.energy)
+                        .sum::<f64>()
+                })
+                .collect_into_vec(buf);
+            buf.iter().sum::<f64>()
+        };
+        total += slots(&self.contact_out, &self.contact_live, buf);
+        total += slots(&self.wall_out, &self.wall_live, buf);
+        total
+    }
+
+    fn check(&mut self) -> Result<()> {
         let st = &self.state;
         if self.forces_totals.non_finite {
             // find and name the particle (rare path)
@@ -1164,10 +1352,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         )?;
         let every = self.solver.energy_check_interval;
         if every > 0 && self.step % every == 0 {
-            let e = self.energies();
+            let e = self.mechanical_energy();
             stability::check_energy(
                 self.step,
-                e.mechanical(),
+                e,
                 self.energy_budget,
                 self.solver.energy_growth_factor,
                 self.energy_floor,
