@@ -182,24 +182,8 @@ fn four_spheres_tetrahedron_ratio() {
     for local in [0, 1] {
         let s = contact_series(4, l, tau, 600_000, 31 + local as u64, local);
         // ratio estimator per block, error from the spread of block ratios
-        let blocks = 200;
-        let b = s.len() / blocks;
-        let rs: Vec<f64> = (0..blocks)
-            .map(|k| {
-                let c = &s[k * b..(k + 1) * b];
-                let n6 = c.iter().filter(|&&x| x == 6).count() as f64;
-                let n5 = c.iter().filter(|&&x| x == 5).count() as f64;
-                n6 / n5.max(1.0)
-            })
-            .collect();
-        let n6 = s.iter().filter(|&&x| x == 6).count() as f64;
-        let n5 = s.iter().filter(|&&x| x == 5).count() as f64;
-        let r = n6 / n5;
-        let mean = rs.iter().sum::<f64>() / blocks as f64;
-        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-            / (blocks - 1) as f64
-            / blocks as f64)
-            .sqrt();
+        let (r, se) = block_ratio(&s, 6, 5);
+        let (n6, n5) = (count(&s, 6), count(&s, 5));
         let z = (r - ratio) / se;
         eprintln!(
             "N=4 local={local}: P6/P5 sampled {r:.4} +- {se:.4} (P5 = {:.4}, P6 = {:.4}), exact {ratio:.4}, z = {z:+.2}",
@@ -248,24 +232,8 @@ fn five_spheres_bipyramid_ratio() {
     let ratio = 10.0 * w * 2f64.sqrt() / (30.0 * 2.0 * PI * (1.0 - 3.0 * psi0 / (2.0 * PI)));
     for local in [0, 1] {
         let s = n5_series(l, tau, 500_000, 41 + local as u64, local);
-        let blocks = 200;
-        let b = s.len() / blocks;
-        let rs: Vec<f64> = (0..blocks)
-            .map(|k| {
-                let c = &s[k * b..(k + 1) * b];
-                let nb = c.iter().filter(|&&x| x == 2).count() as f64;
-                let na = c.iter().filter(|&&x| x == 1).count() as f64;
-                nb / na.max(1.0)
-            })
-            .collect();
-        let nb = s.iter().filter(|&&x| x == 2).count() as f64;
-        let na = s.iter().filter(|&&x| x == 1).count() as f64;
-        let r = nb / na;
-        let mean = rs.iter().sum::<f64>() / blocks as f64;
-        let se = (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-            / (blocks - 1) as f64
-            / blocks as f64)
-            .sqrt();
+        let (r, se) = block_ratio(&s, 2, 1);
+        let (nb, na) = (count(&s, 2), count(&s, 1));
         let z = (r - ratio) / se;
         eprintln!(
             "N=5 local={local}: P(bipyramid)/P(tetrahedron+pendant) sampled {r:.4} +- {se:.4} (P = {:.4}, {:.4}), exact {ratio:.4}, z = {z:+.2}",
@@ -275,4 +243,29 @@ fn five_spheres_bipyramid_ratio() {
         assert!(z.abs() < 4.5, "ratio {r} +- {se} vs {ratio}");
         assert!(se < 0.05 * ratio, "run too short: se {se}");
     }
+}
+
+/// How often `class` occurs in a per-pass series.
+fn count(s: &[usize], class: usize) -> f64 {
+    s.iter().filter(|&&x| x == class).count() as f64
+}
+
+/// Ratio of the frequencies of classes `num` and `den` over the whole series,
+/// with its standard error from the spread of the ratio over 200 blocks
+/// (blocks much longer than the correlation time).
+fn block_ratio(s: &[usize], num: usize, den: usize) -> (f64, f64) {
+    let blocks = 200;
+    let b = s.len() / blocks;
+    let rs: Vec<f64> = (0..blocks)
+        .map(|k| {
+            let c = &s[k * b..(k + 1) * b];
+            count(c, num) / count(c, den).max(1.0)
+        })
+        .collect();
+    let r = count(s, num) / count(s, den);
+    let mean = rs.iter().sum::<f64>() / blocks as f64;
+    let se =
+        (rs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64 / blocks as f64)
+            .sqrt();
+    (r, se)
 }
