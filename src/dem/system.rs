@@ -738,23 +738,54 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
     }
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
     let mut failed = false;
-    for ((b, out), point) in bonds
-        .bonds
-        .iter_mut()
-        .zip(bonds.out.iter_mut())
-        .zip(bonds.point.iter_mut())
-    {
-        if !b.intact {
-            continue;
-        }
-        let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-        let o = ctx.bl.evaluate(&mut b.state, &k);
+    let mut finish = |b: &mut Bond<B::State>,
+                      out: &mut PairForce,
+                      point: &mut Vector3<f64>,
+                      k: &PairKinematics| {
+        let o = ctx.bl.evaluate(&mut b.state, k);
         *out = o.force;
         if let Some(f) = o.failure {
             // still `intact` until the serial pass of this step records it
             b.failure = Some(f);
             *point = k.contact_point();
             failed = true;
+        }
+    };
+    // Two bonds at a time: their kinematics (square roots and divisions, a
+    // long dependency chain) are computed side by side, so the core overlaps
+    // them; each bond is still evaluated exactly as alone (measured ~2 % of
+    // the step on 1 thread; a generic group of 2 or 4 built with
+    // `array::from_fn` was slower).
+    let mut bi = bonds.bonds.chunks_exact_mut(2);
+    let mut oi = bonds.out.chunks_exact_mut(2);
+    let mut pi = bonds.point.chunks_exact_mut(2);
+    for ((b2, o2), p2) in (&mut bi).zip(&mut oi).zip(&mut pi) {
+        let ([ba, bb], [oa, ob], [pa, pb]) = (b2, o2, p2) else {
+            unreachable!("chunks of two")
+        };
+        if ba.intact && bb.intact {
+            let ka = sphere_pair(st, bx, ba.i as usize, ba.j as usize, dt);
+            let kb = sphere_pair(st, bx, bb.i as usize, bb.j as usize, dt);
+            finish(ba, oa, pa, &ka);
+            finish(bb, ob, pb, &kb);
+        } else {
+            for (b, out, point) in [(ba, oa, pa), (bb, ob, pb)] {
+                if b.intact {
+                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+                    finish(b, out, point, &k);
+                }
+            }
+        }
+    }
+    for ((b, out), point) in bi
+        .into_remainder()
+        .iter_mut()
+        .zip(oi.into_remainder().iter_mut())
+        .zip(pi.into_remainder().iter_mut())
+    {
+        if b.intact {
+            let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+            finish(b, out, point, &k);
         }
     }
     let cl = ctx.cl;
