@@ -408,6 +408,9 @@ impl SystemBuilder {
             energy_budget: 0.0,
             energy_floor,
             state_touched: false,
+            kick_h: f64::NAN,
+            h_over_mass: Vec::new(),
+            h_over_inertia: Vec::new(),
             external_loads: true,
             partials: Vec::new(),
             energy_buf: Vec::new(),
@@ -464,6 +467,14 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     energy_budget: f64,
     energy_floor: f64,
     state_touched: bool,
+    /// The half step dt/2 for which `h_over_mass` and `h_over_inertia` hold
+    /// (NaN: not computed yet).
+    kick_h: f64,
+    /// Per particle (dt/2)/m and (dt/2)/I, the kick factors, refreshed when
+    /// dt changes or the state was handed out mutably (the same quotients
+    /// the kicks computed every step, without the divisions).
+    h_over_mass: Vec<f64>,
+    h_over_inertia: Vec<f64>,
     /// Some particle has a non-zero external force or torque (refreshed when
     /// the state was handed out mutably); passes skip reading them otherwise.
     external_loads: bool,
@@ -507,6 +518,9 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
+            kick_h: self.kick_h,
+            h_over_mass: self.h_over_mass.clone(),
+            h_over_inertia: self.h_over_inertia.clone(),
             external_loads: self.external_loads,
             partials: self.partials.clone(),
             energy_buf: self.energy_buf.clone(),
@@ -1047,7 +1061,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
         let external = self.external_loads;
-        let h = 0.5 * dt;
+        let (hm, hi) = (&self.h_over_mass, &self.h_over_inertia);
         // force, torque and velocities move out of the state for the pass (no
         // copy), so the wall kinematics can read the rest of it
         let mut force = std::mem::take(&mut self.state.force);
@@ -1152,12 +1166,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         if st.fixed_translation[i] {
                             *work -= 0.5 * fi.dot(&(*v * dt));
                         } else {
-                            *v += fi * (h / st.mass[i]);
+                            *v += fi * hm[i];
                         }
                         if st.fixed_rotation[i] {
                             *work -= 0.5 * ti.dot(&(*w * dt));
                         } else {
-                            *w += ti * (h / st.inertia[i]);
+                            *w += ti * hi[i];
                         }
                         p.work += *work;
                         p.non_finite |= !(finite(&st.position[i]) && finite(v) && finite(w));
@@ -1200,14 +1214,24 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bx = self.bx;
         // wall forces on the particles before the step (for the work)
         let wall_f_old = self.wall_force_z_on_particles();
+        let refresh_kick = self.state_touched || self.kick_h.to_bits() != h.to_bits();
         if self.state_touched {
             self.state_touched = false;
             self.external_loads = self.state.has_external_loads();
             self.energy_budget += self.energies().mechanical();
         }
+        if refresh_kick {
+            self.kick_h = h;
+            let st = &self.state;
+            self.h_over_mass.clear();
+            self.h_over_mass.extend(st.mass.iter().map(|m| h / m));
+            self.h_over_inertia.clear();
+            self.h_over_inertia.extend(st.inertia.iter().map(|i| h / i));
+        }
         {
             let st = &mut self.state;
-            let (force, torque, mass, inertia) = (&st.force, &st.torque, &st.mass, &st.inertia);
+            let (force, torque) = (&st.force, &st.torque);
+            let (hm, hi) = (&self.h_over_mass, &self.h_over_inertia);
             let (ft, fr) = (&st.fixed_translation, &st.fixed_rotation);
             let (ef, et) = (&st.external_force, &st.external_torque);
             let external = self.external_loads;
@@ -1233,10 +1257,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     {
                         let i = c * CHUNK + ii;
                         if !ft[i] {
-                            *v += force[i] * (h / mass[i]);
+                            *v += force[i] * hm[i];
                         }
                         if !fr[i] {
-                            *w += torque[i] * (h / inertia[i]);
+                            *w += torque[i] * hi[i];
                         }
                         let dx = *v * dt;
                         let dth = *w * dt;
