@@ -45,16 +45,17 @@
 use shsdem::shs::{SamplerConfig, sample};
 use std::f64::consts::PI;
 
-/// Per-pass contact counts of a run.
-fn contact_series(
+/// `n` spheres in a periodic box of side `l_over_d` diameters, the protocol
+/// shared by the exact tests (`local` sweeps of local moves per pass).
+fn small_box(
     n: usize,
     l_over_d: f64,
     tau: f64,
     passes: u64,
     seed: u64,
     local: u32,
-) -> Vec<usize> {
-    let cfg = SamplerConfig {
+) -> SamplerConfig {
+    SamplerConfig {
         n,
         phi: n as f64 * PI / (6.0 * l_over_d.powi(3)),
         tau,
@@ -64,7 +65,19 @@ fn contact_series(
         local_sweeps: local,
         local_step: 0.3,
         init_sweeps: 10,
-    };
+    }
+}
+
+/// Per-pass contact counts of a run.
+fn contact_series(
+    n: usize,
+    l_over_d: f64,
+    tau: f64,
+    passes: u64,
+    seed: u64,
+    local: u32,
+) -> Vec<usize> {
+    let cfg = small_box(n, l_over_d, tau, passes, seed, local);
     let mut out = Vec::with_capacity(passes as usize);
     sample(&cfg, |d| {
         out.push((d.z_c * n as f64 / 2.0).round() as usize)
@@ -198,17 +211,7 @@ fn four_spheres_tetrahedron_ratio() {
 /// Per-pass classification for N = 5: 2 = bipyramid, 1 = tetrahedron + pendant, 0 = other.
 fn n5_series(l_over_d: f64, tau: f64, passes: u64, seed: u64, local: u32) -> Vec<usize> {
     let n = 5;
-    let cfg = SamplerConfig {
-        n,
-        phi: n as f64 * PI / (6.0 * l_over_d.powi(3)),
-        tau,
-        seed,
-        passes,
-        box_side: 1.0,
-        local_sweeps: local,
-        local_step: 0.3,
-        init_sweeps: 10,
-    };
+    let cfg = small_box(n, l_over_d, tau, passes, seed, local);
     let mut out = Vec::with_capacity(passes as usize);
     sample(&cfg, |d| {
         let contacts = (d.z_c * n as f64 / 2.0).round() as usize;

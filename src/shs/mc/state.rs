@@ -688,40 +688,47 @@ impl State {
             }
         }
         self.counters.fallbacks += 1;
-        // exact enumeration: each triplet once, from its smallest member
-        let n = self.n();
+        // exact enumeration: total measure, then the draw over the same order
         let mut tot = 0.0;
-        for i in 0..n {
-            if i == k {
-                continue;
-            }
-            self.collect_triplets(i);
-            for &(j, l, m) in &self.s_trip {
-                let (j, l) = (j as usize, l as usize);
-                if j > i && l > i && j != k && l != k {
-                    tot += m;
-                }
-            }
-        }
+        self.visit_triplets_without(k, |_, m| {
+            tot += m;
+            false
+        });
         let mut u = self.rng.random::<f64>() * tot;
         let mut last = (0, 0, 0);
-        for i in 0..n {
+        let picked = self.visit_triplets_without(k, |t, m| {
+            last = t;
+            if u < m {
+                true
+            } else {
+                u -= m;
+                false
+            }
+        });
+        picked.unwrap_or(last)
+    }
+
+    /// Visit every triplet not involving `k` once (from its smallest member),
+    /// in a fixed order, until `f(triplet, measure)` returns true; returns
+    /// that triplet.
+    fn visit_triplets_without(
+        &mut self,
+        k: usize,
+        mut f: impl FnMut((usize, usize, usize), f64) -> bool,
+    ) -> Option<(usize, usize, usize)> {
+        for i in 0..self.n() {
             if i == k {
                 continue;
             }
             self.collect_triplets(i);
             for &(j, l, m) in &self.s_trip {
                 let (j, l) = (j as usize, l as usize);
-                if j > i && l > i && j != k && l != k {
-                    last = (i, j, l);
-                    if u < m {
-                        return last;
-                    }
-                    u -= m;
+                if j > i && l > i && j != k && l != k && f((i, j, l), m) {
+                    return Some((i, j, l));
                 }
             }
         }
-        last
+        None
     }
 
     /// Effective volumes `V_alpha(k)`, alpha = 0..3 (m^3).
