@@ -18,6 +18,7 @@
 
 pub mod dem;
 pub mod error;
+pub mod experiment;
 pub mod io;
 pub mod shs;
 pub mod space;

@@ -22,6 +22,10 @@ enum Command {
     Pack(cli::pack::PackArgs),
     /// Percus-Yevick predictions and phase-diagram warnings at a state point.
     Py(cli::pack::PyArgs),
+    /// Uniaxial compression of a packing (the paper's experiment): curve, E, sigma_c, lambda, plots.
+    Compress(cli::compress::CompressArgs),
+    /// The main job on a built-in default: sample a small SHS packing, compress it, print E, sigma_c, lambda.
+    Demo(cli::compress::DemoArgs),
     /// Run a custom DEM scene from a JSON file.
     Scene(cli::scene::SceneArgs),
     /// Speed benchmarks, written as CSV.
@@ -33,6 +37,8 @@ fn main() {
     let result = match cli.command {
         Command::Pack(a) => cli::pack::run(a),
         Command::Py(a) => cli::pack::run_py(a),
+        Command::Compress(a) => cli::compress::run(a),
+        Command::Demo(a) => cli::compress::run_demo(a),
         Command::Scene(a) => cli::scene::run(a),
         Command::Bench(a) => cli::bench::run(a),
     };

@@ -1,5 +1,6 @@
 //! Subcommands of the `shsdem` binary.
 
 pub mod bench;
+pub mod compress;
 pub mod pack;
 pub mod scene;

@@ -1,0 +1,352 @@
+//! `shsdem compress` and `shsdem demo`.
+
+use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use shsdem::dem::Simulation;
+use shsdem::experiment::output::DumpWriter;
+use shsdem::experiment::setup::Member;
+use shsdem::experiment::{
+    CurveRow, ExperimentParams, Observer, RunStatus, Seating, Summary, compress, output, prepare,
+    summary,
+};
+use shsdem::shs::{self, Packing, SamplerConfig};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SeatingArg {
+    /// Platens grip the spheres the box faces cut (no toe; default).
+    Grip,
+    /// Walls touch the lowest and highest sphere (PFC-like; convex toe).
+    Touch,
+}
+
+/// Options shared by `compress` and `demo`.
+#[derive(Args)]
+pub struct RunOptions {
+    /// Final axial strain, in (0, 0.95] [default: 0.7 for compress, 0.5 for demo].
+    #[arg(long)]
+    pub strain_max: Option<f64>,
+    /// Speed of the top wall, m/s, > 0 (it moves down) [default: 0.01].
+    #[arg(long)]
+    pub wall_velocity: Option<f64>,
+    /// Parameter file (TOML: [material], [solver], [compression], [analysis]); flags override it.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Platen rule.
+    #[arg(long, value_enum)]
+    pub seating: Option<SeatingArg>,
+    /// Time-step factor f in dt = f min sqrt(m / sum k).
+    #[arg(long)]
+    pub dt_factor: Option<f64>,
+    /// Rayon threads (0 = all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Strain between rows of curve.csv.
+    #[arg(long)]
+    pub output_interval: Option<f64>,
+    /// Strains at which bond stresses are written (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub bond_stress_at: Option<Vec<f64>>,
+    /// Write dump.lammpstrj (OVITO-readable) every K steps.
+    #[arg(long, value_name = "K")]
+    pub dump_every: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args)]
+pub struct CompressArgs {
+    /// Packing file written by `shsdem pack`.
+    pub packing: PathBuf,
+    /// Output directory (created; existing files of the same names are replaced only once the run ends).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub run: RunOptions,
+}
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Output directory.
+    #[arg(long, default_value = "demo")]
+    pub out: PathBuf,
+    /// Spheres of the built-in packing (phi = 0.3, tau = 0.13, seed 1).
+    #[arg(long, default_value_t = DEMO_N)]
+    pub n: usize,
+    #[command(flatten)]
+    pub run: RunOptions,
+}
+
+/// The demo's default size: N = 512 compressed to 0.5 takes ~30 s on one
+/// core of the development machine (2048 would take minutes).
+pub const DEMO_N: usize = 512;
+/// The demo's default final strain (the lambda fit needs the curve to 0.5).
+pub const DEMO_STRAIN: f64 = 0.5;
+
+fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<ExperimentParams> {
+    let mut p = match &o.params {
+        Some(f) => ExperimentParams::from_toml_file(f)?,
+        None => {
+            let mut p = ExperimentParams::default();
+            p.compression.strain_max = default_strain;
+            p
+        }
+    };
+    if let Some(v) = o.strain_max {
+        p.compression.strain_max = v;
+    }
+    if let Some(v) = o.wall_velocity {
+        p.compression.wall_speed = v;
+    }
+    if let Some(s) = o.seating {
+        p.compression.seating = match s {
+            SeatingArg::Grip => Seating::Grip,
+            SeatingArg::Touch => Seating::Touch,
+        };
+    }
+    if let Some(v) = o.dt_factor {
+        p.solver.dt_factor = v;
+        p.solver.dt = None;
+    }
+    if let Some(v) = o.threads {
+        p.solver.threads = v;
+    }
+    if let Some(v) = o.output_interval {
+        p.compression.output_strain_interval = v;
+    }
+    if let Some(v) = &o.bond_stress_at {
+        p.compression.bond_stress_strains = v.clone();
+    }
+    if let Some(v) = o.dump_every {
+        p.compression.dump_interval = v;
+    }
+    p.validate()?;
+    Ok(p)
+}
+
+/// Progress bar, periodic checkpoint of curve.csv, and the dump.
+struct CliObserver {
+    bar: Option<ProgressBar>,
+    dir: PathBuf,
+    dump: Option<DumpWriter>,
+    last_checkpoint: Instant,
+    started: Instant,
+    n: usize,
+}
+
+impl Observer for CliObserver {
+    fn row(&mut self, rows: &[CurveRow], sim: &Simulation, steps_total: u64) {
+        let r = rows.last().expect("a row was just pushed");
+        if let Some(b) = &self.bar {
+            b.set_length(steps_total);
+            b.set_position(sim.step_count());
+            let el = self.started.elapsed().as_secs_f64();
+            let ns = el * 1e9 / (sim.step_count().max(1) as f64 * self.n as f64);
+            b.set_message(format!(
+                "strain {:.4}  stress {:.4e} Pa  z_c {:.3}  broken {}  {:.0} ns/particle-step",
+                r.strain,
+                r.stress,
+                r.z_c,
+                r.broken_tension + r.broken_shear,
+                ns
+            ));
+        }
+        if self.last_checkpoint.elapsed() > Duration::from_secs(20) {
+            // a killed run still leaves the curve so far
+            let _ = shsdem::io::write_csv(&self.dir.join("curve.csv"), rows);
+            self.last_checkpoint = Instant::now();
+        }
+    }
+    fn frame(&mut self, sim: &Simulation, member: &[Member]) {
+        if let Some(d) = &mut self.dump {
+            d.frame(sim, member);
+        }
+    }
+}
+
+/// Compress `packing` with `params` into `dir`; print the result. Returns
+/// the summary; an interrupted or unstable run still writes every file and
+/// then returns an error (non-zero exit).
+fn run_experiment(
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    dir: &Path,
+    quiet: bool,
+) -> anyhow::Result<Summary> {
+    let mut spec = prepare(packing, params)?;
+    let info = spec.info.clone();
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    println!(
+        "specimen: N = {}, R = {:.4e} m, seating {:?}, H0 = {:.4} m, phi0 = {:.4}, bonds {} \
+         (z_c0 = {:.3}; SHS z_c = {:.3}), nu_c0 = {:.3}, grips {}/{}, spanning cluster: {}",
+        info.n,
+        info.radius,
+        info.seating,
+        info.height,
+        info.phi0,
+        info.bonds,
+        info.z_c0,
+        info.z_c_shs,
+        info.nu_c0,
+        info.grip_bottom,
+        info.grip_top,
+        if info.spanning { "yes" } else { "NO" }
+    );
+    if !info.spanning {
+        eprintln!(
+            "warning: no bonded cluster spans the platens; E, sigma_c and lambda will be reported as undefined"
+        );
+    }
+    let dump = if params.compression.dump_interval > 0 {
+        Some(DumpWriter::create(&dir.join("dump.lammpstrj"))?)
+    } else {
+        None
+    };
+    let bar = (!quiet).then(|| {
+        let b = ProgressBar::new(1);
+        b.set_style(
+            ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {percent:>3}% {msg}")
+                .expect("valid template"),
+        );
+        b
+    });
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop.clone();
+        // a second handler cannot be installed (demo + compress in one
+        // process never happens); ignore that error
+        let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
+    }
+    let mut obs = CliObserver {
+        bar,
+        dir: dir.to_path_buf(),
+        dump,
+        last_checkpoint: Instant::now(),
+        started: Instant::now(),
+        n: info.n,
+    };
+    let run = compress(&mut spec, params, &stop, &mut obs);
+    if let Some(b) = &obs.bar {
+        b.finish_and_clear();
+    }
+    let mut files: Vec<PathBuf> = output::write_tables(dir, &run)?;
+    if let Some(d) = obs.dump.take() {
+        files.push(d.finish()?);
+    }
+    let analysis = summary::analyse(&run, &info, params);
+    match output::write_figures(dir, &run, &analysis) {
+        Ok(f) => files.extend(f),
+        Err(e) => eprintln!("warning: plots not written: {e}"),
+    }
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .chain(std::iter::once("summary.json".to_string()))
+        .collect();
+    let s = summary::summarize(
+        &run,
+        &info,
+        analysis,
+        summary::PackingInfo::of(packing, source),
+        params,
+        names,
+    );
+    shsdem::io::write_json(&dir.join("summary.json"), &s)?;
+    print_summary(&s, dir);
+    match &s.status {
+        RunStatus::Completed => Ok(s),
+        RunStatus::Interrupted { reason } | RunStatus::Unstable { reason } => bail!(
+            "run stopped at strain {:.4}: {reason}; the outputs so far are in {}",
+            s.strain_reached,
+            dir.display()
+        ),
+    }
+}
+
+fn fmt_opt(v: Option<f64>, unit: &str) -> String {
+    match v {
+        Some(x) => format!("{x:.4e}{unit}"),
+        None => "undefined".into(),
+    }
+}
+
+fn print_summary(s: &Summary, dir: &Path) {
+    println!(
+        "{} steps, dt = {:.3e} s, {:.1} s wall, {:.0} ns per particle-step",
+        s.steps, s.dt, s.wall_seconds, s.ns_per_particle_step
+    );
+    println!(
+        "E       = {}   (paper's fit at nu_c0 = {:.3}: {:.4e} Pa)",
+        fmt_opt(s.e, " Pa"),
+        s.nu_c0,
+        s.paper_prediction.e
+    );
+    println!(
+        "sigma_c = {}   at strain {}   (paper's fit: {:.4e} Pa)",
+        fmt_opt(s.sigma_c, " Pa"),
+        s.strain_c.map_or("-".into(), |x| format!("{x:.4}")),
+        s.paper_prediction.sigma_c
+    );
+    println!(
+        "lambda  = {}   (R^2 = {}; paper: ~0.5)",
+        s.lambda.map_or("undefined".into(), |x| format!("{x:.4}")),
+        s.lambda_r2.map_or("-".into(), |x| format!("{x:.4}"))
+    );
+    for n in &s.analysis.notes {
+        println!("note: {n}");
+    }
+    println!(
+        "wrote {} (plot: {})",
+        dir.join("summary.json").display(),
+        dir.join("stress_strain.png").display()
+    );
+}
+
+pub fn run(a: CompressArgs) -> anyhow::Result<()> {
+    let params = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
+    let packing = Packing::load(&a.packing)?;
+    run_experiment(
+        &packing,
+        &a.packing.display().to_string(),
+        &params,
+        &a.out,
+        a.run.quiet,
+    )?;
+    Ok(())
+}
+
+pub fn run_demo(a: DemoArgs) -> anyhow::Result<()> {
+    let params = params_from(&a.run, DEMO_STRAIN)?;
+    let cfg = SamplerConfig {
+        n: a.n,
+        phi: 0.3,
+        tau: 0.13,
+        seed: 1,
+        ..Default::default()
+    };
+    println!(
+        "demo: sampling an SHS packing (N = {}, phi = 0.3, tau = 0.13, seed 1, {} passes), then compressing it to strain {}",
+        cfg.n, cfg.passes, params.compression.strain_max
+    );
+    let t0 = Instant::now();
+    let sample = shs::sample(&cfg, |_| {})?;
+    let packing = Packing::from_sample(&cfg, &sample)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    packing.save(&a.out.join("packing.json"))?;
+    println!(
+        "packing: z_c = {:.3} (PY {:.3}), {:.1} s; saved {}",
+        packing.z_c,
+        packing.z_py.unwrap_or(f64::NAN),
+        t0.elapsed().as_secs_f64(),
+        a.out.join("packing.json").display()
+    );
+    run_experiment(&packing, "built-in (demo)", &params, &a.out, a.run.quiet)?;
+    println!("demo done in {:.1} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}

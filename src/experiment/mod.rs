@@ -1,0 +1,16 @@
+//! Experiments on packings: the paper's uniaxial compression (Sec. III-IV).
+//!
+//! packing -> [`setup::prepare`] (seating, bonds, platens) -> [`compression::compress`]
+//! (the loading loop and its probes) -> measurements handed to
+//! [`crate::analysis`] and written by [`output`].
+
+pub mod compression;
+pub mod output;
+pub mod params;
+pub mod setup;
+pub mod summary;
+
+pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Silent, compress};
+pub use params::{AnalysisParams, CompressionParams, ExperimentParams, Seating};
+pub use setup::{Specimen, SpecimenInfo, prepare};
+pub use summary::{CurveAnalysis, Summary, analyse, summarize};

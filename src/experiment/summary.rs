@@ -1,0 +1,237 @@
+//! The analysis of a compression curve and `summary.json`: E, sigma_c,
+//! lambda with the rules that produced them, the specimen's descriptors,
+//! the paper's fitted predictions at the same nu_c0, the run's cost, the
+//! parameters, the packing's provenance and the program version.
+
+use super::compression::{CompressionRun, RunStatus};
+use super::params::ExperimentParams;
+use super::setup::SpecimenInfo;
+use crate::analysis::{
+    Consolidation, ConsolidationOptions, Modulus, ModulusOptions, Strength, StrengthOptions,
+    compressive_strength_at_failure, elastic_modulus, plasticity_index,
+};
+use crate::io::program_version;
+use crate::shs::Packing;
+use serde::Serialize;
+
+/// Paper's fit of the modulus (Eq. 6, N = 2048): E / E_b = a nu_c^b.
+pub const PAPER_E_FIT: (f64, f64) = (1.92e-3, 4.91);
+/// Paper's fit of the strength (Eq. 7): sigma_c / sigma_t = a nu_c^b.
+pub const PAPER_SIGMA_C_FIT: (f64, f64) = (4.1e-3, 3.04);
+
+/// E, sigma_c and lambda of one curve; each `None` with the reason why.
+#[derive(Debug, Clone, Serialize)]
+pub struct CurveAnalysis {
+    /// Elastic modulus (mean slope while no bond has broken).
+    pub modulus: Option<Modulus>,
+    /// Compressive strength (peak before the first stress drop that comes
+    /// with bond failures).
+    pub strength: Option<Strength>,
+    /// Plasticity index (Eq. 8 fit past sigma_c).
+    pub consolidation: Option<Consolidation>,
+    /// Why a quantity is missing or doubtful.
+    pub notes: Vec<String>,
+}
+
+/// Analyse a run's curve (see [`crate::analysis`] for the rules).
+pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) -> CurveAnalysis {
+    let mut notes = Vec::new();
+    let mut out = CurveAnalysis {
+        modulus: None,
+        strength: None,
+        consolidation: None,
+        notes: Vec::new(),
+    };
+    if !info.spanning {
+        notes.push(format!(
+            "no bonded cluster spans the platens (largest cluster {:.1} % of the spheres): \
+             the stress is carried by contacts of loose clusters only, so E, sigma_c and \
+             lambda of a cohesive solid are undefined; choose tau below the percolation line \
+             (shsdem py)",
+            100.0 * info.largest_cluster_fraction
+        ));
+        out.notes = notes;
+        return out;
+    }
+    let strain: Vec<f64> = run.rows.iter().map(|r| r.strain).collect();
+    let stress: Vec<f64> = run.rows.iter().map(|r| r.stress).collect();
+    let phi: Vec<f64> = run.rows.iter().map(|r| r.phi).collect();
+    let broken: Vec<usize> = run
+        .rows
+        .iter()
+        .map(|r| r.broken_tension + r.broken_shear)
+        .collect();
+    match elastic_modulus(&strain, &stress, &broken, &ModulusOptions::default()) {
+        Ok(m) => out.modulus = Some(m),
+        Err(e) => notes.push(format!("E: {e}")),
+    }
+    let sopts = StrengthOptions {
+        drop_fraction: p.analysis.drop_fraction,
+        ..Default::default()
+    };
+    match compressive_strength_at_failure(&strain, &stress, &broken, &sopts) {
+        Ok(s) => {
+            if !s.drop_found {
+                notes.push(format!(
+                    "sigma_c: no stress drop of {} % with bond failures before the end of the \
+                     curve; the largest stress is reported (run to a larger strain)",
+                    100.0 * p.analysis.drop_fraction
+                ));
+            } else {
+                let copts = ConsolidationOptions {
+                    strain_max: p.analysis.lambda_strain_max,
+                    ..Default::default()
+                };
+                match plasticity_index(&strain, &stress, &phi, s.sigma_c, s.index, &copts) {
+                    Ok(c) => out.consolidation = Some(c),
+                    Err(e) => notes.push(format!("lambda: {e}")),
+                }
+            }
+            out.strength = Some(s);
+        }
+        Err(e) => notes.push(format!("sigma_c: {e}")),
+    }
+    out.notes = notes;
+    out
+}
+
+/// Provenance of the packing.
+#[derive(Debug, Clone, Serialize)]
+pub struct PackingInfo {
+    /// File it was read from (or "built-in" for the demo).
+    pub source: String,
+    pub n: usize,
+    pub phi: f64,
+    pub tau: f64,
+    pub seed: u64,
+    pub z_c: f64,
+    pub z_py: Option<f64>,
+    /// Sampler program and passes.
+    pub generator: String,
+    pub passes: u64,
+    pub warnings: Vec<String>,
+}
+
+impl PackingInfo {
+    /// From a packing and where it came from.
+    pub fn of(p: &Packing, source: &str) -> Self {
+        Self {
+            source: source.into(),
+            n: p.n,
+            phi: p.phi,
+            tau: p.tau,
+            seed: p.seed,
+            z_c: p.z_c,
+            z_py: p.z_py,
+            generator: p.generator.program.clone(),
+            passes: p.generator.passes,
+            warnings: p.generator.warnings.clone(),
+        }
+    }
+}
+
+/// The paper's fitted E and sigma_c at this specimen's nu_c0 (Eqs. 6-7).
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperPrediction {
+    pub nu_c0: f64,
+    /// 1.92e-3 E_b nu_c^4.91, Pa.
+    #[serde(rename = "E")]
+    pub e: f64,
+    /// 4.1e-3 sigma_t nu_c^3.04, Pa.
+    pub sigma_c: f64,
+    /// The paper's lambda (~0.5, independent of the initial state).
+    pub lambda: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub program: String,
+    /// completed | interrupted | unstable, with the reason.
+    #[serde(flatten)]
+    pub status: RunStatus,
+    /// Elastic modulus, Pa (null when undefined; see `analysis.notes`).
+    #[serde(rename = "E")]
+    pub e: Option<f64>,
+    /// Compressive strength, Pa.
+    pub sigma_c: Option<f64>,
+    /// Strain at sigma_c.
+    pub strain_c: Option<f64>,
+    /// Volume fraction at sigma_c.
+    pub phi_c: Option<f64>,
+    /// Plasticity index (Eq. 8).
+    pub lambda: Option<f64>,
+    pub lambda_r2: Option<f64>,
+    /// Strain-axis intercept of the E line (> 0: a convex toe of that size).
+    pub toe_strain: Option<f64>,
+    pub z_c0: f64,
+    pub phi0: f64,
+    pub nu_c0: f64,
+    /// Largest strain reached.
+    pub strain_reached: f64,
+    pub steps: u64,
+    /// Time step, s.
+    pub dt: f64,
+    pub wall_seconds: f64,
+    pub ns_per_particle_step: f64,
+    pub bonds_broken_tension: usize,
+    pub bonds_broken_shear: usize,
+    pub paper_prediction: PaperPrediction,
+    pub specimen: SpecimenInfo,
+    pub analysis: CurveAnalysis,
+    pub packing: PackingInfo,
+    pub params: ExperimentParams,
+    /// Files written beside this one.
+    pub files: Vec<String>,
+}
+
+/// Assemble the summary.
+pub fn summarize(
+    run: &CompressionRun,
+    info: &SpecimenInfo,
+    analysis: CurveAnalysis,
+    packing: PackingInfo,
+    params: &ExperimentParams,
+    files: Vec<String>,
+) -> Summary {
+    let m = &params.material;
+    let last = run.rows.last();
+    let e = analysis.modulus.as_ref().map(|m| m.modulus);
+    let strength = analysis.strength.as_ref();
+    let phi_c = strength.map(|s| run.rows[s.index].phi);
+    Summary {
+        program: program_version(),
+        status: run.status.clone(),
+        e,
+        sigma_c: strength.map(|s| s.sigma_c),
+        strain_c: strength.map(|s| s.strain_c),
+        phi_c,
+        lambda: analysis.consolidation.as_ref().map(|c| c.lambda),
+        lambda_r2: analysis.consolidation.as_ref().map(|c| c.r2),
+        toe_strain: analysis
+            .modulus
+            .as_ref()
+            .map(|m| -m.intercept / m.modulus),
+        z_c0: info.z_c0,
+        phi0: info.phi0,
+        nu_c0: info.nu_c0,
+        strain_reached: last.map(|r| r.strain).unwrap_or(0.0),
+        steps: run.steps,
+        dt: run.dt,
+        wall_seconds: run.wall_seconds,
+        ns_per_particle_step: run.ns_per_particle_step(info.n),
+        bonds_broken_tension: last.map(|r| r.broken_tension).unwrap_or(0),
+        bonds_broken_shear: last.map(|r| r.broken_shear).unwrap_or(0),
+        paper_prediction: PaperPrediction {
+            nu_c0: info.nu_c0,
+            e: PAPER_E_FIT.0 * m.bond_modulus * info.nu_c0.powf(PAPER_E_FIT.1),
+            sigma_c: PAPER_SIGMA_C_FIT.0 * m.tensile_strength * info.nu_c0.powf(PAPER_SIGMA_C_FIT.1),
+            lambda: 0.5,
+        },
+        specimen: info.clone(),
+        analysis,
+        packing,
+        params: params.clone(),
+        files,
+    }
+}
