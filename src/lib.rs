@@ -16,6 +16,7 @@
 //!
 //! SI units throughout (m, kg, s, N, Pa); state in `f64`.
 
+pub mod analysis;
 pub mod dem;
 pub mod error;
 pub mod io;

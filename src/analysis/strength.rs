@@ -1,0 +1,258 @@
+//! The compressive strength sigma_c (Pa): "the stress peak that ends the
+//! elastic regime", found as the first significant drop of the stress.
+
+use super::{AnalysisError, check_rows};
+use serde::{Deserialize, Serialize};
+
+/// What counts as a significant drop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StrengthOptions {
+    /// A drop is a stress below (1 - drop_fraction) times the running maximum.
+    pub drop_fraction: f64,
+    /// The running maximum must be at least this fraction of the curve's
+    /// largest stress for a drop to count (toe noise at tiny loads does not).
+    pub min_peak_fraction: f64,
+}
+
+impl Default for StrengthOptions {
+    fn default() -> Self {
+        Self {
+            drop_fraction: 0.05,
+            min_peak_fraction: 0.05,
+        }
+    }
+}
+
+/// The peak ending the elastic regime, or the global maximum if none did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Strength {
+    /// Peak stress (Pa).
+    pub sigma_c: f64,
+    /// Strain at the peak.
+    pub strain_c: f64,
+    /// Row of the peak.
+    pub index: usize,
+    /// False: no significant drop anywhere; the fields above are then the
+    /// global maximum (first row attaining it) and the caller decides (a run
+    /// stopped before failure, or a curve that only hardens).
+    pub drop_found: bool,
+    /// Row where the stress first fell below the threshold (None if no drop).
+    pub drop_index: Option<usize>,
+    /// Relative depth of the drop, (sigma_c - lowest stress after the peak
+    /// before the stress exceeds sigma_c again or the curve ends) / sigma_c;
+    /// 0 when no drop was found.
+    pub drop_depth: f64,
+}
+
+/// The compressive strength of one compression curve.
+///
+/// Rule: scan the rows in order keeping the running maximum (value, row).
+/// The first row whose stress is below `(1 - drop_fraction)` times the
+/// running maximum, while that maximum is at least `min_peak_fraction` of the
+/// largest stress of the whole curve, ends the elastic regime: sigma_c is the
+/// running maximum, at its strain and row. Without such a row the global
+/// maximum is returned with `drop_found: false`.
+///
+/// Errors: malformed input or options; a curve whose largest stress is not
+/// positive (no load carried).
+pub fn compressive_strength(
+    strain: &[f64],
+    stress: &[f64],
+    opts: &StrengthOptions,
+) -> Result<Strength, AnalysisError> {
+    const WHAT: &str = "compressive strength";
+    let n = check_rows(WHAT, &[("strain", strain), ("stress", stress)])?;
+    let (df, mp) = (opts.drop_fraction, opts.min_peak_fraction);
+    let valid = df > 0.0 && df < 1.0 && (0.0..=1.0).contains(&mp);
+    if !valid {
+        return Err(AnalysisError::Input(format!(
+            "{WHAT}: need 0 < drop_fraction < 1 and 0 <= min_peak_fraction <= 1, got {df}, {mp}"
+        )));
+    }
+    let (mut gmax, mut gidx) = (stress[0], 0);
+    for (i, &s) in stress.iter().enumerate() {
+        if s > gmax {
+            (gmax, gidx) = (s, i);
+        }
+    }
+    if gmax <= 0.0 {
+        return Err(AnalysisError::NoLoad {
+            what: WHAT,
+            max_stress: gmax,
+        });
+    }
+    let (mut rmax, mut ridx) = (stress[0], 0);
+    for i in 0..n {
+        let s = stress[i];
+        if s > rmax {
+            (rmax, ridx) = (s, i);
+        } else if s < (1.0 - df) * rmax && rmax >= mp * gmax {
+            let lowest = stress[i..]
+                .iter()
+                .take_while(|&&v| v <= rmax)
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            return Ok(Strength {
+                sigma_c: rmax,
+                strain_c: strain[ridx],
+                index: ridx,
+                drop_found: true,
+                drop_index: Some(i),
+                drop_depth: (rmax - lowest) / rmax,
+            });
+        }
+    }
+    Ok(Strength {
+        sigma_c: gmax,
+        strain_c: strain[gidx],
+        index: gidx,
+        drop_found: false,
+        drop_index: None,
+        drop_depth: 0.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Piecewise-linear curve through (strain, stress) knots, `per` rows per segment.
+    fn polyline(knots: &[(f64, f64)], per: usize) -> (Vec<f64>, Vec<f64>) {
+        let (mut e, mut s) = (vec![knots[0].0], vec![knots[0].1]);
+        for w in knots.windows(2) {
+            let ((e0, s0), (e1, s1)) = (w[0], w[1]);
+            for k in 1..=per {
+                let t = k as f64 / per as f64;
+                e.push(e0 + t * (e1 - e0));
+                s.push(s0 + t * (s1 - s0));
+            }
+        }
+        (e, s)
+    }
+
+    #[test]
+    fn triangle_peak_then_20_percent_drop() {
+        let (e, s) = polyline(
+            &[(0.0, 0.0), (0.02, 1.0e5), (0.025, 0.8e5), (0.06, 0.9e5)],
+            15,
+        );
+        let r = compressive_strength(&e, &s, &StrengthOptions::default()).unwrap();
+        assert!(r.drop_found);
+        assert_eq!(r.index, 15);
+        assert_eq!(r.sigma_c, 1.0e5);
+        assert!((r.strain_c - 0.02).abs() < 1e-15);
+        // 15 rows over a 20 % fall (4/3 % per row): row 15 + 4 is the first below 0.95e5.
+        assert_eq!(r.drop_index, Some(19));
+        assert!((r.drop_depth - 0.2).abs() < 1e-12, "depth {}", r.drop_depth);
+    }
+
+    #[test]
+    fn one_percent_noise_does_not_trigger_five_percent() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (e, clean) = polyline(&[(0.0, 0.0), (0.03, 2.0e5), (0.04, 1.5e5)], 150);
+        let s: Vec<f64> = clean
+            .iter()
+            .map(|v| v * (1.0 + 0.01 * rng.random_range(-1.0..1.0)))
+            .collect();
+        let r = compressive_strength(&e, &s, &StrengthOptions::default()).unwrap();
+        assert!(r.drop_found);
+        // The peak found is the real one: within the noise of 2e5 and near strain 0.03.
+        assert!(
+            (r.sigma_c / 2.0e5 - 1.0).abs() < 0.01,
+            "sigma_c {}",
+            r.sigma_c
+        );
+        assert!((r.strain_c - 0.03).abs() < 0.002, "strain_c {}", r.strain_c);
+    }
+
+    #[test]
+    fn small_wiggle_at_tiny_load_is_ignored() {
+        // 10 %-deep dip at 1 % of the max load, then the real peak of 1e5.
+        let (e, s) = polyline(
+            &[
+                (0.0, 0.0),
+                (0.001, 1.0e3),
+                (0.002, 0.9e3),
+                (0.02, 1.0e5),
+                (0.03, 0.7e5),
+            ],
+            10,
+        );
+        let r = compressive_strength(&e, &s, &StrengthOptions::default()).unwrap();
+        assert!(r.drop_found);
+        assert_eq!(r.sigma_c, 1.0e5);
+        assert_eq!(r.index, 30);
+        assert!((r.drop_depth - 0.3).abs() < 1e-12);
+        // Without the load floor the wiggle would count.
+        let no_floor = StrengthOptions {
+            min_peak_fraction: 0.0,
+            ..Default::default()
+        };
+        let w = compressive_strength(&e, &s, &no_floor).unwrap();
+        assert_eq!(w.sigma_c, 1.0e3);
+    }
+
+    #[test]
+    fn monotone_curve_has_no_drop() {
+        let (e, s) = polyline(&[(0.0, 0.0), (0.05, 1.0e5), (0.2, 3.0e5)], 30);
+        let r = compressive_strength(&e, &s, &StrengthOptions::default()).unwrap();
+        assert!(!r.drop_found);
+        assert_eq!(r.drop_index, None);
+        assert_eq!(r.drop_depth, 0.0);
+        assert_eq!(r.index, s.len() - 1);
+        assert_eq!(r.sigma_c, 3.0e5);
+    }
+
+    #[test]
+    fn threshold_selects_which_drop() {
+        // 3 % drop after a peak of 1e5, then a 10 % drop after a peak of 1.5e5.
+        let (e, s) = polyline(
+            &[
+                (0.0, 0.0),
+                (0.01, 1.0e5),
+                (0.012, 0.97e5),
+                (0.02, 1.5e5),
+                (0.025, 1.35e5),
+            ],
+            10,
+        );
+        let fine = StrengthOptions {
+            drop_fraction: 0.02,
+            ..Default::default()
+        };
+        let a = compressive_strength(&e, &s, &fine).unwrap();
+        assert_eq!((a.sigma_c, a.index), (1.0e5, 10));
+        assert!((a.drop_depth - 0.03).abs() < 1e-12);
+        let b = compressive_strength(&e, &s, &StrengthOptions::default()).unwrap();
+        assert_eq!((b.sigma_c, b.index), (1.5e5, 30));
+        assert!((b.drop_depth - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let o = StrengthOptions::default();
+        assert!(matches!(
+            compressive_strength(&[], &[], &o),
+            Err(AnalysisError::Input(_))
+        ));
+        assert!(matches!(
+            compressive_strength(&[0.0, 1.0], &[1.0], &o),
+            Err(AnalysisError::Input(_))
+        ));
+        assert!(matches!(
+            compressive_strength(&[0.0, 1.0], &[0.0, -1.0], &o),
+            Err(AnalysisError::NoLoad { .. })
+        ));
+        let bad = StrengthOptions {
+            drop_fraction: 0.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            compressive_strength(&[0.0, 1.0], &[0.0, 1.0], &bad),
+            Err(AnalysisError::Input(_))
+        ));
+    }
+}
