@@ -163,7 +163,7 @@ mod tests {
         let (e, s, mut p) = curve(20, 100, 0.5);
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for v in p.iter_mut().skip(21) {
-            *v *= 1.0 + 0.01 * rng.random_range(-1.0..1.0);
+            *v *= 1.0 + 0.02 * rng.random_range(-1.0..1.0);
         }
         let c = plasticity_index(&e, &s, &p, SIGMA_C, 20, &Default::default()).unwrap();
         assert!(

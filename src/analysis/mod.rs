@@ -82,3 +82,65 @@ pub(crate) fn check_rows(what: &str, cols: &[(&str, &[f64])]) -> Result<usize, A
     }
     Ok(n)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_documented_ones_and_round_trip() {
+        let s = StrengthOptions::default();
+        assert_eq!((s.drop_fraction, s.min_peak_fraction), (0.05, 0.05));
+        let back: StrengthOptions =
+            serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
+        let c = ConsolidationOptions::default();
+        assert_eq!((c.strain_max, c.min_points), (0.5, 5));
+        let back: ConsolidationOptions = serde_json::from_str(r#"{"strain_max": 0.3}"#).unwrap();
+        assert_eq!((back.strain_max, back.min_points), (0.3, 5));
+    }
+
+    #[test]
+    fn one_curve_through_all_three_into_json() {
+        // Linear to 1e5 Pa at strain 0.02 (no breaks), 20 % drop with breaks,
+        // then Eq. 8 hardening (lambda 0.5, phi_c 0.35) to strain 0.4.
+        let (mut e, mut s, mut b, mut p) = (vec![], vec![], vec![], vec![]);
+        for i in 0..=20 {
+            e.push(0.001 * i as f64);
+            s.push(5.0e6 * 0.001 * i as f64);
+            b.push(0);
+            p.push(0.35);
+        }
+        for k in 1..=5 {
+            e.push(0.02 + 0.002 * k as f64);
+            s.push(1.0e5 * (1.0 - 0.04 * k as f64));
+            b.push(10 * k);
+            p.push(0.35);
+        }
+        for k in 1..=30 {
+            let x = 0.1 * k as f64;
+            e.push(0.03 + 0.01 * k as f64);
+            s.push(1.0e5 * x.exp());
+            b.push(100);
+            p.push(1.0 / (1.0 / 0.35 - 0.5 * x));
+        }
+        let m = elastic_modulus(&e, &s, &b, &Default::default()).unwrap();
+        assert!((m.modulus / 5.0e6 - 1.0).abs() < 1e-12);
+        // The end stress is e^3 = 20x sigma_c: above 1/min_peak_fraction, so
+        // the default load floor (5 % of the curve's maximum) hides the real
+        // peak; see `strength`. A lower floor finds it.
+        let st = compressive_strength(&e, &s, &Default::default()).unwrap();
+        assert!(!st.drop_found);
+        let low_floor = StrengthOptions {
+            min_peak_fraction: 0.01,
+            ..Default::default()
+        };
+        let st = compressive_strength(&e, &s, &low_floor).unwrap();
+        assert_eq!((st.sigma_c, st.index, st.drop_found), (1.0e5, 20, true));
+        let c = plasticity_index(&e, &s, &p, st.sigma_c, st.index, &Default::default()).unwrap();
+        assert_eq!(c.n, 30);
+        assert!((c.lambda - 0.5).abs() < 1e-10);
+        let json = serde_json::json!({ "modulus": m, "strength": st, "consolidation": c });
+        assert_eq!(json["strength"]["index"], 20);
+    }
+}

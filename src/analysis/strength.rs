@@ -54,6 +54,12 @@ pub struct Strength {
 /// running maximum, at its strain and row. Without such a row the global
 /// maximum is returned with `drop_found: false`.
 ///
+/// Caveat: the load floor refers to the whole curve given. A run taken deep
+/// into consolidation or jamming, whose final stress exceeds sigma_c by more
+/// than `1 / min_peak_fraction` (20x by default), puts the real peak under
+/// the floor: pass the curve only up to a moderate strain, or lower
+/// `min_peak_fraction`.
+///
 /// Errors: malformed input or options; a curve whose largest stress is not
 /// positive (no load carried).
 pub fn compressive_strength(
