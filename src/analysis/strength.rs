@@ -68,7 +68,43 @@ pub fn compressive_strength(
     opts: &StrengthOptions,
 ) -> Result<Strength, AnalysisError> {
     const WHAT: &str = "compressive strength";
+    check_rows(WHAT, &[("strain", strain), ("stress", stress)])?;
+    scan(strain, stress, None, opts)
+}
+
+/// The compressive strength with the drop tied to bond failure: as
+/// [`compressive_strength`], but a drop counts only when bonds broke between
+/// the running maximum's row and the drop row (`broken[i]` = bonds broken up
+/// to row i), so a stress drop from contact slip or rearrangement in the
+/// elastic regime is not taken for failure. The load floor
+/// (`min_peak_fraction`) refers to the largest stress up to the first row
+/// with a broken bond, so it does not depend on how far the run went on into
+/// consolidation.
+pub fn compressive_strength_at_failure(
+    strain: &[f64],
+    stress: &[f64],
+    broken: &[usize],
+    opts: &StrengthOptions,
+) -> Result<Strength, AnalysisError> {
+    const WHAT: &str = "compressive strength";
     let n = check_rows(WHAT, &[("strain", strain), ("stress", stress)])?;
+    if broken.len() != n {
+        return Err(AnalysisError::Input(format!(
+            "{WHAT}: column `broken` has {} rows, expected {n}",
+            broken.len()
+        )));
+    }
+    scan(strain, stress, Some(broken), opts)
+}
+
+fn scan(
+    strain: &[f64],
+    stress: &[f64],
+    broken: Option<&[usize]>,
+    opts: &StrengthOptions,
+) -> Result<Strength, AnalysisError> {
+    const WHAT: &str = "compressive strength";
+    let n = stress.len();
     let (df, mp) = (opts.drop_fraction, opts.min_peak_fraction);
     let valid = df > 0.0 && df < 1.0 && (0.0..=1.0).contains(&mp);
     if !valid {
@@ -88,12 +124,24 @@ pub fn compressive_strength(
             max_stress: gmax,
         });
     }
+    // load floor: the whole curve, or the rows up to the first break
+    let floor_rows = match broken {
+        Some(b) => b.iter().position(|&x| x > b[0]).map_or(n, |k| k + 1),
+        None => n,
+    };
+    let fmax = stress[..floor_rows]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
     let (mut rmax, mut ridx) = (stress[0], 0);
     for i in 0..n {
         let s = stress[i];
         if s > rmax {
             (rmax, ridx) = (s, i);
-        } else if s < (1.0 - df) * rmax && rmax >= mp * gmax {
+        } else if s < (1.0 - df) * rmax
+            && rmax >= mp * fmax
+            && broken.is_none_or(|b| b[i] > b[ridx])
+        {
             let lowest = stress[i..]
                 .iter()
                 .take_while(|&&v| v <= rmax)
@@ -122,6 +170,32 @@ pub fn compressive_strength(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn failure_rule_skips_slip_drops_and_long_tails() {
+        // a 10 % slip drop at row 10 with no bond failure, the real peak at
+        // row 30 (bonds break at row 31), then hardening to 50x sigma_c
+        let (strain, mut stress) = polyline(&[(0.0, 0.0), (0.1, 100.0), (0.3, 300.0)], 10);
+        stress[11] = 89.0;
+        let mut broken = vec![0usize; stress.len()];
+        stress.push(200.0);
+        broken.push(4);
+        let mut strain = strain;
+        strain.push(0.31);
+        for k in 1..=20 {
+            strain.push(0.31 + 0.02 * k as f64);
+            stress.push(200.0 + 740.0 * k as f64);
+            broken.push(4 + k);
+        }
+        let plain = compressive_strength(&strain, &stress, &StrengthOptions::default()).unwrap();
+        assert_eq!(plain.index, 10, "the plain rule takes the slip drop");
+        let s = compressive_strength_at_failure(&strain, &stress, &broken, &StrengthOptions::default())
+            .unwrap();
+        assert!(s.drop_found);
+        assert_eq!(s.index, 30);
+        assert!((s.sigma_c - 300.0).abs() < 1e-9, "{}", s.sigma_c);
+        assert_eq!(s.drop_index, Some(31));
+    }
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
