@@ -19,6 +19,7 @@
 pub mod dem;
 pub mod error;
 pub mod io;
+pub mod report;
 pub mod shs;
 pub mod space;
 
