@@ -266,6 +266,10 @@ impl Ranges {
         }
         Ok(Ranges { x, y })
     }
+
+    fn contains(&self, (x, y): (f64, f64)) -> bool {
+        (self.x.0..=self.x.1).contains(&x) && (self.y.0..=self.y.1).contains(&y)
+    }
 }
 
 fn checked(fig: &Figure, name: &str, (a, b): (f64, f64)) -> Result<(f64, f64)> {
@@ -289,6 +293,104 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
         1.0
     };
     (lo - pad, hi + pad)
+}
+
+/// A short tick label: plain decimals for magnitudes in [1e-3, 1e5),
+/// otherwise `1.5e-6`; at most 6 significant digits, trailing zeros
+/// dropped, and rounding noise (below 1e-9 of the axis span) shown as `0`.
+fn tick_label(v: f64, span: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || a < 1e-9 * span.abs() {
+        return "0".to_string();
+    }
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (5 - a.log10().floor() as i32).clamp(0, 9) as usize;
+        trim_zeros(format!("{v:.decimals$}"))
+    } else {
+        let s = format!("{v:.5e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        format!("{}e{e}", trim_zeros(m.to_string()))
+    }
+}
+
+fn trim_zeros(s: String) -> String {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Parts of a polyline inside the axis box (Liang-Barsky per segment):
+/// plotters would otherwise clamp outside points onto the frame and draw
+/// lines along it. A run leaving the box and coming back is split.
+fn clip_polyline(run: &[(f64, f64)], r: &Ranges) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    if run.len() == 1 {
+        if r.contains(run[0]) {
+            out.push(run.to_vec());
+        }
+        return out;
+    }
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for w in run.windows(2) {
+        match clip_segment(w[0], w[1], r) {
+            Some((c, d)) => {
+                if cur.last() != Some(&c) && !cur.is_empty() {
+                    out.push(std::mem::take(&mut cur));
+                }
+                if cur.is_empty() {
+                    cur.push(c);
+                }
+                cur.push(d);
+            }
+            None => {
+                if !cur.is_empty() {
+                    out.push(std::mem::take(&mut cur));
+                }
+            }
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// The part of segment `a`-`b` inside the axis box, endpoints kept exact
+/// when they are inside.
+fn clip_segment(a: (f64, f64), b: (f64, f64), r: &Ranges) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-dx, a.0 - r.x.0),
+        (dx, r.x.1 - a.0),
+        (-dy, a.1 - r.y.0),
+        (dy, r.y.1 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                if t > t1 {
+                    return None;
+                }
+                t0 = t0.max(t);
+            } else {
+                if t < t0 {
+                    return None;
+                }
+                t1 = t1.min(t);
+            }
+        }
+    }
+    let at = |t: f64| (a.0 + t * dx, a.1 + t * dy);
+    let c = if t0 == 0.0 { a } else { at(t0) };
+    let d = if t1 == 1.0 { b } else { at(t1) };
+    Some((c, d))
 }
 
 /// Maximal runs of finite points (a non-finite point ends a run).
@@ -322,6 +424,7 @@ fn draw<'a, DB: DrawingBackend + 'a>(
     root: &'a DrawingArea<DB, Shift>,
 ) -> DrawResult<DB> {
     root.fill(&WHITE)?;
+    let (x_span, y_span) = (r.x.1 - r.x.0, r.y.1 - r.y.0);
     let mut chart = ChartBuilder::on(root)
         .caption(&fig.title, (FAMILY, 24))
         .margin(18)
@@ -338,6 +441,8 @@ fn draw<'a, DB: DrawingBackend + 'a>(
         .light_line_style(RGBColor(0xF2, 0xF2, 0xF2))
         .x_labels(10)
         .y_labels(8)
+        .x_label_formatter(&|v| tick_label(*v, x_span))
+        .y_label_formatter(&|v| tick_label(*v, y_span))
         .draw()?;
 
     let mut next = 0usize;
@@ -347,7 +452,25 @@ fn draw<'a, DB: DrawingBackend + 'a>(
             next += 1;
             next - 1
         }) % PALETTE.len()];
-        let runs = finite_runs(&s.points);
+        let runs: Vec<Vec<(f64, f64)>> = match s.style {
+            SeriesStyle::Line | SeriesStyle::Dashed => finite_runs(&s.points)
+                .iter()
+                .flat_map(|run| clip_polyline(run, r))
+                .collect(),
+            SeriesStyle::Markers | SeriesStyle::Highlight => {
+                let inside: Vec<_> = s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|&p| r.contains(p))
+                    .collect();
+                if inside.is_empty() {
+                    vec![]
+                } else {
+                    vec![inside]
+                }
+            }
+        };
         let line = color.stroke_width(LINE_WIDTH);
         let mut anno = None;
         for run in runs {
@@ -586,6 +709,42 @@ mod tests {
     }
 
     #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(25000.0, 3e4), "25000");
+        assert_eq!(tick_label(0.0, 1.0), "0");
+        assert_eq!(tick_label(-2.7e-17, 1.0), "0");
+        assert_eq!(tick_label(0.30000000000000004, 1.0), "0.3");
+        assert_eq!(tick_label(0.002, 0.01), "0.002");
+        assert_eq!(tick_label(-1.5, 10.0), "-1.5");
+        assert_eq!(tick_label(2.5e-6, 1e-5), "2.5e-6");
+        assert_eq!(tick_label(1.2e9, 1e9), "1.2e9");
+        assert_eq!(tick_label(123456.0, 1e6), "1.23456e5");
+    }
+
+    #[test]
+    fn lines_are_clipped_to_fixed_ranges() {
+        let r = Ranges {
+            x: (0.0, 1.0),
+            y: (0.0, 1.0),
+        };
+        // In, out over the top, back in: two parts, cut on the frame.
+        let run = [(0.1, 0.5), (0.5, 0.5), (0.6, 1.5), (0.7, 0.5), (0.9, 0.5)];
+        let parts = clip_polyline(&run, &r);
+        assert_eq!(parts.len(), 2, "{parts:?}");
+        assert_eq!(parts[0][..2], [(0.1, 0.5), (0.5, 0.5)]);
+        assert!((parts[0][2].0 - 0.55).abs() < 1e-12 && parts[0][2].1 == 1.0);
+        assert!((parts[1][0].0 - 0.65).abs() < 1e-12 && parts[1][0].1 == 1.0);
+        assert_eq!(parts[1][1..], [(0.7, 0.5), (0.9, 0.5)]);
+        // Entirely outside: nothing; crossing: one cut segment.
+        assert!(clip_polyline(&[(2.0, 2.0), (3.0, 2.0)], &r).is_empty());
+        assert_eq!(
+            clip_polyline(&[(-1.0, 0.5), (2.0, 0.5)], &r),
+            vec![vec![(0.0, 0.5), (1.0, 0.5)]]
+        );
+        assert!(clip_polyline(&[(2.0, 2.0)], &r).is_empty());
+    }
+
+    #[test]
     fn bad_fixed_range_is_an_error() {
         let mut fig = demo();
         fig.x_range = Some((1.0, 1.0));
@@ -637,7 +796,22 @@ mod tests {
     #[test]
     fn demo_to_env_path() {
         if let Some(stem) = std::env::var_os("SHSDEM_PLOT_DEMO") {
-            save(&demo(), Path::new(&stem)).unwrap();
+            let stem = Path::new(&stem);
+            save(&demo(), stem).unwrap();
+            let mut clipped = demo();
+            clipped.title = "Fixed ranges (data outside is clipped)".into();
+            clipped.x_range = Some((1e-3, 6e-3));
+            clipped.y_range = Some((1.2e4, 2e4));
+            clipped.notes.clear();
+            save(&clipped, &with_suffix(stem, "_clip")).unwrap();
+            let mut tiny = demo();
+            tiny.title = "Small values".into();
+            for s in &mut tiny.series {
+                s.points
+                    .iter_mut()
+                    .for_each(|p| *p = (p.0 * 1e-3, p.1 * 1e6));
+            }
+            save(&tiny, &with_suffix(stem, "_small")).unwrap();
         }
     }
 }
