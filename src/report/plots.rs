@@ -417,7 +417,8 @@ const LINE_WIDTH: u32 = 2;
 const MARKER_RADIUS: i32 = 4;
 const HIGHLIGHT_RADIUS: i32 = 9;
 
-/// Draws the whole figure on one backend.
+/// Draws the whole figure on one backend. Font sizes are even on purpose
+/// (see `draw_notes`).
 fn draw<'a, DB: DrawingBackend + 'a>(
     fig: &'a Figure,
     r: &Ranges,
@@ -435,8 +436,8 @@ fn draw<'a, DB: DrawingBackend + 'a>(
         .configure_mesh()
         .x_desc(fig.x_label.as_str())
         .y_desc(fig.y_label.as_str())
-        .label_style((FAMILY, 15))
-        .axis_desc_style((FAMILY, 17))
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 18))
         .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
         .light_line_style(RGBColor(0xF2, 0xF2, 0xF2))
         .x_labels(10)
@@ -522,7 +523,7 @@ fn draw<'a, DB: DrawingBackend + 'a>(
             .position(SeriesLabelPosition::UpperRight)
             .margin(12)
             .legend_area_size(34)
-            .label_font((FAMILY, 15))
+            .label_font((FAMILY, 16))
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(0x99, 0x99, 0x99))
             .draw()?;
@@ -541,15 +542,19 @@ fn draw_notes<DB: DrawingBackend>(
     notes: &[String],
     at: (i32, i32),
 ) -> DrawResult<DB> {
-    let font: TextStyle = (FAMILY, 15).into_text_style(root);
+    let font: TextStyle = (FAMILY, 16).into_text_style(root);
     let pad = 8;
-    let line_h = 20;
+    let line_h = 22;
     let mut w = 0i32;
     for n in notes {
         let (tw, _) = root.estimate_text_size(n, &font)?;
         w = w.max(tw as i32);
     }
-    let h = line_h * notes.len() as i32;
+    // plotters' ab_glyph backend puts the baseline about 0.5 em below the
+    // anchor: the last line needs cap height plus descender, not a full
+    // line. (Even pixel sizes keep its per-glyph rounding consistent, so
+    // that a '.' sits on the baseline.)
+    let h = line_h * (notes.len() as i32 - 1) + 14;
     let (x0, y0) = at;
     let corner = (x0 + w + 2 * pad, y0 + h + 2 * pad);
     root.draw(&Rectangle::new([at, corner], WHITE.mix(0.9).filled()))?;
