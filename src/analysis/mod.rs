@@ -31,7 +31,9 @@ pub mod strength;
 pub use consolidation::{Consolidation, ConsolidationOptions, plasticity_index};
 pub use fit::{LinearFit, PowerLaw, linear_fit, power_law_fit};
 pub use modulus::{Modulus, ModulusOptions, elastic_modulus};
-pub use strength::{Strength, StrengthOptions, compressive_strength, compressive_strength_at_failure};
+pub use strength::{
+    Strength, StrengthOptions, compressive_strength, compressive_strength_at_failure,
+};
 
 use thiserror::Error;
 

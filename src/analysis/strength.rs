@@ -189,8 +189,9 @@ mod tests {
         }
         let plain = compressive_strength(&strain, &stress, &StrengthOptions::default()).unwrap();
         assert_eq!(plain.index, 10, "the plain rule takes the slip drop");
-        let s = compressive_strength_at_failure(&strain, &stress, &broken, &StrengthOptions::default())
-            .unwrap();
+        let s =
+            compressive_strength_at_failure(&strain, &stress, &broken, &StrengthOptions::default())
+                .unwrap();
         assert!(s.drop_found);
         assert_eq!(s.index, 30);
         assert!((s.sigma_c - 300.0).abs() < 1e-9, "{}", s.sigma_c);

@@ -28,10 +28,10 @@ pub enum SeatingArg {
 #[derive(Args)]
 pub struct RunOptions {
     /// Final axial strain, in (0, 0.95] [default: 0.7 for compress, 0.5 for demo].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub strain_max: Option<f64>,
     /// Speed of the top wall, m/s, > 0 (it moves down) [default: 0.01].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub wall_velocity: Option<f64>,
     /// Parameter file (TOML: [material], [solver], [compression], [analysis]); flags override it.
     #[arg(long)]
@@ -40,7 +40,7 @@ pub struct RunOptions {
     #[arg(long, value_enum)]
     pub seating: Option<SeatingArg>,
     /// Time-step factor f in dt = f min sqrt(m / sum k).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt_factor: Option<f64>,
     /// Rayon threads (0 = all cores). Results do not depend on it.
     #[arg(long)]

@@ -206,7 +206,12 @@ fn measure(spec: &Specimen, v: f64, broken: (usize, usize)) -> CurveRow {
     }
 }
 
-fn snapshot(sim: &Simulation, target: f64, strain: f64, params: &ExperimentParams) -> BondStressSnapshot {
+fn snapshot(
+    sim: &Simulation,
+    target: f64,
+    strain: f64,
+    params: &ExperimentParams,
+) -> BondStressSnapshot {
     let m = &params.material;
     let rows = sim
         .bonds()
@@ -295,8 +300,8 @@ pub fn compress(
         let now = spec.sim.step_count();
         let next_row = (now / steps_per_row + 1) * steps_per_row;
         let mut until = next_row.min(steps_total);
-        if c.dump_interval > 0 {
-            until = until.min((now / c.dump_interval + 1) * c.dump_interval);
+        if let Some(k) = now.checked_div(c.dump_interval) {
+            until = until.min((k + 1) * c.dump_interval);
         }
         let todo = until - now;
         let t1 = Instant::now();
@@ -326,7 +331,12 @@ pub fn compress(
         }
         let row = measure(spec, v, broken);
         while next_target < targets.len() && row.strain >= targets[next_target] - 1e-12 {
-            snapshots.push(snapshot(&spec.sim, targets[next_target], row.strain, params));
+            snapshots.push(snapshot(
+                &spec.sim,
+                targets[next_target],
+                row.strain,
+                params,
+            ));
             next_target += 1;
         }
         rows.push(row);

@@ -5,8 +5,8 @@
 //! when the run ends.
 
 use super::compression::{BondStressSnapshot, CompressionRun};
-use super::summary::CurveAnalysis;
 use super::setup::Member;
+use super::summary::CurveAnalysis;
 use crate::dem::Simulation;
 use crate::error::{Error, Result};
 use crate::io::write_csv;
@@ -97,8 +97,8 @@ impl DumpWriter {
         writeln!(f, "ITEM: BOX BOUNDS pp pp ff")?;
         writeln!(f, "0 {}\n0 {}\n{} {}", l[0], l[1], zlo, zhi)?;
         writeln!(f, "ITEM: ATOMS id type radius x y z vx vy vz fx fy fz")?;
-        for i in 0..st.len() {
-            let t = match member[i] {
+        for (i, m) in member.iter().enumerate().take(st.len()) {
+            let t = match m {
                 Member::Free => 1,
                 Member::Bottom => 2,
                 Member::Top => 3,
@@ -165,7 +165,10 @@ pub fn write_figures(
         fig = fig
             .with(Series {
                 label: format!("E = {:.4e} Pa", m.modulus),
-                points: vec![(e0, m.intercept + m.modulus * e0), (e1, m.intercept + m.modulus * e1)],
+                points: vec![
+                    (e0, m.intercept + m.modulus * e0),
+                    (e1, m.intercept + m.modulus * e1),
+                ],
                 style: SeriesStyle::Dashed,
                 color: Some(1),
             })
@@ -179,21 +182,20 @@ pub fn write_figures(
                 style: SeriesStyle::Highlight,
                 color: Some(2),
             })
-            .note(format!("sigma_c = {:.4e} Pa at eps = {:.4}", s.sigma_c, s.strain_c));
+            .note(format!(
+                "sigma_c = {:.4e} Pa at eps = {:.4}",
+                s.sigma_c, s.strain_c
+            ));
     }
     out.extend(save(&fig, &dir.join("stress_strain"))?);
 
-    let zc = Figure::new(
-        "Cohesive coordination number",
-        "axial strain eps_zz",
-        "z_c",
-    )
-    .with(Series {
-        label: "z_c (intact bonds)".into(),
-        points: run.rows.iter().map(|r| (r.strain, r.z_c)).collect(),
-        style: SeriesStyle::Line,
-        color: Some(0),
-    });
+    let zc =
+        Figure::new("Cohesive coordination number", "axial strain eps_zz", "z_c").with(Series {
+            label: "z_c (intact bonds)".into(),
+            points: run.rows.iter().map(|r| (r.strain, r.z_c)).collect(),
+            style: SeriesStyle::Line,
+            color: Some(0),
+        });
     out.extend(save(&zc, &dir.join("coordination"))?);
 
     if let (Some(c), Some(s)) = (&analysis.consolidation, &analysis.strength) {
@@ -203,10 +205,11 @@ pub fn write_figures(
             .filter(|r| r.stress > s.sigma_c)
             .map(|r| ((r.stress / s.sigma_c).ln(), 1.0 / r.phi))
             .collect();
-        let (x0, x1) = c
-            .x
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+        let (x0, x1) =
+            c.x.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| {
+                    (a.0.min(x), a.1.max(x))
+                });
         let fig = Figure::new(
             "Plastic consolidation (Eq. 8)",
             "ln(sigma_zz / sigma_c)",
@@ -220,11 +223,17 @@ pub fn write_figures(
         })
         .with(Series {
             label: format!("fit: lambda = {:.4}", c.lambda),
-            points: vec![(x0, c.inv_phi_c - c.lambda * x0), (x1, c.inv_phi_c - c.lambda * x1)],
+            points: vec![
+                (x0, c.inv_phi_c - c.lambda * x0),
+                (x1, c.inv_phi_c - c.lambda * x1),
+            ],
             style: SeriesStyle::Line,
             color: Some(1),
         })
-        .note(format!("lambda = {:.4} (R^2 {:.4}, {} rows)", c.lambda, c.r2, c.n));
+        .note(format!(
+            "lambda = {:.4} (R^2 {:.4}, {} rows)",
+            c.lambda, c.r2, c.n
+        ));
         out.extend(save(&fig, &dir.join("consolidation"))?);
     }
     Ok(out)

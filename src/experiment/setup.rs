@@ -81,7 +81,10 @@ fn union_find_root(parent: &mut [usize], mut i: usize) -> usize {
 fn clusters(n: usize, bonds: &[(usize, usize)], bottom: &[bool], top: &[bool]) -> (bool, usize) {
     let mut parent: Vec<usize> = (0..n).collect();
     for &(i, j) in bonds {
-        let (a, b) = (union_find_root(&mut parent, i), union_find_root(&mut parent, j));
+        let (a, b) = (
+            union_find_root(&mut parent, i),
+            union_find_root(&mut parent, j),
+        );
         if a != b {
             parent[a.max(b)] = a.min(b);
         }

@@ -208,10 +208,7 @@ pub fn summarize(
         phi_c,
         lambda: analysis.consolidation.as_ref().map(|c| c.lambda),
         lambda_r2: analysis.consolidation.as_ref().map(|c| c.r2),
-        toe_strain: analysis
-            .modulus
-            .as_ref()
-            .map(|m| -m.intercept / m.modulus),
+        toe_strain: analysis.modulus.as_ref().map(|m| -m.intercept / m.modulus),
         z_c0: info.z_c0,
         phi0: info.phi0,
         nu_c0: info.nu_c0,
@@ -225,7 +222,9 @@ pub fn summarize(
         paper_prediction: PaperPrediction {
             nu_c0: info.nu_c0,
             e: PAPER_E_FIT.0 * m.bond_modulus * info.nu_c0.powf(PAPER_E_FIT.1),
-            sigma_c: PAPER_SIGMA_C_FIT.0 * m.tensile_strength * info.nu_c0.powf(PAPER_SIGMA_C_FIT.1),
+            sigma_c: PAPER_SIGMA_C_FIT.0
+                * m.tensile_strength
+                * info.nu_c0.powf(PAPER_SIGMA_C_FIT.1),
             lambda: 0.5,
         },
         specimen: info.clone(),
