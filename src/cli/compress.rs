@@ -82,9 +82,10 @@ pub struct DemoArgs {
     pub run: RunOptions,
 }
 
-/// The demo's default size: N = 512 compressed to 0.5 takes ~30 s on one
-/// core of the development machine (2048 would take minutes).
-pub const DEMO_N: usize = 512;
+/// The demo's default size: sampling N = 1024 (3000 passes) and
+/// compressing it to 0.5 takes ~35-45 s on the 2-core development machine
+/// (N = 2048 takes about 1.5 min on one core).
+pub const DEMO_N: usize = 1024;
 /// The demo's default final strain (the lambda fit needs the curve to 0.5).
 pub const DEMO_STRAIN: f64 = 0.5;
 

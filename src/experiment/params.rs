@@ -153,8 +153,32 @@ impl AnalysisParams {
     }
 }
 
+/// Time-step factor of the compression experiment (the solver's general
+/// default is 0.3). Measured on the N = 512 reference packing (phi = 0.3,
+/// tau = 0.13): E and sigma_c agree to 0.1 % and 0.4 % between f = 0.3, 0.6
+/// and 1.0, and f = 1.0 runs stably into jamming; 0.6 keeps a factor > 1.7
+/// below that and halves the cost of 0.3.
+pub const COMPRESSION_DT_FACTOR: f64 = 0.6;
+
+/// Overlap bound of the compression experiment's stability check, over the
+/// smaller radius (the solver's general default is 0.5). A packing at
+/// phi0 = 0.3 compressed to the paper's eps = 0.7 has a nominal phi of 1.0:
+/// in the jamming regime the soft contacts (E_u) overlap by ~0.5 R, as the
+/// paper notes (quasi-rigid limit lost), which is physics, not instability.
+pub const COMPRESSION_MAX_OVERLAP: f64 = 1.0;
+
+/// The solver parameters of the compression experiment: the solver's
+/// defaults with [`COMPRESSION_DT_FACTOR`] and [`COMPRESSION_MAX_OVERLAP`].
+pub fn compression_solver() -> SolverParams {
+    SolverParams {
+        dt_factor: COMPRESSION_DT_FACTOR,
+        max_overlap_ratio: COMPRESSION_MAX_OVERLAP,
+        ..SolverParams::default()
+    }
+}
+
 /// Everything a compression run needs besides the packing.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ExperimentParams {
     /// Contact and bond material (Table I).
@@ -167,12 +191,39 @@ pub struct ExperimentParams {
     pub analysis: AnalysisParams,
 }
 
+impl Default for ExperimentParams {
+    fn default() -> Self {
+        Self {
+            material: MaterialParams::default(),
+            solver: compression_solver(),
+            compression: CompressionParams::default(),
+            analysis: AnalysisParams::default(),
+        }
+    }
+}
+
 impl ExperimentParams {
-    /// Read a TOML file (any subset of the sections and keys; unknown keys
-    /// are refused by name).
+    /// Parse TOML text (any subset of the sections and keys; unknown keys
+    /// are refused by name). A `[solver]` table that omits `dt_factor` (and
+    /// `dt`) or `max_overlap_ratio` gets the experiment's values, not the
+    /// solver's general ones.
+    pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        if let Some(toml::Value::Table(solver)) = table.get_mut("solver") {
+            if !solver.contains_key("dt_factor") && !solver.contains_key("dt") {
+                solver.insert("dt_factor".into(), COMPRESSION_DT_FACTOR.into());
+            }
+            if !solver.contains_key("max_overlap_ratio") {
+                solver.insert("max_overlap_ratio".into(), COMPRESSION_MAX_OVERLAP.into());
+            }
+        }
+        table.try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
+    /// Read a TOML file (see [`ExperimentParams::from_toml_str`]).
     pub fn from_toml_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        toml::from_str(&text).map_err(|e| Error::Format {
+        Self::from_toml_str(&text).map_err(|e| Error::Format {
             path: path.to_path_buf(),
             reason: format!("invalid parameter file: {e}"),
         })
@@ -194,9 +245,14 @@ mod tests {
     #[test]
     fn defaults_validate_and_partial_toml_keeps_defaults() {
         ExperimentParams::default().validate().unwrap();
-        let p: ExperimentParams =
-            toml::from_str("[compression]\nwall_speed = 0.005\n[material]\nfriction = 0.3\n")
-                .unwrap();
+        let p = ExperimentParams::from_toml_str(
+            "[compression]\nwall_speed = 0.005\n[material]\nfriction = 0.3\n[solver]\nthreads = 1\n",
+        )
+        .unwrap();
+        assert_eq!(p.solver.dt_factor, COMPRESSION_DT_FACTOR);
+        assert_eq!(p.solver.max_overlap_ratio, COMPRESSION_MAX_OVERLAP);
+        assert_eq!(p.solver.threads, 1);
+        assert_eq!(ExperimentParams::from_toml_str("").unwrap(), ExperimentParams::default());
         assert_eq!(p.compression.wall_speed, 0.005);
         assert_eq!(p.compression.strain_max, 0.7);
         assert_eq!(p.material.friction, 0.3);
@@ -205,9 +261,7 @@ mod tests {
 
     #[test]
     fn unknown_key_is_named() {
-        let e = toml::from_str::<ExperimentParams>("[compression]\nwall_sped = 1.0\n")
-            .unwrap_err()
-            .to_string();
+        let e = ExperimentParams::from_toml_str("[compression]\nwall_sped = 1.0\n").unwrap_err();
         assert!(e.contains("wall_sped"), "{e}");
     }
 
