@@ -173,29 +173,37 @@ mod tests {
 
     #[test]
     fn failure_rule_skips_slip_drops_and_long_tails() {
-        // a 10 % slip drop at row 10 with no bond failure, the real peak at
-        // row 30 (bonds break at row 31), then hardening to 50x sigma_c
-        let (strain, mut stress) = polyline(&[(0.0, 0.0), (0.1, 100.0), (0.3, 300.0)], 10);
-        stress[11] = 89.0;
-        let mut broken = vec![0usize; stress.len()];
-        stress.push(200.0);
-        broken.push(4);
-        let mut strain = strain;
-        strain.push(0.31);
-        for k in 1..=20 {
-            strain.push(0.31 + 0.02 * k as f64);
-            stress.push(200.0 + 740.0 * k as f64);
-            broken.push(4 + k);
-        }
-        let plain = compressive_strength(&strain, &stress, &StrengthOptions::default()).unwrap();
-        assert_eq!(plain.index, 10, "the plain rule takes the slip drop");
-        let s =
-            compressive_strength_at_failure(&strain, &stress, &broken, &StrengthOptions::default())
-                .unwrap();
-        assert!(s.drop_found);
-        assert_eq!(s.index, 30);
-        assert!((s.sigma_c - 300.0).abs() < 1e-9, "{}", s.sigma_c);
-        assert_eq!(s.drop_index, Some(31));
+        // a 10 % slip drop after row 30 with no bond failure, the real peak
+        // at row 40 (bonds break at row 41), then hardening by `slope` per row
+        let curve = |slope: f64| {
+            let (mut strain, mut stress) = polyline(&[(0.0, 0.0), (0.1, 100.0), (0.3, 300.0)], 20);
+            stress[31] = 180.0;
+            let mut broken = vec![0usize; stress.len()];
+            strain.push(0.31);
+            stress.push(200.0);
+            broken.push(4);
+            for k in 1..=20 {
+                strain.push(0.31 + 0.02 * k as f64);
+                stress.push(200.0 + slope * k as f64);
+                broken.push(4 + k);
+            }
+            (strain, stress, broken)
+        };
+        let opts = StrengthOptions::default();
+        // final stress 3800 = 12.7 sigma_c: the plain rule takes the slip
+        let (e, s, b) = curve(180.0);
+        assert_eq!(compressive_strength(&e, &s, &opts).unwrap().index, 30);
+        let f = compressive_strength_at_failure(&e, &s, &b, &opts).unwrap();
+        assert!(f.drop_found);
+        assert_eq!((f.index, f.drop_index), (40, Some(41)));
+        assert!((f.sigma_c - 300.0).abs() < 1e-9, "{}", f.sigma_c);
+        // final stress 15000 = 50 sigma_c: the plain rule's floor (750 Pa)
+        // hides the peak; the failure rule's floor comes from the pre-break rows
+        let (e, s, b) = curve(740.0);
+        let plain = compressive_strength(&e, &s, &opts).unwrap();
+        assert_ne!(plain.index, 40);
+        let f = compressive_strength_at_failure(&e, &s, &b, &opts).unwrap();
+        assert_eq!((f.index, f.drop_found), (40, true));
     }
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;

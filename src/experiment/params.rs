@@ -252,7 +252,10 @@ mod tests {
         assert_eq!(p.solver.dt_factor, COMPRESSION_DT_FACTOR);
         assert_eq!(p.solver.max_overlap_ratio, COMPRESSION_MAX_OVERLAP);
         assert_eq!(p.solver.threads, 1);
-        assert_eq!(ExperimentParams::from_toml_str("").unwrap(), ExperimentParams::default());
+        assert_eq!(
+            ExperimentParams::from_toml_str("").unwrap(),
+            ExperimentParams::default()
+        );
         assert_eq!(p.compression.wall_speed, 0.005);
         assert_eq!(p.compression.strain_max, 0.7);
         assert_eq!(p.material.friction, 0.3);
