@@ -13,6 +13,11 @@ pub struct StrengthOptions {
     /// The running maximum must be at least this fraction of the curve's
     /// largest stress for a drop to count (toe noise at tiny loads does not).
     pub min_peak_fraction: f64,
+    /// A drop counts only if the stress stays at or below the running
+    /// maximum for this much strain after the drop row (a transient that
+    /// recovers sooner, e.g. the elastic release of a single bond, is not a
+    /// collapse). 0 = any drop counts.
+    pub sustain_strain: f64,
 }
 
 impl Default for StrengthOptions {
@@ -20,6 +25,7 @@ impl Default for StrengthOptions {
         Self {
             drop_fraction: 0.05,
             min_peak_fraction: 0.05,
+            sustain_strain: 0.0,
         }
     }
 }
@@ -106,10 +112,15 @@ fn scan(
     const WHAT: &str = "compressive strength";
     let n = stress.len();
     let (df, mp) = (opts.drop_fraction, opts.min_peak_fraction);
-    let valid = df > 0.0 && df < 1.0 && (0.0..=1.0).contains(&mp);
+    let valid = df > 0.0
+        && df < 1.0
+        && (0.0..=1.0).contains(&mp)
+        && opts.sustain_strain >= 0.0
+        && opts.sustain_strain.is_finite();
     if !valid {
         return Err(AnalysisError::Input(format!(
-            "{WHAT}: need 0 < drop_fraction < 1 and 0 <= min_peak_fraction <= 1, got {df}, {mp}"
+            "{WHAT}: need 0 < drop_fraction < 1, 0 <= min_peak_fraction <= 1 and sustain_strain >= 0, got {df}, {mp}, {}",
+            opts.sustain_strain
         )));
     }
     let (mut gmax, mut gidx) = (stress[0], 0);
@@ -141,6 +152,11 @@ fn scan(
         } else if s < (1.0 - df) * rmax
             && rmax >= mp * fmax
             && broken.is_none_or(|b| b[i] > b[ridx])
+            && stress[i..]
+                .iter()
+                .zip(&strain[i..])
+                .take_while(|&(_, &e)| e <= strain[i] + opts.sustain_strain)
+                .all(|(&v, _)| v <= rmax)
         {
             let lowest = stress[i..]
                 .iter()
@@ -170,6 +186,29 @@ fn scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transient_drop_that_recovers_is_not_a_collapse() {
+        // rows every 0.001: a 7 % single-bond dip at row 50 recovering above
+        // its peak by row 54, then a collapse at row 100 that stays down
+        let strain: Vec<f64> = (0..=150).map(|k| k as f64 * 1e-3).collect();
+        let mut stress: Vec<f64> = strain.iter().map(|e| 1e5 * e).collect();
+        let mut broken = vec![0usize; strain.len()];
+        stress[51] = 0.93 * stress[50];
+        stress[52] = 0.97 * stress[50];
+        broken[51..].fill(1);
+        for k in 101..=150 {
+            stress[k] = 0.5 * stress[100] + 10.0 * (k - 100) as f64;
+            broken[k] = 20;
+        }
+        let mut opts = StrengthOptions::default();
+        let s = compressive_strength_at_failure(&strain, &stress, &broken, &opts).unwrap();
+        assert_eq!(s.index, 50, "without a sustain window the dip counts");
+        opts.sustain_strain = 0.01;
+        let s = compressive_strength_at_failure(&strain, &stress, &broken, &opts).unwrap();
+        assert_eq!((s.index, s.drop_index), (100, Some(101)));
+        assert!((s.sigma_c - 1e4).abs() < 1e-6, "{}", s.sigma_c);
+    }
 
     #[test]
     fn failure_rule_skips_slip_drops_and_long_tails() {

@@ -122,6 +122,12 @@ pub struct AnalysisParams {
     /// sigma_c: relative stress drop below the running maximum that ends the
     /// elastic regime.
     pub drop_fraction: f64,
+    /// sigma_c: the drop must last this much strain (the stress stays below
+    /// the peak): the release of a single bond, which recovers within a few
+    /// 1e-3 of strain, is not the macroscopic collapse the paper calls
+    /// failure. Measured: 0.01 and 0.02 select the same peak on the N = 512,
+    /// 1024 and 2048 reference runs, 0.005 not always.
+    pub drop_sustain_strain: f64,
     /// lambda: fit Eq. 8 up to this strain.
     pub lambda_strain_max: f64,
 }
@@ -130,6 +136,7 @@ impl Default for AnalysisParams {
     fn default() -> Self {
         Self {
             drop_fraction: 0.05,
+            drop_sustain_strain: 0.01,
             lambda_strain_max: 0.5,
         }
     }
@@ -143,6 +150,12 @@ impl AnalysisParams {
             self.drop_fraction,
             self.drop_fraction > 0.0 && self.drop_fraction < 1.0,
             "(0, 1)",
+        )?;
+        check(
+            "drop_sustain_strain",
+            self.drop_sustain_strain,
+            self.drop_sustain_strain >= 0.0,
+            "[0, inf)",
         )?;
         check(
             "lambda_strain_max",

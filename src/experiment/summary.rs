@@ -67,15 +67,18 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
     }
     let sopts = StrengthOptions {
         drop_fraction: p.analysis.drop_fraction,
+        sustain_strain: p.analysis.drop_sustain_strain,
         ..Default::default()
     };
     match compressive_strength_at_failure(&strain, &stress, &broken, &sopts) {
         Ok(s) => {
             if !s.drop_found {
                 notes.push(format!(
-                    "sigma_c: no stress drop of {} % with bond failures before the end of the \
-                     curve; the largest stress is reported (run to a larger strain)",
-                    100.0 * p.analysis.drop_fraction
+                    "sigma_c: no stress drop of {} % with bond failures, lasting {} of strain, \
+                     before the end of the curve; the largest stress is reported (run to a \
+                     larger strain)",
+                    100.0 * p.analysis.drop_fraction,
+                    p.analysis.drop_sustain_strain
                 ));
             } else {
                 let copts = ConsolidationOptions {
