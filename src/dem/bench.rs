@@ -76,6 +76,30 @@ struct Timing {
     positions: Vec<Vector3<f64>>,
     broken: usize,
     contacts: usize,
+    checksum: u64,
+}
+
+/// FNV-1a over the bits of positions, velocities, angular velocities and
+/// orientations: equal checksums mean bit-identical states (for comparing
+/// builds of the solver).
+fn state_checksum(s: &Simulation) -> u64 {
+    let st = s.state();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: f64| {
+        h ^= x.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
+    for i in 0..st.len() {
+        for a in 0..3 {
+            eat(st.position[i][a]);
+            eat(st.velocity[i][a]);
+            eat(st.angular_velocity[i][a]);
+        }
+        for c in st.orientation[i].coords.iter() {
+            eat(*c);
+        }
+    }
+    h
 }
 
 fn time_at(
@@ -123,6 +147,7 @@ fn time_at(
             positions: s.state().position.clone(),
             broken: s.broken_bonds(),
             contacts: s.touching_contacts(),
+            checksum: state_checksum(&s),
         })
     })
 }
@@ -205,6 +230,7 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
         "speed-up 2 threads: {speedup:.2}x; states identical across thread counts: {identical}; touching contacts {}, broken bonds {}",
         t1.contacts, t1.broken
     );
+    println!("state checksum (1 thread): {:016x}", t1.checksum);
     let v = program_version();
     let row = |metric: &str, value: f64, unit: &str, threads: usize| Row {
         metric: metric.into(),

@@ -637,27 +637,105 @@ fn bond_pass<B: BondLaw>(
     bl: &B,
     dt: f64,
 ) -> bool {
-    let failed = std::sync::atomic::AtomicBool::new(false);
     bonds
-        .par_iter_mut()
-        .zip(bond_out.par_iter_mut())
-        .zip(failure_point.par_iter_mut())
-        .with_min_len(MIN_LEN)
-        .for_each(|((b, out), point)| {
-            if !b.intact {
-                return;
+        .par_chunks_mut(MIN_LEN)
+        .zip(bond_out.par_chunks_mut(MIN_LEN))
+        .zip(failure_point.par_chunks_mut(MIN_LEN))
+        .map(|((bonds, out), point)| {
+            let bonds = BondSlices { bonds, out, point };
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU has AVX (checked just above).
+                return unsafe { eval_bonds_avx(bl, st, bx, dt, bonds) };
             }
+            eval_bonds(bl, st, bx, dt, bonds)
+        })
+        .reduce(|| false, |a, b| a || b)
+}
+
+/// [`eval_bonds`] compiled with AVX (as [`pair_leaf_avx`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn eval_bonds_avx<B: BondLaw>(
+    bl: &B,
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    dt: f64,
+    bonds: BondSlices<'_, B::State>,
+) -> bool {
+    eval_bonds(bl, st, bx, dt, bonds)
+}
+
+/// Evaluate a range of bonds (four at a time, see below) into their slots.
+/// Returns true when some bond failed.
+#[inline(always)]
+fn eval_bonds<B: BondLaw>(
+    bl: &B,
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    dt: f64,
+    bonds: BondSlices<'_, B::State>,
+) -> bool {
+    let mut failed = false;
+    let mut record = |b: &mut Bond<B::State>,
+                      out: &mut PairForce,
+                      point: &mut Vector3<f64>,
+                      k: &PairKinematics,
+                      o: crate::dem::laws::BondOutcome| {
+        *out = o.force;
+        if let Some(f) = o.failure {
+            // still `intact` until the serial pass of this step records it
+            b.failure = Some(f);
+            *point = k.contact_point();
+            failed = true;
+        }
+    };
+    // Four bonds at a time: their kinematics (square roots and divisions, a
+    // long dependency chain) are computed side by side, so the core overlaps
+    // them, and the law evaluates them together (`BondLaw::evaluate4`: the
+    // parallel bond runs them in SIMD lanes); each bond is still evaluated
+    // exactly as alone.
+    let mut bi = bonds.bonds.chunks_exact_mut(4);
+    let mut oi = bonds.out.chunks_exact_mut(4);
+    let mut pi = bonds.point.chunks_exact_mut(4);
+    for ((b4, o4), p4) in (&mut bi).zip(&mut oi).zip(&mut pi) {
+        let ([b0, b1, b2, b3], [o0, o1, o2, o3], [p0, p1, p2, p3]) = (b4, o4, p4) else {
+            unreachable!("chunks of four")
+        };
+        if b0.intact && b1.intact && b2.intact && b3.intact {
+            let kin = |b: &Bond<B::State>| sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+            let ks = [kin(b0), kin(b1), kin(b2), kin(b3)];
+            let os = bl.evaluate4(
+                [&mut b0.state, &mut b1.state, &mut b2.state, &mut b3.state],
+                [&ks[0], &ks[1], &ks[2], &ks[3]],
+            );
+            record(b0, o0, p0, &ks[0], os[0]);
+            record(b1, o1, p1, &ks[1], os[1]);
+            record(b2, o2, p2, &ks[2], os[2]);
+            record(b3, o3, p3, &ks[3], os[3]);
+        } else {
+            for (b, out, point) in [(b0, o0, p0), (b1, o1, p1), (b2, o2, p2), (b3, o3, p3)] {
+                if b.intact {
+                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+                    let o = bl.evaluate(&mut b.state, &k);
+                    record(b, out, point, &k, o);
+                }
+            }
+        }
+    }
+    for ((b, out), point) in bi
+        .into_remainder()
+        .iter_mut()
+        .zip(oi.into_remainder().iter_mut())
+        .zip(pi.into_remainder().iter_mut())
+    {
+        if b.intact {
             let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
             let o = bl.evaluate(&mut b.state, &k);
-            *out = o.force;
-            if let Some(f) = o.failure {
-                // still `intact` until the serial pass of this step records it
-                b.failure = Some(f);
-                *point = k.contact_point();
-                failed.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-        });
-    failed.into_inner()
+            record(b, out, point, &k, o);
+        }
+    }
+    failed
 }
 
 /// Shared inputs of the pair passes.
@@ -750,58 +828,36 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
         );
         return f0 || f1;
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { pair_leaf_avx(ctx, bonds, contacts) };
+    }
+    pair_leaf(ctx, bonds, contacts)
+}
+
+/// [`pair_leaf`] compiled with AVX: the batched bond kernel gets 4-lane
+/// registers. No FMA and no reassociation, so every operation rounds as in
+/// the baseline build (bit-identical results).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
+    pair_leaf(ctx, bonds, contacts)
+}
+
+/// The bonds and contact pairs of one chunk of body-1 particles.
+#[inline(always)]
+fn pair_leaf<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
-    let mut failed = false;
-    let mut finish = |b: &mut Bond<B::State>,
-                      out: &mut PairForce,
-                      point: &mut Vector3<f64>,
-                      k: &PairKinematics| {
-        let o = ctx.bl.evaluate(&mut b.state, k);
-        *out = o.force;
-        if let Some(f) = o.failure {
-            // still `intact` until the serial pass of this step records it
-            b.failure = Some(f);
-            *point = k.contact_point();
-            failed = true;
-        }
-    };
-    // Two bonds at a time: their kinematics (square roots and divisions, a
-    // long dependency chain) are computed side by side, so the core overlaps
-    // them; each bond is still evaluated exactly as alone (measured ~2 % of
-    // the step on 1 thread; a generic group of 2 or 4 built with
-    // `array::from_fn` was slower).
-    let mut bi = bonds.bonds.chunks_exact_mut(2);
-    let mut oi = bonds.out.chunks_exact_mut(2);
-    let mut pi = bonds.point.chunks_exact_mut(2);
-    for ((b2, o2), p2) in (&mut bi).zip(&mut oi).zip(&mut pi) {
-        let ([ba, bb], [oa, ob], [pa, pb]) = (b2, o2, p2) else {
-            unreachable!("chunks of two")
-        };
-        if ba.intact && bb.intact {
-            let ka = sphere_pair(st, bx, ba.i as usize, ba.j as usize, dt);
-            let kb = sphere_pair(st, bx, bb.i as usize, bb.j as usize, dt);
-            finish(ba, oa, pa, &ka);
-            finish(bb, ob, pb, &kb);
-        } else {
-            for (b, out, point) in [(ba, oa, pa), (bb, ob, pb)] {
-                if b.intact {
-                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-                    finish(b, out, point, &k);
-                }
-            }
-        }
-    }
-    for ((b, out), point) in bi
-        .into_remainder()
-        .iter_mut()
-        .zip(oi.into_remainder().iter_mut())
-        .zip(pi.into_remainder().iter_mut())
-    {
-        if b.intact {
-            let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-            finish(b, out, point, &k);
-        }
-    }
+    let failed = eval_bonds(ctx.bl, st, bx, dt, bonds);
     let cl = ctx.cl;
     for (((&(i, j), s), out), live) in contacts
         .pairs

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod linear_contact;
 pub mod parallel_bond;
+pub mod simd;
 
 pub use linear_contact::LinearContact;
 pub use parallel_bond::ParallelBond;
@@ -234,6 +235,23 @@ pub trait BondLaw: Send + Sync {
     /// Forces of one step; `failure` set when the bond breaks in this step
     /// (then the forces are zero and the caller marks it broken).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> BondOutcome;
+    /// Four bonds at once, each exactly as [`BondLaw::evaluate`] would (a law
+    /// may override it with a batched kernel; the default evaluates them one
+    /// by one, in order).
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        states: [&mut Self::State; 4],
+        k: [&PairKinematics; 4],
+    ) -> [BondOutcome; 4] {
+        let [a, b, c, d] = states;
+        [
+            self.evaluate(a, k[0]),
+            self.evaluate(b, k[1]),
+            self.evaluate(c, k[2]),
+            self.evaluate(d, k[3]),
+        ]
+    }
     /// Loads, stresses and elastic energy after the last evaluation (the
     /// solver calls it only for outputs and the energy account, not per step).
     fn report(&self, state: &Self::State) -> BondReport;

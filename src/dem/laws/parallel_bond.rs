@@ -28,6 +28,7 @@
 //!
 //! Energy: N^2/(2 kn_b A) + |Fs|^2/(2 ks_b A) + Mt^2/(2 ks_b J) + |Mb|^2/(2 kn_b I).
 
+use super::simd::{F4, V4};
 use super::{
     BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, PlaneCarry,
     Stiffness,
@@ -131,6 +132,110 @@ impl ParallelBondState {
     }
 }
 
+/// Lanes of a scalar field of four items: `lanes!(k.distance)`.
+macro_rules! lanes {
+    ($a:ident . $($f:tt)+) => {
+        F4([$a[0].$($f)+, $a[1].$($f)+, $a[2].$($f)+, $a[3].$($f)+])
+    };
+}
+
+/// Lanes of a vector field of four items: `vlanes!(k.normal)`.
+macro_rules! vlanes {
+    ($a:ident . $($f:tt)+) => {
+        V4::gather([&$a[0].$($f)+, &$a[1].$($f)+, &$a[2].$($f)+, &$a[3].$($f)+])
+    };
+}
+
+/// [`PlaneCarry::apply`] on four lanes (same operations).
+#[inline(always)]
+fn carry4(a: &V4, n: &V4, cos: F4, sin: F4, v: V4) -> V4 {
+    let v1 = v - a.scale(v.dot(n));
+    let v2 = v1.scale(cos) + n.cross(&v1).scale(sin);
+    v2 - n.scale(n.dot(&v2))
+}
+
+impl ParallelBond {
+    /// Four bonds in lanes: the operations of [`BondLaw::evaluate`], lane by
+    /// lane in the same order, so each result is bit-identical to the scalar
+    /// one. The rare cases (a failure, a twist outside the sine series, a
+    /// near half turn of the normal) go to the scalar code for all four
+    /// (nothing is written before that test).
+    #[inline(always)]
+    fn kernel4(&self, s: [&mut ParallelBondState; 4], k: [&PairKinematics; 4]) -> [BondOutcome; 4] {
+        let dt = F4([k[0].dt, k[1].dt, k[2].dt, k[3].dt]);
+        let n = vlanes!(k.normal);
+        let w1 = vlanes!(k.w1);
+        let w2 = vlanes!(k.w2);
+        let twist = F4::splat(0.5) * (w1 + w2).dot(&n) * dt;
+        let n_old = vlanes!(s.normal);
+        let c = n_old.dot(&n);
+        let regular = c.gt_mask(F4::splat(-0.999_999)) & twist.abs().lt_mask(F4::splat(1e-2));
+        if regular != 0xF {
+            return self.scalar4(s, k);
+        }
+        let a = (n_old + n).scale((F4::splat(1.0) + c).recip());
+        let t2 = twist * twist;
+        let one = F4::splat(1.0);
+        let sin = twist * (one - t2 * (1.0 / 6.0) * (one - t2 * (1.0 / 20.0)));
+        let cos = one - t2 * 0.5 * (one - t2 * (1.0 / 12.0) * (one - t2 * (1.0 / 30.0)));
+        let mut fs = carry4(&a, &n, cos, sin, vlanes!(s.shear_force));
+        let mut mb = carry4(&a, &n, cos, sin, vlanes!(s.bending_moment));
+        let du = vlanes!(k.rel_velocity).scale(dt);
+        let dus = du - n.scale(du.dot(&n));
+        let (ks, kn) = (lanes!(s.geometry.ks), lanes!(s.geometry.kn));
+        let area = lanes!(s.geometry.area);
+        fs = fs - dus.scale(ks * area);
+        let dth = (w2 - w1).scale(dt);
+        let dtn = dth.dot(&n);
+        let dtb = dth - n.scale(dtn);
+        mb = mb - dtb.scale(kn * lanes!(s.geometry.inertia));
+        let mt = lanes!(s.twist_moment) - ks * lanes!(s.geometry.polar) * dtn;
+        let nf = kn * area * (lanes!(s.d0) - lanes!(k.distance));
+        let inv_area = lanes!(s.geometry.inv_area);
+        let rbi = lanes!(s.geometry.rb_over_i);
+        let zero = F4::splat(0.0);
+        let t_room = F4::splat(self.tensile_strength) + nf * inv_area;
+        let tension = t_room.le_mask(zero) | (mb.dot(&mb) * rbi * rbi).ge_mask(t_room * t_room);
+        let s_room = F4::splat(self.shear_strength) - mt.abs() * lanes!(s.geometry.rb_over_j);
+        let shear =
+            s_room.le_mask(zero) | (fs.dot(&fs) * inv_area * inv_area).ge_mask(s_room * s_room);
+        if tension | shear != 0 {
+            return self.scalar4(s, k);
+        }
+        let f = n.scale(nf) + fs;
+        let m = n.scale(mt) + mb;
+        let nxf = n.cross(&f);
+        let tq1 = -(nxf.scale(lanes!(k.lever1))) - m;
+        let tq2 = -(nxf.scale(lanes!(k.lever2))) + m;
+        let mut out = [BondOutcome::default(); 4];
+        for (l, (st, o)) in s.into_iter().zip(out.iter_mut()).enumerate() {
+            st.normal = n.lane(l);
+            st.normal_force = nf.0[l];
+            st.shear_force = fs.lane(l);
+            st.twist_moment = mt.0[l];
+            st.bending_moment = mb.lane(l);
+            o.force = PairForce {
+                force: f.lane(l),
+                torque1: tq1.lane(l),
+                torque2: tq2.lane(l),
+            };
+        }
+        out
+    }
+
+    /// The four bonds one by one (the scalar law).
+    #[inline(never)]
+    fn scalar4(&self, s: [&mut ParallelBondState; 4], k: [&PairKinematics; 4]) -> [BondOutcome; 4] {
+        let [a, b, c, d] = s;
+        [
+            self.evaluate(a, k[0]),
+            self.evaluate(b, k[1]),
+            self.evaluate(c, k[2]),
+            self.evaluate(d, k[3]),
+        ]
+    }
+}
+
 fn body_frame(q: &UnitQuaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     q.inverse_transform_vector(v)
 }
@@ -218,6 +323,16 @@ impl BondLaw for ParallelBond {
             force: PairForce::at_contact(k, f, m),
             failure: None,
         }
+    }
+
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        s: [&mut ParallelBondState; 4],
+        k: [&PairKinematics; 4],
+    ) -> [BondOutcome; 4] {
+        // (the solver calls it from code compiled with AVX where the CPU has it)
+        self.kernel4(s, k)
     }
 
     fn report(&self, s: &ParallelBondState) -> BondReport {
