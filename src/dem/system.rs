@@ -24,7 +24,8 @@
 
 use crate::dem::laws::{
     BondLaw, BondReport, ContactLaw, Failure, FailureMode, LinearContact, PairForce, PairKind,
-    PairKinematics, ParallelBond,
+    PairKinematics, PairKinematics4, ParallelBond,
+    simd::{F4, V4},
 };
 use crate::dem::neighbor::{Csr, NeighborList};
 use crate::dem::params::{MaterialParams, SolverParams};
@@ -626,6 +627,54 @@ fn sphere_pair_d(
     }
 }
 
+/// [`sphere_pair`] of four pairs in SIMD lanes (the same operations lane by
+/// lane, so the same bits); `None` when some pair has coincident centres.
+#[inline(always)]
+fn sphere_pair4(
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    ij: [(usize, usize); 4],
+    dt: f64,
+) -> Option<PairKinematics4> {
+    let dl = ij.map(|(i, j)| bx.delta_wrapped(&st.position[i], &st.position[j]));
+    let d = V4::gather([&dl[0], &dl[1], &dl[2], &dl[3]]);
+    let dist = d.dot(&d).sqrt();
+    if dist.gt_mask(F4::splat(0.0)) != 0xF {
+        return None;
+    }
+    let one = F4::splat(1.0);
+    let normal = d.scale(one / dist);
+    let r1 = F4(ij.map(|(i, _)| st.radius[i]));
+    let r2 = F4(ij.map(|(_, j)| st.radius[j]));
+    let gap = dist - r1 - r2;
+    let half = F4::splat(0.5);
+    let (l1, l2) = (r1 + half * gap, r2 + half * gap);
+    let v = &st.velocity;
+    let w = &st.angular_velocity;
+    let v1 = V4::gather(ij.map(|(i, _)| &v[i]));
+    let v2 = V4::gather(ij.map(|(_, j)| &v[j]));
+    let w1 = V4::gather(ij.map(|(i, _)| &w[i]));
+    let w2 = V4::gather(ij.map(|(_, j)| &w[j]));
+    // as in `sphere_pair_d`
+    let dv = v2 - v1;
+    let d_mid = d - dv.scale(F4::splat(0.5 * dt));
+    let n_mid = d_mid.scale(one / d_mid.dot(&d_mid).sqrt().max_f64(f64::MIN_POSITIVE));
+    let rel_velocity = dv - (w1.scale(l1) + w2.scale(l2)).cross(&n_mid);
+    Some(PairKinematics4 {
+        normal,
+        distance: dist,
+        gap,
+        r1,
+        r2,
+        lever1: l1,
+        lever2: l2,
+        rel_velocity,
+        w1,
+        w2,
+        dt: F4::splat(dt),
+    })
+}
+
 /// The bond pass alone (the benchmark hook [`System::bench_bond_pass`]; a step
 /// evaluates bonds in [`pair_region`]). Returns true when some bond failed.
 fn bond_pass<B: BondLaw>(
@@ -677,18 +726,20 @@ fn eval_bonds<B: BondLaw>(
     bonds: BondSlices<'_, B::State>,
 ) -> bool {
     let mut failed = false;
-    let mut record = |b: &mut Bond<B::State>,
-                      out: &mut PairForce,
-                      point: &mut Vector3<f64>,
-                      k: &PairKinematics,
-                      o: crate::dem::laws::BondOutcome| {
+    // the outcome into the bond's slots; true when it failed
+    let record = |b: &mut Bond<B::State>,
+                  out: &mut PairForce,
+                  point: &mut Vector3<f64>,
+                  k: &PairKinematics,
+                  o: crate::dem::laws::BondOutcome| {
         *out = o.force;
         if let Some(f) = o.failure {
             // still `intact` until the serial pass of this step records it
             b.failure = Some(f);
             *point = k.contact_point();
-            failed = true;
+            return true;
         }
+        false
     };
     // Four bonds at a time: their kinematics (square roots and divisions, a
     // long dependency chain) are computed side by side, so the core overlaps
@@ -702,23 +753,44 @@ fn eval_bonds<B: BondLaw>(
         let ([b0, b1, b2, b3], [o0, o1, o2, o3], [p0, p1, p2, p3]) = (b4, o4, p4) else {
             unreachable!("chunks of four")
         };
-        if b0.intact && b1.intact && b2.intact && b3.intact {
-            let kin = |b: &Bond<B::State>| sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-            let ks = [kin(b0), kin(b1), kin(b2), kin(b3)];
-            let os = bl.evaluate4(
+        let ij = [&*b0, &*b1, &*b2, &*b3].map(|b| (b.i as usize, b.j as usize));
+        let k4 = if b0.intact && b1.intact && b2.intact && b3.intact {
+            sphere_pair4(st, bx, ij, dt)
+        } else {
+            None
+        };
+        if let Some(k4) = k4 {
+            let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
+            let f = bl.evaluate4(
                 [&mut b0.state, &mut b1.state, &mut b2.state, &mut b3.state],
-                [&ks[0], &ks[1], &ks[2], &ks[3]],
+                &k4,
+                kin,
+                [o0, o1, o2, o3],
+                [
+                    &mut b0.failure,
+                    &mut b1.failure,
+                    &mut b2.failure,
+                    &mut b3.failure,
+                ],
             );
-            record(b0, o0, p0, &ks[0], os[0]);
-            record(b1, o1, p1, &ks[1], os[1]);
-            record(b2, o2, p2, &ks[2], os[2]);
-            record(b3, o3, p3, &ks[3], os[3]);
+            if f {
+                // (rare) the contact points of the failed bonds
+                failed = true;
+                for (l, (b, point)) in [(b0, p0), (b1, p1), (b2, p2), (b3, p3)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    if b.failure.is_some() {
+                        *point = kin(l).contact_point();
+                    }
+                }
+            }
         } else {
             for (b, out, point) in [(b0, o0, p0), (b1, o1, p1), (b2, o2, p2), (b3, o3, p3)] {
                 if b.intact {
                     let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
                     let o = bl.evaluate(&mut b.state, &k);
-                    record(b, out, point, &k, o);
+                    failed |= record(b, out, point, &k, o);
                 }
             }
         }
@@ -732,7 +804,7 @@ fn eval_bonds<B: BondLaw>(
         if b.intact {
             let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
             let o = bl.evaluate(&mut b.state, &k);
-            record(b, out, point, &k, o);
+            failed |= record(b, out, point, &k, o);
         }
     }
     failed

@@ -12,6 +12,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use simd::{F4, V4};
 
 pub mod linear_contact;
 pub mod parallel_bond;
@@ -104,6 +105,34 @@ impl PairKinematics {
     pub fn twist_angle(&self) -> f64 {
         0.5 * (self.w1 + self.w2).dot(&self.normal) * self.dt
     }
+}
+
+/// The [`PairKinematics`] fields of four sphere-sphere pairs in SIMD lanes
+/// (the solver's batched bond pass; the same values, bit for bit).
+#[derive(Debug, Clone, Copy)]
+pub struct PairKinematics4 {
+    /// Unit normals.
+    pub normal: V4,
+    /// Centre distances, m.
+    pub distance: F4,
+    /// Gaps, m.
+    pub gap: F4,
+    /// Radii of body 1, m.
+    pub r1: F4,
+    /// Radii of body 2, m.
+    pub r2: F4,
+    /// Levers of body 1, m.
+    pub lever1: F4,
+    /// Levers of body 2, m.
+    pub lever2: F4,
+    /// Relative velocities at the contact point, m/s.
+    pub rel_velocity: V4,
+    /// Angular velocities of body 1, rad/s.
+    pub w1: V4,
+    /// Angular velocities of body 2, rad/s.
+    pub w2: V4,
+    /// Time step, s (the same in every lane).
+    pub dt: F4,
 }
 
 /// Force on body 2 (body 1 gets `-force`) and torques on both bodies.
@@ -235,22 +264,33 @@ pub trait BondLaw: Send + Sync {
     /// Forces of one step; `failure` set when the bond breaks in this step
     /// (then the forces are zero and the caller marks it broken).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> BondOutcome;
-    /// Four bonds at once, each exactly as [`BondLaw::evaluate`] would (a law
-    /// may override it with a batched kernel; the default evaluates them one
-    /// by one, in order).
+    /// Four bonds at once, each exactly as [`BondLaw::evaluate`] would: the
+    /// force of lane `l` goes to `forces[l]`, a failure to `failures[l]`
+    /// (left alone when the bond holds); returns true when some bond failed.
+    /// `k` holds the kinematics in lanes, `kin(l)` computes the full
+    /// [`PairKinematics`] of lane `l` (bit-identical to the lanes). A law may
+    /// override it with a batched kernel; the default evaluates the four one
+    /// by one, in order.
     #[inline(always)]
     fn evaluate4(
         &self,
         states: [&mut Self::State; 4],
-        k: [&PairKinematics; 4],
-    ) -> [BondOutcome; 4] {
-        let [a, b, c, d] = states;
-        [
-            self.evaluate(a, k[0]),
-            self.evaluate(b, k[1]),
-            self.evaluate(c, k[2]),
-            self.evaluate(d, k[3]),
-        ]
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        failures: [&mut Option<Failure>; 4],
+    ) -> bool {
+        let _ = k;
+        let mut failed = false;
+        for (l, ((s, f), fail)) in states.into_iter().zip(forces).zip(failures).enumerate() {
+            let o = self.evaluate(s, &kin(l));
+            *f = o.force;
+            if let Some(x) = o.failure {
+                *fail = Some(x);
+                failed = true;
+            }
+        }
+        failed
     }
     /// Loads, stresses and elastic energy after the last evaluation (the
     /// solver calls it only for outputs and the energy account, not per step).

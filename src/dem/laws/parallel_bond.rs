@@ -30,8 +30,8 @@
 
 use super::simd::{F4, V4};
 use super::{
-    BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, PlaneCarry,
-    Stiffness,
+    BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics,
+    PairKinematics4, PlaneCarry, Stiffness,
 };
 use crate::dem::params::MaterialParams;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -161,17 +161,23 @@ impl ParallelBond {
     /// near half turn of the normal) go to the scalar code for all four
     /// (nothing is written before that test).
     #[inline(always)]
-    fn kernel4(&self, s: [&mut ParallelBondState; 4], k: [&PairKinematics; 4]) -> [BondOutcome; 4] {
-        let dt = F4([k[0].dt, k[1].dt, k[2].dt, k[3].dt]);
-        let n = vlanes!(k.normal);
-        let w1 = vlanes!(k.w1);
-        let w2 = vlanes!(k.w2);
+    fn kernel4(
+        &self,
+        s: [&mut ParallelBondState; 4],
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        failures: [&mut Option<Failure>; 4],
+    ) -> bool {
+        let dt = k.dt;
+        let n = k.normal;
+        let (w1, w2) = (k.w1, k.w2);
         let twist = F4::splat(0.5) * (w1 + w2).dot(&n) * dt;
         let n_old = vlanes!(s.normal);
         let c = n_old.dot(&n);
         let regular = c.gt_mask(F4::splat(-0.999_999)) & twist.abs().lt_mask(F4::splat(1e-2));
         if regular != 0xF {
-            return self.scalar4(s, k);
+            return self.scalar4(s, kin, forces, failures);
         }
         let a = (n_old + n).scale((F4::splat(1.0) + c).recip());
         let t2 = twist * twist;
@@ -180,7 +186,7 @@ impl ParallelBond {
         let cos = one - t2 * 0.5 * (one - t2 * (1.0 / 12.0) * (one - t2 * (1.0 / 30.0)));
         let mut fs = carry4(&a, &n, cos, sin, vlanes!(s.shear_force));
         let mut mb = carry4(&a, &n, cos, sin, vlanes!(s.bending_moment));
-        let du = vlanes!(k.rel_velocity).scale(dt);
+        let du = k.rel_velocity.scale(dt);
         let dus = du - n.scale(du.dot(&n));
         let (ks, kn) = (lanes!(s.geometry.ks), lanes!(s.geometry.kn));
         let area = lanes!(s.geometry.area);
@@ -190,7 +196,7 @@ impl ParallelBond {
         let dtb = dth - n.scale(dtn);
         mb = mb - dtb.scale(kn * lanes!(s.geometry.inertia));
         let mt = lanes!(s.twist_moment) - ks * lanes!(s.geometry.polar) * dtn;
-        let nf = kn * area * (lanes!(s.d0) - lanes!(k.distance));
+        let nf = kn * area * (lanes!(s.d0) - k.distance);
         let inv_area = lanes!(s.geometry.inv_area);
         let rbi = lanes!(s.geometry.rb_over_i);
         let zero = F4::splat(0.0);
@@ -200,39 +206,47 @@ impl ParallelBond {
         let shear =
             s_room.le_mask(zero) | (fs.dot(&fs) * inv_area * inv_area).ge_mask(s_room * s_room);
         if tension | shear != 0 {
-            return self.scalar4(s, k);
+            return self.scalar4(s, kin, forces, failures);
         }
         let f = n.scale(nf) + fs;
         let m = n.scale(mt) + mb;
         let nxf = n.cross(&f);
-        let tq1 = -(nxf.scale(lanes!(k.lever1))) - m;
-        let tq2 = -(nxf.scale(lanes!(k.lever2))) + m;
-        let mut out = [BondOutcome::default(); 4];
-        for (l, (st, o)) in s.into_iter().zip(out.iter_mut()).enumerate() {
+        let tq1 = -(nxf.scale(k.lever1)) - m;
+        let tq2 = -(nxf.scale(k.lever2)) + m;
+        for (l, (st, o)) in s.into_iter().zip(forces).enumerate() {
             st.normal = n.lane(l);
             st.normal_force = nf.0[l];
             st.shear_force = fs.lane(l);
             st.twist_moment = mt.0[l];
             st.bending_moment = mb.lane(l);
-            o.force = PairForce {
+            *o = PairForce {
                 force: f.lane(l),
                 torque1: tq1.lane(l),
                 torque2: tq2.lane(l),
             };
         }
-        out
+        false
     }
 
     /// The four bonds one by one (the scalar law).
     #[inline(never)]
-    fn scalar4(&self, s: [&mut ParallelBondState; 4], k: [&PairKinematics; 4]) -> [BondOutcome; 4] {
-        let [a, b, c, d] = s;
-        [
-            self.evaluate(a, k[0]),
-            self.evaluate(b, k[1]),
-            self.evaluate(c, k[2]),
-            self.evaluate(d, k[3]),
-        ]
+    fn scalar4(
+        &self,
+        s: [&mut ParallelBondState; 4],
+        kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        failures: [&mut Option<Failure>; 4],
+    ) -> bool {
+        let mut failed = false;
+        for (l, ((s, f), fail)) in s.into_iter().zip(forces).zip(failures).enumerate() {
+            let o = self.evaluate(s, &kin(l));
+            *f = o.force;
+            if let Some(x) = o.failure {
+                *fail = Some(x);
+                failed = true;
+            }
+        }
+        failed
     }
 }
 
@@ -329,10 +343,13 @@ impl BondLaw for ParallelBond {
     fn evaluate4(
         &self,
         s: [&mut ParallelBondState; 4],
-        k: [&PairKinematics; 4],
-    ) -> [BondOutcome; 4] {
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        failures: [&mut Option<Failure>; 4],
+    ) -> bool {
         // (the solver calls it from code compiled with AVX where the CPU has it)
-        self.kernel4(s, k)
+        self.kernel4(s, k, kin, forces, failures)
     }
 
     fn report(&self, s: &ParallelBondState) -> BondReport {

@@ -64,6 +64,18 @@ impl F4 {
         let a = self.0;
         F4([a[0].abs(), a[1].abs(), a[2].abs(), a[3].abs()])
     }
+    /// Lane-wise square root (correctly rounded, as `f64::sqrt`).
+    #[inline(always)]
+    pub fn sqrt(self) -> F4 {
+        let a = self.0;
+        F4([a[0].sqrt(), a[1].sqrt(), a[2].sqrt(), a[3].sqrt()])
+    }
+    /// Lane-wise `f64::max(x, m)` (`m` where x is NaN).
+    #[inline(always)]
+    pub fn max_f64(self, m: f64) -> F4 {
+        let a = self.0;
+        F4([a[0].max(m), a[1].max(m), a[2].max(m), a[3].max(m)])
+    }
     /// Lane-wise `1 / x` (a true division).
     #[inline(always)]
     pub fn recip(self) -> F4 {
