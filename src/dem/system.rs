@@ -636,7 +636,15 @@ fn sphere_pair4(
     ij: [(usize, usize); 4],
     dt: f64,
 ) -> Option<PairKinematics4> {
-    let dl = ij.map(|(i, j)| bx.delta_wrapped(&st.position[i], &st.position[j]));
+    // explicit lanes: `array::map` is not always inlined
+    let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
+    let (x, v, w, r) = (&st.position, &st.velocity, &st.angular_velocity, &st.radius);
+    let dl = [
+        bx.delta_wrapped(&x[i0], &x[j0]),
+        bx.delta_wrapped(&x[i1], &x[j1]),
+        bx.delta_wrapped(&x[i2], &x[j2]),
+        bx.delta_wrapped(&x[i3], &x[j3]),
+    ];
     let d = V4::gather([&dl[0], &dl[1], &dl[2], &dl[3]]);
     let dist = d.dot(&d).sqrt();
     if dist.gt_mask(F4::splat(0.0)) != 0xF {
@@ -644,17 +652,15 @@ fn sphere_pair4(
     }
     let one = F4::splat(1.0);
     let normal = d.scale(one / dist);
-    let r1 = F4(ij.map(|(i, _)| st.radius[i]));
-    let r2 = F4(ij.map(|(_, j)| st.radius[j]));
+    let r1 = F4([r[i0], r[i1], r[i2], r[i3]]);
+    let r2 = F4([r[j0], r[j1], r[j2], r[j3]]);
     let gap = dist - r1 - r2;
     let half = F4::splat(0.5);
     let (l1, l2) = (r1 + half * gap, r2 + half * gap);
-    let v = &st.velocity;
-    let w = &st.angular_velocity;
-    let v1 = V4::gather(ij.map(|(i, _)| &v[i]));
-    let v2 = V4::gather(ij.map(|(_, j)| &v[j]));
-    let w1 = V4::gather(ij.map(|(i, _)| &w[i]));
-    let w2 = V4::gather(ij.map(|(_, j)| &w[j]));
+    let v1 = V4::gather([&v[i0], &v[i1], &v[i2], &v[i3]]);
+    let v2 = V4::gather([&v[j0], &v[j1], &v[j2], &v[j3]]);
+    let w1 = V4::gather([&w[i0], &w[i1], &w[i2], &w[i3]]);
+    let w2 = V4::gather([&w[j0], &w[j1], &w[j2], &w[j3]]);
     // as in `sphere_pair_d`
     let dv = v2 - v1;
     let d_mid = d - dv.scale(F4::splat(0.5 * dt));
@@ -753,7 +759,12 @@ fn eval_bonds<B: BondLaw>(
         let ([b0, b1, b2, b3], [o0, o1, o2, o3], [p0, p1, p2, p3]) = (b4, o4, p4) else {
             unreachable!("chunks of four")
         };
-        let ij = [&*b0, &*b1, &*b2, &*b3].map(|b| (b.i as usize, b.j as usize));
+        let ij = [
+            (b0.i as usize, b0.j as usize),
+            (b1.i as usize, b1.j as usize),
+            (b2.i as usize, b2.j as usize),
+            (b3.i as usize, b3.j as usize),
+        ];
         let k4 = if b0.intact && b1.intact && b2.intact && b3.intact {
             sphere_pair4(st, bx, ij, dt)
         } else {
