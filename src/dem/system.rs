@@ -638,14 +638,27 @@ fn sphere_pair4(
 ) -> Option<PairKinematics4> {
     // explicit lanes: `array::map` is not always inlined
     let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
-    let (x, v, w, r) = (&st.position, &st.velocity, &st.angular_velocity, &st.radius);
+    let x = &st.position;
     let dl = [
         bx.delta_wrapped(&x[i0], &x[j0]),
         bx.delta_wrapped(&x[i1], &x[j1]),
         bx.delta_wrapped(&x[i2], &x[j2]),
         bx.delta_wrapped(&x[i3], &x[j3]),
     ];
-    let d = V4::gather([&dl[0], &dl[1], &dl[2], &dl[3]]);
+    sphere_pair4_d(st, ij, [&dl[0], &dl[1], &dl[2], &dl[3]], dt)
+}
+
+/// [`sphere_pair4`] with the minimum-image separations given.
+#[inline(always)]
+fn sphere_pair4_d(
+    st: &ParticleState,
+    ij: [(usize, usize); 4],
+    dl: [&Vector3<f64>; 4],
+    dt: f64,
+) -> Option<PairKinematics4> {
+    let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
+    let (v, w, r, m) = (&st.velocity, &st.angular_velocity, &st.radius, &st.mass);
+    let d = V4::gather(dl);
     let dist = d.dot(&d).sqrt();
     if dist.gt_mask(F4::splat(0.0)) != 0xF {
         return None;
@@ -677,6 +690,11 @@ fn sphere_pair4(
         rel_velocity,
         w1,
         w2,
+        m_eff: {
+            let m1 = F4([m[i0], m[i1], m[i2], m[i3]]);
+            let m2 = F4([m[j0], m[j1], m[j2], m[j3]]);
+            m1 * m2 / (m1 + m2)
+        },
         dt: F4::splat(dt),
     })
 }
@@ -711,7 +729,7 @@ fn bond_pass<B: BondLaw>(
 /// [`eval_bonds`] compiled with AVX (as [`pair_leaf_avx`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn eval_bonds_avx<B: BondLaw>(
+unsafe fn eval_bonds_avx<B: BondLaw>(
     bl: &B,
     st: &ParticleState,
     bx: &PeriodicBox,
@@ -924,7 +942,7 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
 /// the baseline build (bit-identical results).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
+unsafe fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     bonds: BondSlices<'_, B::State>,
     contacts: ContactSlices<'_, C::State>,
@@ -941,37 +959,140 @@ fn pair_leaf<C: ContactLaw, B: BondLaw>(
 ) -> bool {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
     let failed = eval_bonds(ctx.bl, st, bx, dt, bonds);
-    let cl = ctx.cl;
-    for (((&(i, j), s), out), live) in contacts
-        .pairs
-        .iter()
-        .zip(contacts.states.iter_mut())
-        .zip(contacts.out.iter_mut())
-        .zip(contacts.live.iter_mut())
-    {
-        let (i, j) = (i as usize, j as usize);
-        let (r1, r2) = (st.radius[i], st.radius[j]);
-        let cut = r1 + r2 + cl.range(r1, r2);
-        let x1 = st.position[i];
-        let d = bx.delta_wrapped(&x1, &st.position[j]);
-        let far = d.norm_squared() >= cut * cut;
-        // Out of range and already out last step, with nothing left in the
-        // slot: nothing to do (the law saw the separating step, reset its
-        // state and booked its last dissipation then).
-        if far && !*live {
-            continue;
-        }
-        let k = sphere_pair_d(st, i, j, x1, d, dt);
-        let o = cl.evaluate(s, &k);
-        *out = Slot {
-            force: o.force,
-            energy: o.energy,
-            dissipated: o.dissipated,
-            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-        };
-        *live = !far || o.dissipated != 0.0;
-    }
+    eval_contacts(ctx, contacts);
     failed
+}
+
+/// The listed contact pairs of a range (body 1 in one chunk).
+#[inline(always)]
+fn eval_contacts<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    mut contacts: ContactSlices<'_, C::State>,
+) {
+    let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
+    let cl = ctx.cl;
+    // Contacts in blocks of `BLOCK` listed pairs: first the cheap range test
+    // of the whole block (no branch), keeping the pairs to evaluate; then
+    // those four at a time (`ContactLaw::evaluate4`, kinematics in lanes),
+    // the rest one by one. Each pair is evaluated exactly as alone.
+    const BLOCK: usize = 64;
+    let np = contacts.pairs.len();
+    let mut base = 0;
+    while base < np {
+        let end = (base + BLOCK).min(np);
+        let mut keep = [0u8; BLOCK];
+        let mut seps = [Vector3::zeros(); BLOCK];
+        let mut far_bits: u64 = 0;
+        let mut cnt = 0;
+        for p in base..end {
+            let (i, j) = contacts.pairs[p];
+            let (i, j) = (i as usize, j as usize);
+            let (r1, r2) = (st.radius[i], st.radius[j]);
+            let cut = r1 + r2 + cl.range(r1, r2);
+            let d = bx.delta_wrapped(&st.position[i], &st.position[j]);
+            let far = d.norm_squared() >= cut * cut;
+            far_bits |= (far as u64) << (p - base);
+            seps[p - base] = d;
+            // Out of range and already out last step, with nothing left in
+            // the slot: nothing to do (the law saw the separating step, reset
+            // its state and booked its last dissipation then).
+            keep[cnt] = (p - base) as u8;
+            cnt += (!far || contacts.live[p]) as usize;
+        }
+        let mut quads = keep[..cnt].chunks_exact(4);
+        for q in &mut quads {
+            let q = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+            let pr = |o: usize| {
+                let (i, j) = contacts.pairs[base + o];
+                (i as usize, j as usize)
+            };
+            let ij = [pr(q[0]), pr(q[1]), pr(q[2]), pr(q[3])];
+            let k4 = sphere_pair4_d(
+                st,
+                ij,
+                [&seps[q[0]], &seps[q[1]], &seps[q[2]], &seps[q[3]]],
+                dt,
+            );
+            let Some(k4) = k4 else {
+                for o in q {
+                    contact_one(
+                        ctx,
+                        &mut contacts,
+                        base + o,
+                        seps[o],
+                        far_bits >> o & 1 != 0,
+                    );
+                }
+                continue;
+            };
+            let kin = |l: usize| {
+                sphere_pair_d(st, ij[l].0, ij[l].1, st.position[ij[l].0], seps[q[l]], dt)
+            };
+            let [s0, s1, s2, s3] = four_mut(&mut contacts.states[base..], [q[0], q[1], q[2], q[3]]);
+            let o4 = cl.evaluate4([s0, s1, s2, s3], &k4, kin);
+            let ratio = (-k4.gap).max_f64(0.0) / k4.r1.min(k4.r2);
+            for (l, &o) in q.iter().enumerate() {
+                let p = base + o;
+                let far = far_bits >> o & 1 != 0;
+                let dissipated = o4.dissipated.0[l];
+                contacts.out[p] = Slot {
+                    force: PairForce {
+                        force: o4.force.lane(l),
+                        torque1: o4.torque1.lane(l),
+                        torque2: o4.torque2.lane(l),
+                    },
+                    energy: o4.energy.0[l],
+                    dissipated,
+                    overlap_ratio: ratio.0[l],
+                };
+                contacts.live[p] = !far || dissipated != 0.0;
+            }
+        }
+        for &o in quads.remainder() {
+            let o = o as usize;
+            contact_one(
+                ctx,
+                &mut contacts,
+                base + o,
+                seps[o],
+                far_bits >> o & 1 != 0,
+            );
+        }
+        base = end;
+    }
+}
+
+/// Four distinct items of `s` at strictly increasing indices `q`.
+#[inline(always)]
+fn four_mut<T>(s: &mut [T], q: [usize; 4]) -> [&mut T; 4] {
+    let (a, r) = s[q[0]..].split_first_mut().expect("index");
+    let (b, r) = r[q[1] - q[0] - 1..].split_first_mut().expect("index");
+    let (c, r) = r[q[2] - q[1] - 1..].split_first_mut().expect("index");
+    let d = &mut r[q[3] - q[2] - 1];
+    [a, b, c, d]
+}
+
+/// Evaluate listed pair `p` (separation `d`, out of range or not) into its slot.
+#[inline(always)]
+fn contact_one<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    contacts: &mut ContactSlices<'_, C::State>,
+    p: usize,
+    d: Vector3<f64>,
+    far: bool,
+) {
+    let st = ctx.st;
+    let (i, j) = contacts.pairs[p];
+    let (i, j) = (i as usize, j as usize);
+    let k = sphere_pair_d(st, i, j, st.position[i], d, ctx.dt);
+    let o = ctx.cl.evaluate(&mut contacts.states[p], &k);
+    contacts.out[p] = Slot {
+        force: o.force,
+        energy: o.energy,
+        dissipated: o.dissipated,
+        overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+    };
+    contacts.live[p] = !far || o.dissipated != 0.0;
 }
 
 /// Kinematics of sphere i against wall w

@@ -28,8 +28,10 @@
 //!   (force times slip distance), and the shear-spring energy left when the
 //!   contact opens.
 
+use super::simd::{F4, V4};
 use super::{
-    ContactLaw, ContactOutcome, PairForce, PairKind, PairKinematics, Stiffness, carry_tangential,
+    ContactLaw, ContactOutcome, ContactOutcome4, PairForce, PairKind, PairKinematics,
+    PairKinematics4, Stiffness, carry_tangential,
 };
 use crate::dem::params::MaterialParams;
 use nalgebra::Vector3;
@@ -159,6 +161,115 @@ impl ContactLaw for LinearContact {
             energy: 0.5 * kn * overlap * overlap + fs.norm_squared() / (2.0 * ks),
             dissipated,
         }
+    }
+
+    /// Lanes of a continuing contact (active, still in overlap, regular
+    /// carry) run the operations of [`ContactLaw::evaluate`] in SIMD lanes,
+    /// in the same order (bit-identical); the others (a contact that starts
+    /// or ends, a large twist, a near half turn) run the scalar law.
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        mut s: [&mut LinearContactState; 4],
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+    ) -> ContactOutcome4 {
+        let dt = k.dt;
+        let n = k.normal;
+        let vn = k.rel_velocity.dot(&n);
+        let active = (s[0].active as u8)
+            | (s[1].active as u8) << 1
+            | (s[2].active as u8) << 2
+            | (s[3].active as u8) << 3;
+        let zero = F4::splat(0.0);
+        let one = F4::splat(1.0);
+        let state_vn = F4([s[0].vn, s[1].vn, s[2].vn, s[3].vn]);
+        let damping = F4([
+            s[0].damping_force,
+            s[1].damping_force,
+            s[2].damping_force,
+            s[3].damping_force,
+        ]);
+        let mut dissipated = damping * 0.5 * (state_vn + vn) * dt;
+        // carry (as `PlaneCarry`)
+        let twist = F4::splat(0.5) * (k.w1 + k.w2).dot(&n) * dt;
+        let n_old = V4::gather([&s[0].normal, &s[1].normal, &s[2].normal, &s[3].normal]);
+        let c = n_old.dot(&n);
+        let regular = active
+            & k.gap.lt_mask(zero)
+            & c.gt_mask(F4::splat(-0.999_999))
+            & twist.abs().lt_mask(F4::splat(1e-2));
+        let mut out = ContactOutcome4::zero();
+        if regular != 0 {
+            let a = (n_old + n).scale((one + c).recip());
+            let t2 = twist * twist;
+            let sin = twist * (one - t2 * (1.0 / 6.0) * (one - t2 * (1.0 / 20.0)));
+            let cos = one - t2 * 0.5 * (one - t2 * (1.0 / 12.0) * (one - t2 * (1.0 / 30.0)));
+            let v = V4::gather([
+                &s[0].shear_force,
+                &s[1].shear_force,
+                &s[2].shear_force,
+                &s[3].shear_force,
+            ]);
+            let v1 = v - a.scale(v.dot(&n));
+            let v2 = v1.scale(cos) + n.cross(&v1).scale(sin);
+            let mut fs = v2 - n.scale(n.dot(&v2));
+            let overlap = -k.gap;
+            let rmin = k.r1.min(k.r2);
+            let kn = F4::splat(PI) * rmin * rmin * self.modulus / (k.r1 + k.r2);
+            let ks = kn / F4::splat(self.kappa);
+            let du = k.rel_velocity.scale(dt);
+            let dus = du - n.scale(du.dot(&n));
+            fs = fs - dus.scale(ks);
+            let fn_el = kn * overlap;
+            let cap = F4::splat(self.friction) * fn_el;
+            let fs2 = fs.dot(&fs);
+            let slip = fs2.gt_mask(cap * cap);
+            if slip != 0 {
+                let root = fs2.sqrt();
+                let fc = fs.scale(cap / root);
+                dissipated = dissipated.select(slip, dissipated + cap * (root - cap) / ks);
+                fs = fs.select(slip, &fc);
+            }
+            let cn = if self.beta > 0.0 {
+                F4::splat(2.0 * self.beta) * (k.m_eff * kn).sqrt()
+            } else {
+                zero
+            };
+            let damping_force = cn * vn;
+            let fnorm = fn_el - cn * vn;
+            let f = n.scale(fnorm) + fs;
+            let nxf = n.cross(&f);
+            let zv = V4 {
+                x: zero,
+                y: zero,
+                z: zero,
+            };
+            out = ContactOutcome4 {
+                force: f,
+                torque1: -(nxf.scale(k.lever1)) - zv,
+                torque2: -(nxf.scale(k.lever2)) + zv,
+                energy: F4::splat(0.5) * kn * overlap * overlap
+                    + fs.dot(&fs) / (F4::splat(2.0) * ks),
+                dissipated,
+            };
+            for (l, st) in s.iter_mut().enumerate() {
+                if regular >> l & 1 != 0 {
+                    st.normal = n.lane(l);
+                    st.shear_force = fs.lane(l);
+                    st.damping_force = damping_force.0[l];
+                    st.vn = vn.0[l];
+                }
+            }
+        }
+        if regular != 0xF {
+            for (l, st) in s.into_iter().enumerate() {
+                if regular >> l & 1 == 0 {
+                    out.set_lane(l, &self.evaluate(st, &kin(l)));
+                }
+            }
+        }
+        out
     }
 
     fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness {

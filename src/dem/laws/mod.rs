@@ -131,8 +131,53 @@ pub struct PairKinematics4 {
     pub w1: V4,
     /// Angular velocities of body 2, rad/s.
     pub w2: V4,
+    /// Effective masses, kg.
+    pub m_eff: F4,
     /// Time step, s (the same in every lane).
     pub dt: F4,
+}
+
+/// Four [`ContactOutcome`]s in lanes.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactOutcome4 {
+    /// Forces on body 2, N.
+    pub force: V4,
+    /// Torques on body 1, N m.
+    pub torque1: V4,
+    /// Torques on body 2, N m.
+    pub torque2: V4,
+    /// Elastic energies, J.
+    pub energy: F4,
+    /// Dissipated energies, J.
+    pub dissipated: F4,
+}
+
+impl ContactOutcome4 {
+    /// Set lane `l` to `o`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, o: &ContactOutcome) {
+        self.force.set_lane(l, &o.force.force);
+        self.torque1.set_lane(l, &o.force.torque1);
+        self.torque2.set_lane(l, &o.force.torque2);
+        self.energy.0[l] = o.energy;
+        self.dissipated.0[l] = o.dissipated;
+    }
+    /// All lanes zero.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        let z = V4 {
+            x: F4::splat(0.0),
+            y: F4::splat(0.0),
+            z: F4::splat(0.0),
+        };
+        Self {
+            force: z,
+            torque1: z,
+            torque2: z,
+            energy: F4::splat(0.0),
+            dissipated: F4::splat(0.0),
+        }
+    }
 }
 
 /// Force on body 2 (body 1 gets `-force`) and torques on both bodies.
@@ -193,6 +238,25 @@ pub trait ContactLaw: Send + Sync {
     /// force, dissipation and overlap must be zero once the law has booked the
     /// separation).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> ContactOutcome;
+    /// Four sphere-sphere pairs at once, each exactly as
+    /// [`ContactLaw::evaluate`] would (outcomes in lanes). `k` holds the
+    /// kinematics in lanes, `kin(l)` computes the full [`PairKinematics`] of
+    /// lane `l` (bit-identical to the lanes). A law may override it with a
+    /// batched kernel; the default evaluates the four one by one, in order.
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        states: [&mut Self::State; 4],
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+    ) -> ContactOutcome4 {
+        let _ = k;
+        let mut out = ContactOutcome4::zero();
+        for (l, s) in states.into_iter().enumerate() {
+            out.set_lane(l, &self.evaluate(s, &kin(l)));
+        }
+        out
+    }
     /// Stiffness of this pair when in contact (for the time step).
     fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness;
     /// Range beyond touching, m: the solver skips the law (and resets the

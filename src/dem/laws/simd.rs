@@ -76,6 +76,29 @@ impl F4 {
         let a = self.0;
         F4([a[0].max(m), a[1].max(m), a[2].max(m), a[3].max(m)])
     }
+    /// Lane-wise `f64::min`.
+    #[inline(always)]
+    pub fn min(self, o: F4) -> F4 {
+        let (a, b) = (self.0, o.0);
+        F4([
+            a[0].min(b[0]),
+            a[1].min(b[1]),
+            a[2].min(b[2]),
+            a[3].min(b[3]),
+        ])
+    }
+    /// Lane `l` of `yes` where bit `l` of `mask` is set, else of `self`.
+    #[inline(always)]
+    pub fn select(self, mask: u8, yes: F4) -> F4 {
+        let (a, b) = (self.0, yes.0);
+        let m = |l: u8| mask >> l & 1 != 0;
+        F4([
+            if m(0) { b[0] } else { a[0] },
+            if m(1) { b[1] } else { a[1] },
+            if m(2) { b[2] } else { a[2] },
+            if m(3) { b[3] } else { a[3] },
+        ])
+    }
     /// Lane-wise `1 / x` (a true division).
     #[inline(always)]
     pub fn recip(self) -> F4 {
@@ -149,6 +172,22 @@ impl V4 {
             x: self.y * b.z - self.z * b.y,
             y: self.z * b.x - self.x * b.z,
             z: self.x * b.y - self.y * b.x,
+        }
+    }
+    /// Set lane `l` to `v`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, v: &Vector3<f64>) {
+        self.x.0[l] = v.x;
+        self.y.0[l] = v.y;
+        self.z.0[l] = v.z;
+    }
+    /// Lane `l` of `yes` where bit `l` of `mask` is set, else of `self`.
+    #[inline(always)]
+    pub fn select(&self, mask: u8, yes: &V4) -> V4 {
+        V4 {
+            x: self.x.select(mask, yes.x),
+            y: self.y.select(mask, yes.y),
+            z: self.z.select(mask, yes.z),
         }
     }
     /// Each lane scaled by its own factor.
