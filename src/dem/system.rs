@@ -24,7 +24,8 @@
 
 use crate::dem::laws::{
     BondLaw, BondReport, ContactLaw, Failure, FailureMode, LinearContact, PairForce, PairKind,
-    PairKinematics, ParallelBond,
+    PairKinematics, PairKinematics4, ParallelBond,
+    simd::{F4, V4},
 };
 use crate::dem::neighbor::{Csr, NeighborList};
 use crate::dem::params::{MaterialParams, SolverParams};
@@ -626,6 +627,78 @@ fn sphere_pair_d(
     }
 }
 
+/// [`sphere_pair`] of four pairs in SIMD lanes (the same operations lane by
+/// lane, so the same bits); `None` when some pair has coincident centres.
+#[inline(always)]
+fn sphere_pair4(
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    ij: [(usize, usize); 4],
+    dt: f64,
+) -> Option<PairKinematics4> {
+    // explicit lanes: `array::map` is not always inlined
+    let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
+    let x = &st.position;
+    let dl = [
+        bx.delta_wrapped(&x[i0], &x[j0]),
+        bx.delta_wrapped(&x[i1], &x[j1]),
+        bx.delta_wrapped(&x[i2], &x[j2]),
+        bx.delta_wrapped(&x[i3], &x[j3]),
+    ];
+    sphere_pair4_d(st, ij, [&dl[0], &dl[1], &dl[2], &dl[3]], dt)
+}
+
+/// [`sphere_pair4`] with the minimum-image separations given.
+#[inline(always)]
+fn sphere_pair4_d(
+    st: &ParticleState,
+    ij: [(usize, usize); 4],
+    dl: [&Vector3<f64>; 4],
+    dt: f64,
+) -> Option<PairKinematics4> {
+    let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
+    let (v, w, r, m) = (&st.velocity, &st.angular_velocity, &st.radius, &st.mass);
+    let d = V4::gather(dl);
+    let dist = d.dot(&d).sqrt();
+    if dist.gt_mask(F4::splat(0.0)) != 0xF {
+        return None;
+    }
+    let one = F4::splat(1.0);
+    let normal = d.scale(one / dist);
+    let r1 = F4([r[i0], r[i1], r[i2], r[i3]]);
+    let r2 = F4([r[j0], r[j1], r[j2], r[j3]]);
+    let gap = dist - r1 - r2;
+    let half = F4::splat(0.5);
+    let (l1, l2) = (r1 + half * gap, r2 + half * gap);
+    let v1 = V4::gather([&v[i0], &v[i1], &v[i2], &v[i3]]);
+    let v2 = V4::gather([&v[j0], &v[j1], &v[j2], &v[j3]]);
+    let w1 = V4::gather([&w[i0], &w[i1], &w[i2], &w[i3]]);
+    let w2 = V4::gather([&w[j0], &w[j1], &w[j2], &w[j3]]);
+    // as in `sphere_pair_d`
+    let dv = v2 - v1;
+    let d_mid = d - dv.scale(F4::splat(0.5 * dt));
+    let n_mid = d_mid.scale(one / d_mid.dot(&d_mid).sqrt().max_f64(f64::MIN_POSITIVE));
+    let rel_velocity = dv - (w1.scale(l1) + w2.scale(l2)).cross(&n_mid);
+    Some(PairKinematics4 {
+        normal,
+        distance: dist,
+        gap,
+        r1,
+        r2,
+        lever1: l1,
+        lever2: l2,
+        rel_velocity,
+        w1,
+        w2,
+        m_eff: {
+            let m1 = F4([m[i0], m[i1], m[i2], m[i3]]);
+            let m2 = F4([m[j0], m[j1], m[j2], m[j3]]);
+            m1 * m2 / (m1 + m2)
+        },
+        dt: F4::splat(dt),
+    })
+}
+
 /// The bond pass alone (the benchmark hook [`System::bench_bond_pass`]; a step
 /// evaluates bonds in [`pair_region`]). Returns true when some bond failed.
 fn bond_pass<B: BondLaw>(
@@ -637,27 +710,133 @@ fn bond_pass<B: BondLaw>(
     bl: &B,
     dt: f64,
 ) -> bool {
-    let failed = std::sync::atomic::AtomicBool::new(false);
     bonds
-        .par_iter_mut()
-        .zip(bond_out.par_iter_mut())
-        .zip(failure_point.par_iter_mut())
-        .with_min_len(MIN_LEN)
-        .for_each(|((b, out), point)| {
-            if !b.intact {
-                return;
+        .par_chunks_mut(MIN_LEN)
+        .zip(bond_out.par_chunks_mut(MIN_LEN))
+        .zip(failure_point.par_chunks_mut(MIN_LEN))
+        .map(|((bonds, out), point)| {
+            let bonds = BondSlices { bonds, out, point };
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU has AVX (checked just above).
+                return unsafe { eval_bonds_avx(bl, st, bx, dt, bonds) };
             }
+            eval_bonds(bl, st, bx, dt, bonds)
+        })
+        .reduce(|| false, |a, b| a || b)
+}
+
+/// [`eval_bonds`] compiled with AVX (as [`pair_leaf_avx`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn eval_bonds_avx<B: BondLaw>(
+    bl: &B,
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    dt: f64,
+    bonds: BondSlices<'_, B::State>,
+) -> bool {
+    eval_bonds(bl, st, bx, dt, bonds)
+}
+
+/// Evaluate a range of bonds (four at a time, see below) into their slots.
+/// Returns true when some bond failed.
+#[inline(always)]
+fn eval_bonds<B: BondLaw>(
+    bl: &B,
+    st: &ParticleState,
+    bx: &PeriodicBox,
+    dt: f64,
+    bonds: BondSlices<'_, B::State>,
+) -> bool {
+    let mut failed = false;
+    // the outcome into the bond's slots; true when it failed
+    let record = |b: &mut Bond<B::State>,
+                  out: &mut PairForce,
+                  point: &mut Vector3<f64>,
+                  k: &PairKinematics,
+                  o: crate::dem::laws::BondOutcome| {
+        *out = o.force;
+        if let Some(f) = o.failure {
+            // still `intact` until the serial pass of this step records it
+            b.failure = Some(f);
+            *point = k.contact_point();
+            return true;
+        }
+        false
+    };
+    // Four bonds at a time: their kinematics (square roots and divisions, a
+    // long dependency chain) are computed side by side, so the core overlaps
+    // them, and the law evaluates them together (`BondLaw::evaluate4`: the
+    // parallel bond runs them in SIMD lanes); each bond is still evaluated
+    // exactly as alone.
+    let mut bi = bonds.bonds.chunks_exact_mut(4);
+    let mut oi = bonds.out.chunks_exact_mut(4);
+    let mut pi = bonds.point.chunks_exact_mut(4);
+    for ((b4, o4), p4) in (&mut bi).zip(&mut oi).zip(&mut pi) {
+        let ([b0, b1, b2, b3], [o0, o1, o2, o3], [p0, p1, p2, p3]) = (b4, o4, p4) else {
+            unreachable!("chunks of four")
+        };
+        let ij = [
+            (b0.i as usize, b0.j as usize),
+            (b1.i as usize, b1.j as usize),
+            (b2.i as usize, b2.j as usize),
+            (b3.i as usize, b3.j as usize),
+        ];
+        let k4 = if b0.intact && b1.intact && b2.intact && b3.intact {
+            sphere_pair4(st, bx, ij, dt)
+        } else {
+            None
+        };
+        if let Some(k4) = k4 {
+            let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
+            let f = bl.evaluate4(
+                [&mut b0.state, &mut b1.state, &mut b2.state, &mut b3.state],
+                &k4,
+                kin,
+                [o0, o1, o2, o3],
+                [
+                    &mut b0.failure,
+                    &mut b1.failure,
+                    &mut b2.failure,
+                    &mut b3.failure,
+                ],
+            );
+            if f {
+                // (rare) the contact points of the failed bonds
+                failed = true;
+                for (l, (b, point)) in [(b0, p0), (b1, p1), (b2, p2), (b3, p3)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    if b.failure.is_some() {
+                        *point = kin(l).contact_point();
+                    }
+                }
+            }
+        } else {
+            for (b, out, point) in [(b0, o0, p0), (b1, o1, p1), (b2, o2, p2), (b3, o3, p3)] {
+                if b.intact {
+                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+                    let o = bl.evaluate(&mut b.state, &k);
+                    failed |= record(b, out, point, &k, o);
+                }
+            }
+        }
+    }
+    for ((b, out), point) in bi
+        .into_remainder()
+        .iter_mut()
+        .zip(oi.into_remainder().iter_mut())
+        .zip(pi.into_remainder().iter_mut())
+    {
+        if b.intact {
             let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
             let o = bl.evaluate(&mut b.state, &k);
-            *out = o.force;
-            if let Some(f) = o.failure {
-                // still `intact` until the serial pass of this step records it
-                b.failure = Some(f);
-                *point = k.contact_point();
-                failed.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-        });
-    failed.into_inner()
+            failed |= record(b, out, point, &k, o);
+        }
+    }
+    failed
 }
 
 /// Shared inputs of the pair passes.
@@ -750,89 +929,170 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
         );
         return f0 || f1;
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { pair_leaf_avx(ctx, bonds, contacts) };
+    }
+    pair_leaf(ctx, bonds, contacts)
+}
+
+/// [`pair_leaf`] compiled with AVX: the batched bond kernel gets 4-lane
+/// registers. No FMA and no reassociation, so every operation rounds as in
+/// the baseline build (bit-identical results).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
+    pair_leaf(ctx, bonds, contacts)
+}
+
+/// The bonds and contact pairs of one chunk of body-1 particles.
+#[inline(always)]
+fn pair_leaf<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    bonds: BondSlices<'_, B::State>,
+    contacts: ContactSlices<'_, C::State>,
+) -> bool {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
-    let mut failed = false;
-    let mut finish = |b: &mut Bond<B::State>,
-                      out: &mut PairForce,
-                      point: &mut Vector3<f64>,
-                      k: &PairKinematics| {
-        let o = ctx.bl.evaluate(&mut b.state, k);
-        *out = o.force;
-        if let Some(f) = o.failure {
-            // still `intact` until the serial pass of this step records it
-            b.failure = Some(f);
-            *point = k.contact_point();
-            failed = true;
+    let failed = eval_bonds(ctx.bl, st, bx, dt, bonds);
+    eval_contacts(ctx, contacts);
+    failed
+}
+
+/// The listed contact pairs of a range (body 1 in one chunk).
+#[inline(always)]
+fn eval_contacts<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    mut contacts: ContactSlices<'_, C::State>,
+) {
+    let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
+    let cl = ctx.cl;
+    // Contacts in blocks of `BLOCK` listed pairs: first the cheap range test
+    // of the whole block (no branch), keeping the pairs to evaluate; then
+    // those four at a time (`ContactLaw::evaluate4`, kinematics in lanes),
+    // the rest one by one. Each pair is evaluated exactly as alone.
+    const BLOCK: usize = 64;
+    let np = contacts.pairs.len();
+    let mut base = 0;
+    while base < np {
+        let end = (base + BLOCK).min(np);
+        let mut keep = [0u8; BLOCK];
+        let mut seps = [Vector3::zeros(); BLOCK];
+        let mut far_bits: u64 = 0;
+        let mut cnt = 0;
+        for p in base..end {
+            let (i, j) = contacts.pairs[p];
+            let (i, j) = (i as usize, j as usize);
+            let (r1, r2) = (st.radius[i], st.radius[j]);
+            let cut = r1 + r2 + cl.range(r1, r2);
+            let d = bx.delta_wrapped(&st.position[i], &st.position[j]);
+            let far = d.norm_squared() >= cut * cut;
+            far_bits |= (far as u64) << (p - base);
+            seps[p - base] = d;
+            // Out of range and already out last step, with nothing left in
+            // the slot: nothing to do (the law saw the separating step, reset
+            // its state and booked its last dissipation then).
+            keep[cnt] = (p - base) as u8;
+            cnt += (!far || contacts.live[p]) as usize;
         }
-    };
-    // Two bonds at a time: their kinematics (square roots and divisions, a
-    // long dependency chain) are computed side by side, so the core overlaps
-    // them; each bond is still evaluated exactly as alone (measured ~2 % of
-    // the step on 1 thread; a generic group of 2 or 4 built with
-    // `array::from_fn` was slower).
-    let mut bi = bonds.bonds.chunks_exact_mut(2);
-    let mut oi = bonds.out.chunks_exact_mut(2);
-    let mut pi = bonds.point.chunks_exact_mut(2);
-    for ((b2, o2), p2) in (&mut bi).zip(&mut oi).zip(&mut pi) {
-        let ([ba, bb], [oa, ob], [pa, pb]) = (b2, o2, p2) else {
-            unreachable!("chunks of two")
-        };
-        if ba.intact && bb.intact {
-            let ka = sphere_pair(st, bx, ba.i as usize, ba.j as usize, dt);
-            let kb = sphere_pair(st, bx, bb.i as usize, bb.j as usize, dt);
-            finish(ba, oa, pa, &ka);
-            finish(bb, ob, pb, &kb);
-        } else {
-            for (b, out, point) in [(ba, oa, pa), (bb, ob, pb)] {
-                if b.intact {
-                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-                    finish(b, out, point, &k);
+        let mut quads = keep[..cnt].chunks_exact(4);
+        for q in &mut quads {
+            let q = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+            let pr = |o: usize| {
+                let (i, j) = contacts.pairs[base + o];
+                (i as usize, j as usize)
+            };
+            let ij = [pr(q[0]), pr(q[1]), pr(q[2]), pr(q[3])];
+            let k4 = sphere_pair4_d(
+                st,
+                ij,
+                [&seps[q[0]], &seps[q[1]], &seps[q[2]], &seps[q[3]]],
+                dt,
+            );
+            let Some(k4) = k4 else {
+                for o in q {
+                    contact_one(
+                        ctx,
+                        &mut contacts,
+                        base + o,
+                        seps[o],
+                        far_bits >> o & 1 != 0,
+                    );
                 }
+                continue;
+            };
+            let kin = |l: usize| {
+                sphere_pair_d(st, ij[l].0, ij[l].1, st.position[ij[l].0], seps[q[l]], dt)
+            };
+            let [s0, s1, s2, s3] = four_mut(&mut contacts.states[base..], [q[0], q[1], q[2], q[3]]);
+            let o4 = cl.evaluate4([s0, s1, s2, s3], &k4, kin);
+            let ratio = (-k4.gap).max_f64(0.0) / k4.r1.min(k4.r2);
+            for (l, &o) in q.iter().enumerate() {
+                let p = base + o;
+                let far = far_bits >> o & 1 != 0;
+                let dissipated = o4.dissipated.0[l];
+                contacts.out[p] = Slot {
+                    force: PairForce {
+                        force: o4.force.lane(l),
+                        torque1: o4.torque1.lane(l),
+                        torque2: o4.torque2.lane(l),
+                    },
+                    energy: o4.energy.0[l],
+                    dissipated,
+                    overlap_ratio: ratio.0[l],
+                };
+                contacts.live[p] = !far || dissipated != 0.0;
             }
         }
-    }
-    for ((b, out), point) in bi
-        .into_remainder()
-        .iter_mut()
-        .zip(oi.into_remainder().iter_mut())
-        .zip(pi.into_remainder().iter_mut())
-    {
-        if b.intact {
-            let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
-            finish(b, out, point, &k);
+        for &o in quads.remainder() {
+            let o = o as usize;
+            contact_one(
+                ctx,
+                &mut contacts,
+                base + o,
+                seps[o],
+                far_bits >> o & 1 != 0,
+            );
         }
+        base = end;
     }
-    let cl = ctx.cl;
-    for (((&(i, j), s), out), live) in contacts
-        .pairs
-        .iter()
-        .zip(contacts.states.iter_mut())
-        .zip(contacts.out.iter_mut())
-        .zip(contacts.live.iter_mut())
-    {
-        let (i, j) = (i as usize, j as usize);
-        let (r1, r2) = (st.radius[i], st.radius[j]);
-        let cut = r1 + r2 + cl.range(r1, r2);
-        let x1 = st.position[i];
-        let d = bx.delta_wrapped(&x1, &st.position[j]);
-        let far = d.norm_squared() >= cut * cut;
-        // Out of range and already out last step, with nothing left in the
-        // slot: nothing to do (the law saw the separating step, reset its
-        // state and booked its last dissipation then).
-        if far && !*live {
-            continue;
-        }
-        let k = sphere_pair_d(st, i, j, x1, d, dt);
-        let o = cl.evaluate(s, &k);
-        *out = Slot {
-            force: o.force,
-            energy: o.energy,
-            dissipated: o.dissipated,
-            overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
-        };
-        *live = !far || o.dissipated != 0.0;
-    }
-    failed
+}
+
+/// Four distinct items of `s` at strictly increasing indices `q`.
+#[inline(always)]
+fn four_mut<T>(s: &mut [T], q: [usize; 4]) -> [&mut T; 4] {
+    let (a, r) = s[q[0]..].split_first_mut().expect("index");
+    let (b, r) = r[q[1] - q[0] - 1..].split_first_mut().expect("index");
+    let (c, r) = r[q[2] - q[1] - 1..].split_first_mut().expect("index");
+    let d = &mut r[q[3] - q[2] - 1];
+    [a, b, c, d]
+}
+
+/// Evaluate listed pair `p` (separation `d`, out of range or not) into its slot.
+#[inline(always)]
+fn contact_one<C: ContactLaw, B: BondLaw>(
+    ctx: &PairCtx<'_, C, B>,
+    contacts: &mut ContactSlices<'_, C::State>,
+    p: usize,
+    d: Vector3<f64>,
+    far: bool,
+) {
+    let st = ctx.st;
+    let (i, j) = contacts.pairs[p];
+    let (i, j) = (i as usize, j as usize);
+    let k = sphere_pair_d(st, i, j, st.position[i], d, ctx.dt);
+    let o = ctx.cl.evaluate(&mut contacts.states[p], &k);
+    contacts.out[p] = Slot {
+        force: o.force,
+        energy: o.energy,
+        dissipated: o.dissipated,
+        overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
+    };
+    contacts.live[p] = !far || o.dissipated != 0.0;
 }
 
 /// Kinematics of sphere i against wall w

@@ -12,9 +12,11 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use simd::{F4, V4};
 
 pub mod linear_contact;
 pub mod parallel_bond;
+pub mod simd;
 
 pub use linear_contact::LinearContact;
 pub use parallel_bond::ParallelBond;
@@ -105,6 +107,79 @@ impl PairKinematics {
     }
 }
 
+/// The [`PairKinematics`] fields of four sphere-sphere pairs in SIMD lanes
+/// (the solver's batched bond pass; the same values, bit for bit).
+#[derive(Debug, Clone, Copy)]
+pub struct PairKinematics4 {
+    /// Unit normals.
+    pub normal: V4,
+    /// Centre distances, m.
+    pub distance: F4,
+    /// Gaps, m.
+    pub gap: F4,
+    /// Radii of body 1, m.
+    pub r1: F4,
+    /// Radii of body 2, m.
+    pub r2: F4,
+    /// Levers of body 1, m.
+    pub lever1: F4,
+    /// Levers of body 2, m.
+    pub lever2: F4,
+    /// Relative velocities at the contact point, m/s.
+    pub rel_velocity: V4,
+    /// Angular velocities of body 1, rad/s.
+    pub w1: V4,
+    /// Angular velocities of body 2, rad/s.
+    pub w2: V4,
+    /// Effective masses, kg.
+    pub m_eff: F4,
+    /// Time step, s (the same in every lane).
+    pub dt: F4,
+}
+
+/// Four [`ContactOutcome`]s in lanes.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactOutcome4 {
+    /// Forces on body 2, N.
+    pub force: V4,
+    /// Torques on body 1, N m.
+    pub torque1: V4,
+    /// Torques on body 2, N m.
+    pub torque2: V4,
+    /// Elastic energies, J.
+    pub energy: F4,
+    /// Dissipated energies, J.
+    pub dissipated: F4,
+}
+
+impl ContactOutcome4 {
+    /// Set lane `l` to `o`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, o: &ContactOutcome) {
+        self.force.set_lane(l, &o.force.force);
+        self.torque1.set_lane(l, &o.force.torque1);
+        self.torque2.set_lane(l, &o.force.torque2);
+        self.energy.0[l] = o.energy;
+        self.dissipated.0[l] = o.dissipated;
+    }
+    /// All lanes zero.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        let z = V4 {
+            x: F4::splat(0.0),
+            y: F4::splat(0.0),
+            z: F4::splat(0.0),
+        };
+        Self {
+            force: z,
+            torque1: z,
+            torque2: z,
+            energy: F4::splat(0.0),
+            dissipated: F4::splat(0.0),
+        }
+    }
+}
+
 /// Force on body 2 (body 1 gets `-force`) and torques on both bodies.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairForce {
@@ -163,6 +238,25 @@ pub trait ContactLaw: Send + Sync {
     /// force, dissipation and overlap must be zero once the law has booked the
     /// separation).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> ContactOutcome;
+    /// Four sphere-sphere pairs at once, each exactly as
+    /// [`ContactLaw::evaluate`] would (outcomes in lanes). `k` holds the
+    /// kinematics in lanes, `kin(l)` computes the full [`PairKinematics`] of
+    /// lane `l` (bit-identical to the lanes). A law may override it with a
+    /// batched kernel; the default evaluates the four one by one, in order.
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        states: [&mut Self::State; 4],
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+    ) -> ContactOutcome4 {
+        let _ = k;
+        let mut out = ContactOutcome4::zero();
+        for (l, s) in states.into_iter().enumerate() {
+            out.set_lane(l, &self.evaluate(s, &kin(l)));
+        }
+        out
+    }
     /// Stiffness of this pair when in contact (for the time step).
     fn stiffness(&self, kind: PairKind, r1: f64, r2: f64) -> Stiffness;
     /// Range beyond touching, m: the solver skips the law (and resets the
@@ -234,6 +328,34 @@ pub trait BondLaw: Send + Sync {
     /// Forces of one step; `failure` set when the bond breaks in this step
     /// (then the forces are zero and the caller marks it broken).
     fn evaluate(&self, state: &mut Self::State, k: &PairKinematics) -> BondOutcome;
+    /// Four bonds at once, each exactly as [`BondLaw::evaluate`] would: the
+    /// force of lane `l` goes to `forces[l]`, a failure to `failures[l]`
+    /// (left alone when the bond holds); returns true when some bond failed.
+    /// `k` holds the kinematics in lanes, `kin(l)` computes the full
+    /// [`PairKinematics`] of lane `l` (bit-identical to the lanes). A law may
+    /// override it with a batched kernel; the default evaluates the four one
+    /// by one, in order.
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        states: [&mut Self::State; 4],
+        k: &PairKinematics4,
+        kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        failures: [&mut Option<Failure>; 4],
+    ) -> bool {
+        let _ = k;
+        let mut failed = false;
+        for (l, ((s, f), fail)) in states.into_iter().zip(forces).zip(failures).enumerate() {
+            let o = self.evaluate(s, &kin(l));
+            *f = o.force;
+            if let Some(x) = o.failure {
+                *fail = Some(x);
+                failed = true;
+            }
+        }
+        failed
+    }
     /// Loads, stresses and elastic energy after the last evaluation (the
     /// solver calls it only for outputs and the energy account, not per step).
     fn report(&self, state: &Self::State) -> BondReport;
