@@ -85,6 +85,22 @@ pub(crate) fn check_rows(what: &str, cols: &[(&str, &[f64])]) -> Result<usize, A
     Ok(n)
 }
 
+/// [`check_rows`] plus the per-row broken-bond counts.
+pub(crate) fn check_rows_with_broken(
+    what: &str,
+    cols: &[(&str, &[f64])],
+    broken: &[usize],
+) -> Result<usize, AnalysisError> {
+    let n = check_rows(what, cols)?;
+    if broken.len() != n {
+        return Err(AnalysisError::Input(format!(
+            "{what}: column `broken` has {} rows, expected {n}",
+            broken.len()
+        )));
+    }
+    Ok(n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,7 @@
 //! The elastic modulus E (Pa): "the average slope in the sigma_zz - eps_zz
 //! plane for which z_c = z_c0 (no broken bonds)" (Gaume et al. 2017).
 
-use super::{AnalysisError, check_rows, fit::linear_fit};
+use super::{AnalysisError, check_rows_with_broken, fit::linear_fit};
 use serde::{Deserialize, Serialize};
 
 /// Which rows count as elastic.
@@ -66,13 +66,7 @@ pub fn elastic_modulus(
     opts: &ModulusOptions,
 ) -> Result<Modulus, AnalysisError> {
     const WHAT: &str = "elastic modulus";
-    let n = check_rows(WHAT, &[("strain", strain), ("stress", stress)])?;
-    if broken.len() != n {
-        return Err(AnalysisError::Input(format!(
-            "{WHAT}: column `broken` has {} rows, expected {n}",
-            broken.len()
-        )));
-    }
+    let n = check_rows_with_broken(WHAT, &[("strain", strain), ("stress", stress)], broken)?;
     let (lo, hi) = (opts.low_fraction, opts.high_fraction);
     if !(0.0..=1.0).contains(&lo) || !(0.0..=1.0).contains(&hi) || lo >= hi {
         return Err(AnalysisError::Input(format!(

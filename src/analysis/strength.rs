@@ -1,7 +1,7 @@
 //! The compressive strength sigma_c (Pa): "the stress peak that ends the
 //! elastic regime", found as the first significant drop of the stress.
 
-use super::{AnalysisError, check_rows};
+use super::{AnalysisError, check_rows, check_rows_with_broken};
 use serde::{Deserialize, Serialize};
 
 /// What counts as a significant drop.
@@ -93,13 +93,7 @@ pub fn compressive_strength_at_failure(
     opts: &StrengthOptions,
 ) -> Result<Strength, AnalysisError> {
     const WHAT: &str = "compressive strength";
-    let n = check_rows(WHAT, &[("strain", strain), ("stress", stress)])?;
-    if broken.len() != n {
-        return Err(AnalysisError::Input(format!(
-            "{WHAT}: column `broken` has {} rows, expected {n}",
-            broken.len()
-        )));
-    }
+    check_rows_with_broken(WHAT, &[("strain", strain), ("stress", stress)], broken)?;
     scan(strain, stress, Some(broken), opts)
 }
 

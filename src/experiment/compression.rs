@@ -187,7 +187,6 @@ fn measure(spec: &Specimen, v: f64, broken: (usize, usize)) -> CurveRow {
     let disp = v * sim.time();
     let (top, bottom) = platen_forces(sim, &spec.member);
     let e = sim.energies();
-    let v_sphere = 4.0 / 3.0 * std::f64::consts::PI * info.radius.powi(3);
     let intact = sim.intact_bonds();
     CurveRow {
         step: sim.step_count(),
@@ -195,7 +194,7 @@ fn measure(spec: &Specimen, v: f64, broken: (usize, usize)) -> CurveRow {
         strain: disp / info.height,
         stress: top / info.area,
         stress_bottom: bottom / info.area,
-        phi: info.n as f64 * v_sphere / (info.area * (info.height - disp)),
+        phi: info.phi0 * info.height / (info.height - disp),
         z_c: 2.0 * intact as f64 / info.n as f64,
         bonds: intact,
         broken_tension: broken.0,
