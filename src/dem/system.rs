@@ -147,6 +147,9 @@ struct Partial {
 /// (2 threads 1.5x -> 1.85x with 256).
 const CHUNK: usize = 64;
 
+/// No listed contact pair (see `System::bond_pair`).
+const NO_PAIR: u32 = u32::MAX;
+
 /// Most walls a system may have (fixed-size per-step buffers).
 pub const MAX_WALLS: usize = 8;
 
@@ -395,6 +398,8 @@ impl SystemBuilder {
             contact_csr: Csr::default(),
             old_pairs: Vec::new(),
             old_states: Vec::new(),
+            bond_pair: vec![NO_PAIR; pairs.len()],
+            free_pairs: Vec::new(),
             walls: self.walls,
             wall_states: vec![C::State::default(); n * nw.max(1)],
             wall_out: vec![Slot::default(); n * nw.max(1)],
@@ -454,6 +459,13 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     contact_csr: Csr,
     old_pairs: Vec<(u32, u32)>,
     old_states: Vec<C::State>,
+    /// Per bond: the index of its pair in the contact neighbour list
+    /// ([`NO_PAIR`] when not listed or the bond is broken). The bond pass
+    /// evaluates the contact of an intact bonded pair with the bond's
+    /// kinematics; the contact pass takes only `free_pairs`.
+    bond_pair: Vec<u32>,
+    /// Listed contact pairs without an intact bond (increasing).
+    free_pairs: Vec<u32>,
     walls: Vec<Wall>,
     wall_states: Vec<C::State>,
     wall_out: Vec<Slot>,
@@ -505,6 +517,8 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             contact_csr: self.contact_csr.clone(),
             old_pairs: self.old_pairs.clone(),
             old_states: self.old_states.clone(),
+            bond_pair: self.bond_pair.clone(),
+            free_pairs: self.free_pairs.clone(),
             walls: self.walls.clone(),
             wall_states: self.wall_states.clone(),
             wall_out: self.wall_out.clone(),
@@ -627,28 +641,9 @@ fn sphere_pair_d(
     }
 }
 
-/// [`sphere_pair`] of four pairs in SIMD lanes (the same operations lane by
-/// lane, so the same bits); `None` when some pair has coincident centres.
-#[inline(always)]
-fn sphere_pair4(
-    st: &ParticleState,
-    bx: &PeriodicBox,
-    ij: [(usize, usize); 4],
-    dt: f64,
-) -> Option<PairKinematics4> {
-    // explicit lanes: `array::map` is not always inlined
-    let [(i0, j0), (i1, j1), (i2, j2), (i3, j3)] = ij;
-    let x = &st.position;
-    let dl = [
-        bx.delta_wrapped(&x[i0], &x[j0]),
-        bx.delta_wrapped(&x[i1], &x[j1]),
-        bx.delta_wrapped(&x[i2], &x[j2]),
-        bx.delta_wrapped(&x[i3], &x[j3]),
-    ];
-    sphere_pair4_d(st, ij, [&dl[0], &dl[1], &dl[2], &dl[3]], dt)
-}
-
-/// [`sphere_pair4`] with the minimum-image separations given.
+/// [`sphere_pair`] of four pairs in SIMD lanes, with the minimum-image
+/// separations given (the same operations lane by lane, so the same bits);
+/// `None` when some pair has coincident centres.
 #[inline(always)]
 fn sphere_pair4_d(
     st: &ParticleState,
@@ -702,26 +697,30 @@ fn sphere_pair4_d(
 /// The bond pass alone (the benchmark hook [`System::bench_bond_pass`]; a step
 /// evaluates bonds in [`pair_region`]). Returns true when some bond failed.
 fn bond_pass<B: BondLaw>(
-    bonds: &mut [Bond<B::State>],
-    bond_out: &mut [PairForce],
-    failure_point: &mut [Vector3<f64>],
+    all: BondSlices<'_, B::State>,
     st: &ParticleState,
     bx: &PeriodicBox,
     bl: &B,
     dt: f64,
 ) -> bool {
-    bonds
+    all.bonds
         .par_chunks_mut(MIN_LEN)
-        .zip(bond_out.par_chunks_mut(MIN_LEN))
-        .zip(failure_point.par_chunks_mut(MIN_LEN))
-        .map(|((bonds, out), point)| {
-            let bonds = BondSlices { bonds, out, point };
+        .zip(all.out.par_chunks_mut(MIN_LEN))
+        .zip(all.point.par_chunks_mut(MIN_LEN))
+        .zip(all.pair.par_chunks(MIN_LEN))
+        .map(|(((bonds, out), point), pair)| {
+            let bonds = BondSlices {
+                bonds,
+                out,
+                point,
+                pair,
+            };
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx") {
                 // SAFETY: the CPU has AVX (checked just above).
                 return unsafe { eval_bonds_avx(bl, st, bx, dt, bonds) };
             }
-            eval_bonds(bl, st, bx, dt, bonds)
+            eval_bonds(bl, st, bx, dt, bonds, &mut ())
         })
         .reduce(|| false, |a, b| a || b)
 }
@@ -736,18 +735,55 @@ unsafe fn eval_bonds_avx<B: BondLaw>(
     dt: f64,
     bonds: BondSlices<'_, B::State>,
 ) -> bool {
-    eval_bonds(bl, st, bx, dt, bonds)
+    eval_bonds(bl, st, bx, dt, bonds, &mut ())
 }
 
-/// Evaluate a range of bonds (four at a time, see below) into their slots.
+/// What the bond pass does with the kinematics of each intact bond besides
+/// the bond law: nothing (`()`, the bench hook), or the contact of the pair
+/// ([`BondedContacts`]).
+trait BondSink {
+    /// Four intact bonds: kinematics in lanes, pairs, separations, and their
+    /// listed contact pairs (global indices, [`NO_PAIR`] when not listed).
+    fn quad(
+        &mut self,
+        k4: &PairKinematics4,
+        ij: [(usize, usize); 4],
+        d: [&Vector3<f64>; 4],
+        pair: [u32; 4],
+    );
+    /// One intact bond (pair (i, j), kinematics `k`).
+    fn one(&mut self, k: &PairKinematics, i: usize, j: usize, pair: u32);
+    /// After the last bond.
+    fn finish(&mut self);
+}
+
+impl BondSink for () {
+    #[inline(always)]
+    fn quad(
+        &mut self,
+        _: &PairKinematics4,
+        _: [(usize, usize); 4],
+        _: [&Vector3<f64>; 4],
+        _: [u32; 4],
+    ) {
+    }
+    #[inline(always)]
+    fn one(&mut self, _: &PairKinematics, _: usize, _: usize, _: u32) {}
+    #[inline(always)]
+    fn finish(&mut self) {}
+}
+
+/// Evaluate a range of bonds (four at a time, see below) into their slots,
+/// handing the kinematics of intact bonds to `sink`.
 /// Returns true when some bond failed.
 #[inline(always)]
-fn eval_bonds<B: BondLaw>(
+fn eval_bonds<B: BondLaw, K: BondSink>(
     bl: &B,
     st: &ParticleState,
     bx: &PeriodicBox,
     dt: f64,
     bonds: BondSlices<'_, B::State>,
+    sink: &mut K,
 ) -> bool {
     let mut failed = false;
     // the outcome into the bond's slots; true when it failed
@@ -773,7 +809,8 @@ fn eval_bonds<B: BondLaw>(
     let mut bi = bonds.bonds.chunks_exact_mut(4);
     let mut oi = bonds.out.chunks_exact_mut(4);
     let mut pi = bonds.point.chunks_exact_mut(4);
-    for ((b4, o4), p4) in (&mut bi).zip(&mut oi).zip(&mut pi) {
+    let mut qi = bonds.pair.chunks_exact(4);
+    for (((b4, o4), p4), q4) in (&mut bi).zip(&mut oi).zip(&mut pi).zip(&mut qi) {
         let ([b0, b1, b2, b3], [o0, o1, o2, o3], [p0, p1, p2, p3]) = (b4, o4, p4) else {
             unreachable!("chunks of four")
         };
@@ -783,11 +820,22 @@ fn eval_bonds<B: BondLaw>(
             (b2.i as usize, b2.j as usize),
             (b3.i as usize, b3.j as usize),
         ];
-        let k4 = if b0.intact && b1.intact && b2.intact && b3.intact {
-            sphere_pair4(st, bx, ij, dt)
-        } else {
-            None
-        };
+        let pair = [q4[0], q4[1], q4[2], q4[3]];
+        let mut k4 = None;
+        if b0.intact && b1.intact && b2.intact && b3.intact {
+            let x = &st.position;
+            let dl = [
+                bx.delta_wrapped(&x[ij[0].0], &x[ij[0].1]),
+                bx.delta_wrapped(&x[ij[1].0], &x[ij[1].1]),
+                bx.delta_wrapped(&x[ij[2].0], &x[ij[2].1]),
+                bx.delta_wrapped(&x[ij[3].0], &x[ij[3].1]),
+            ];
+            let dr = [&dl[0], &dl[1], &dl[2], &dl[3]];
+            k4 = sphere_pair4_d(st, ij, dr, dt);
+            if let Some(k4) = &k4 {
+                sink.quad(k4, ij, dr, pair);
+            }
+        }
         if let Some(k4) = k4 {
             let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
             let f = bl.evaluate4(
@@ -815,27 +863,36 @@ fn eval_bonds<B: BondLaw>(
                 }
             }
         } else {
-            for (b, out, point) in [(b0, o0, p0), (b1, o1, p1), (b2, o2, p2), (b3, o3, p3)] {
+            for (l, (b, out, point)) in [(b0, o0, p0), (b1, o1, p1), (b2, o2, p2), (b3, o3, p3)]
+                .into_iter()
+                .enumerate()
+            {
                 if b.intact {
-                    let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+                    let (i, j) = (b.i as usize, b.j as usize);
+                    let k = sphere_pair(st, bx, i, j, dt);
+                    sink.one(&k, i, j, pair[l]);
                     let o = bl.evaluate(&mut b.state, &k);
                     failed |= record(b, out, point, &k, o);
                 }
             }
         }
     }
-    for ((b, out), point) in bi
+    for (((b, out), point), &q) in bi
         .into_remainder()
         .iter_mut()
         .zip(oi.into_remainder().iter_mut())
         .zip(pi.into_remainder().iter_mut())
+        .zip(qi.remainder())
     {
         if b.intact {
-            let k = sphere_pair(st, bx, b.i as usize, b.j as usize, dt);
+            let (i, j) = (b.i as usize, b.j as usize);
+            let k = sphere_pair(st, bx, i, j, dt);
+            sink.one(&k, i, j, q);
             let o = bl.evaluate(&mut b.state, &k);
             failed |= record(b, out, point, &k, o);
         }
     }
+    sink.finish();
     failed
 }
 
@@ -853,6 +910,8 @@ struct BondSlices<'a, S> {
     bonds: &'a mut [Bond<S>],
     out: &'a mut [PairForce],
     point: &'a mut [Vector3<f64>],
+    /// Their listed contact pairs (`System::bond_pair`).
+    pair: &'a [u32],
 }
 
 impl<'a, S> BondSlices<'a, S> {
@@ -862,16 +921,19 @@ impl<'a, S> BondSlices<'a, S> {
         let (b0, b1) = self.bonds.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (p0, p1) = self.point.split_at_mut(k);
+        let (q0, q1) = self.pair.split_at(k);
         (
             Self {
                 bonds: b0,
                 out: o0,
                 point: p0,
+                pair: q0,
             },
             Self {
                 bonds: b1,
                 out: o1,
                 point: p1,
+                pair: q1,
             },
         )
     }
@@ -879,10 +941,15 @@ impl<'a, S> BondSlices<'a, S> {
 
 /// A contiguous range of listed contact pairs with their states and slots.
 struct ContactSlices<'a, S> {
+    /// Global index of the first pair of the range.
+    base: usize,
     pairs: &'a [(u32, u32)],
     states: &'a mut [S],
     out: &'a mut [Slot],
     live: &'a mut [bool],
+    /// Global indices of the pairs of the range without an intact bond
+    /// (evaluated by the contact pass; the others by the bond pass).
+    free: &'a [u32],
 }
 
 impl<'a, S> ContactSlices<'a, S> {
@@ -893,18 +960,24 @@ impl<'a, S> ContactSlices<'a, S> {
         let (s0, s1) = self.states.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (l0, l1) = self.live.split_at_mut(k);
+        let kf = self.free.partition_point(|&f| (f as usize) < self.base + k);
+        let (f0, f1) = self.free.split_at(kf);
         (
             Self {
+                base: self.base,
                 pairs: q0,
                 states: s0,
                 out: o0,
                 live: l0,
+                free: f0,
             },
             Self {
+                base: self.base + k,
                 pairs: q1,
                 states: s1,
                 out: o1,
                 live: l1,
+                free: f1,
             },
         )
     }
@@ -950,20 +1023,201 @@ unsafe fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
     pair_leaf(ctx, bonds, contacts)
 }
 
-/// The bonds and contact pairs of one chunk of body-1 particles.
+/// The bonds and contact pairs of one chunk of body-1 particles: the bonds
+/// with the contacts of their pairs, then the other listed pairs.
 #[inline(always)]
 fn pair_leaf<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     bonds: BondSlices<'_, B::State>,
-    contacts: ContactSlices<'_, C::State>,
+    mut contacts: ContactSlices<'_, C::State>,
 ) -> bool {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
-    let failed = eval_bonds(ctx.bl, st, bx, dt, bonds);
+    let mut sink = BondedContacts {
+        ctx,
+        c: &mut contacts,
+        pend: zero_kinematics4(),
+        pend_p: [0; 4],
+        pend_ij: [(0, 0); 4],
+        pend_far: [false; 4],
+        n: 0,
+    };
+    let failed = eval_bonds(ctx.bl, st, bx, dt, bonds, &mut sink);
     eval_contacts(ctx, contacts);
     failed
 }
 
-/// The listed contact pairs of a range (body 1 in one chunk).
+/// A [`PairKinematics4`] of zeros.
+#[inline(always)]
+fn zero_kinematics4() -> PairKinematics4 {
+    let z = F4::splat(0.0);
+    let zv = V4 { x: z, y: z, z };
+    PairKinematics4 {
+        normal: zv,
+        distance: z,
+        gap: z,
+        r1: z,
+        r2: z,
+        lever1: z,
+        lever2: z,
+        rel_velocity: zv,
+        w1: zv,
+        w2: zv,
+        m_eff: z,
+        dt: z,
+    }
+}
+
+/// Lane `sl` of `src` into lane `dl` of `dst`.
+#[inline(always)]
+fn copy_lane(dst: &mut PairKinematics4, dl: usize, src: &PairKinematics4, sl: usize) {
+    macro_rules! f4 {
+        ($($f:ident),*) => { $( dst.$f.0[dl] = src.$f.0[sl]; )* };
+    }
+    macro_rules! v4 {
+        ($($f:ident),*) => { $(
+            dst.$f.x.0[dl] = src.$f.x.0[sl];
+            dst.$f.y.0[dl] = src.$f.y.0[sl];
+            dst.$f.z.0[dl] = src.$f.z.0[sl];
+        )* };
+    }
+    f4!(distance, gap, r1, r2, lever1, lever2, m_eff, dt);
+    v4!(normal, rel_velocity, w1, w2);
+}
+
+/// The contacts of intact bonded pairs, evaluated in the bond pass with the
+/// bond's kinematics (the same bits the contact pass would compute): the
+/// pairs to evaluate (in range, or live) are staged lane by lane and go
+/// through [`ContactLaw::evaluate4`] four at a time, the rest (fewer than
+/// four at the end) one by one.
+struct BondedContacts<'c, 'a, C: ContactLaw, B> {
+    ctx: &'c PairCtx<'c, C, B>,
+    c: &'c mut ContactSlices<'a, C::State>,
+    pend: PairKinematics4,
+    /// Local pair indices of the staged lanes (increasing).
+    pend_p: [usize; 4],
+    pend_ij: [(usize, usize); 4],
+    pend_far: [bool; 4],
+    n: usize,
+}
+
+impl<C: ContactLaw, B> BondedContacts<'_, '_, C, B> {
+    /// Listed pair `pair` (global), separation `d`: its local index and
+    /// whether it is out of range, or None when there is nothing to do (not
+    /// listed; out of range and not live, as in [`eval_contacts`]).
+    #[inline(always)]
+    fn select(&self, pair: u32, r1: f64, r2: f64, d: &Vector3<f64>) -> Option<(usize, bool)> {
+        if pair == NO_PAIR {
+            return None;
+        }
+        let p = pair as usize - self.c.base;
+        let cut = r1 + r2 + self.ctx.cl.range(r1, r2);
+        let far = d.norm_squared() >= cut * cut;
+        (!far || self.c.live[p]).then_some((p, far))
+    }
+
+    /// Evaluate four pairs with kinematics `k4` (local indices `q` increasing).
+    #[inline(always)]
+    fn eval4(
+        &mut self,
+        k4: &PairKinematics4,
+        q: [usize; 4],
+        ij: [(usize, usize); 4],
+        far: [bool; 4],
+    ) {
+        let (st, bx, dt) = (self.ctx.st, self.ctx.bx, self.ctx.dt);
+        let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
+        let [s0, s1, s2, s3] = four_mut(self.c.states, q);
+        let o4 = self.ctx.cl.evaluate4([s0, s1, s2, s3], k4, kin);
+        store4(self.c.out, self.c.live, q, far, k4, &o4);
+    }
+}
+
+impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
+    #[inline(always)]
+    fn quad(
+        &mut self,
+        k4: &PairKinematics4,
+        ij: [(usize, usize); 4],
+        d: [&Vector3<f64>; 4],
+        pair: [u32; 4],
+    ) {
+        // explicit lanes: `array::map` is not always inlined
+        let sel = |l: usize| self.select(pair[l], k4.r1.0[l], k4.r2.0[l], d[l]);
+        let sel = [sel(0), sel(1), sel(2), sel(3)];
+        if self.n == 0 {
+            if let [Some(a), Some(b), Some(c), Some(e)] = sel {
+                // all four: straight from the bond's lanes
+                self.eval4(k4, [a.0, b.0, c.0, e.0], ij, [a.1, b.1, c.1, e.1]);
+                return;
+            }
+        }
+        for (l, s) in sel.into_iter().enumerate() {
+            if let Some((p, far)) = s {
+                let n = self.n;
+                copy_lane(&mut self.pend, n, k4, l);
+                self.pend_p[n] = p;
+                self.pend_ij[n] = ij[l];
+                self.pend_far[n] = far;
+                self.n = n + 1;
+                if self.n == 4 {
+                    let k = self.pend;
+                    self.eval4(&k, self.pend_p, self.pend_ij, self.pend_far);
+                    self.n = 0;
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn one(&mut self, k: &PairKinematics, i: usize, j: usize, pair: u32) {
+        let st = self.ctx.st;
+        let d = self.ctx.bx.delta_wrapped(&st.position[i], &st.position[j]);
+        if let Some((p, far)) = self.select(pair, k.r1, k.r2, &d) {
+            contact_one_k(self.ctx.cl, self.c, p, k, far);
+        }
+    }
+
+    #[inline(always)]
+    fn finish(&mut self) {
+        let (st, bx, dt) = (self.ctx.st, self.ctx.bx, self.ctx.dt);
+        for l in 0..self.n {
+            let (i, j) = self.pend_ij[l];
+            let k = sphere_pair(st, bx, i, j, dt);
+            contact_one_k(self.ctx.cl, self.c, self.pend_p[l], &k, self.pend_far[l]);
+        }
+        self.n = 0;
+    }
+}
+
+/// The outcomes `o4` of four pairs (local indices `q`, out of range `far`,
+/// kinematics `k4`) into their slots.
+#[inline(always)]
+fn store4(
+    out: &mut [Slot],
+    live: &mut [bool],
+    q: [usize; 4],
+    far: [bool; 4],
+    k4: &PairKinematics4,
+    o4: &crate::dem::laws::ContactOutcome4,
+) {
+    let ratio = (-k4.gap).max_f64(0.0) / k4.r1.min(k4.r2);
+    for (l, &p) in q.iter().enumerate() {
+        let dissipated = o4.dissipated.0[l];
+        out[p] = Slot {
+            force: PairForce {
+                force: o4.force.lane(l),
+                torque1: o4.torque1.lane(l),
+                torque2: o4.torque2.lane(l),
+            },
+            energy: o4.energy.0[l],
+            dissipated,
+            overlap_ratio: ratio.0[l],
+        };
+        live[p] = !far[l] || dissipated != 0.0;
+    }
+}
+
+/// The listed pairs of a range (body 1 in one chunk) that have no intact bond.
 #[inline(always)]
 fn eval_contacts<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
@@ -971,42 +1225,49 @@ fn eval_contacts<C: ContactLaw, B: BondLaw>(
 ) {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
     let cl = ctx.cl;
-    // Contacts in blocks of `BLOCK` listed pairs: first the cheap range test
+    // Contacts in blocks of `BLOCK` pairs: first the cheap range test
     // of the whole block (no branch), keeping the pairs to evaluate; then
     // those four at a time (`ContactLaw::evaluate4`, kinematics in lanes),
     // the rest one by one. Each pair is evaluated exactly as alone.
     const BLOCK: usize = 64;
-    let np = contacts.pairs.len();
-    let mut base = 0;
-    while base < np {
-        let end = (base + BLOCK).min(np);
+    let free = contacts.free;
+    let base = contacts.base;
+    let nf = free.len();
+    let mut fb = 0;
+    while fb < nf {
+        let end = (fb + BLOCK).min(nf);
         let mut keep = [0u8; BLOCK];
         let mut seps = [Vector3::zeros(); BLOCK];
         let mut far_bits: u64 = 0;
         let mut cnt = 0;
-        for p in base..end {
+        for o in 0..end - fb {
+            let p = free[fb + o] as usize - base;
             let (i, j) = contacts.pairs[p];
             let (i, j) = (i as usize, j as usize);
             let (r1, r2) = (st.radius[i], st.radius[j]);
             let cut = r1 + r2 + cl.range(r1, r2);
             let d = bx.delta_wrapped(&st.position[i], &st.position[j]);
             let far = d.norm_squared() >= cut * cut;
-            far_bits |= (far as u64) << (p - base);
-            seps[p - base] = d;
+            far_bits |= (far as u64) << o;
+            seps[o] = d;
             // Out of range and already out last step, with nothing left in
             // the slot: nothing to do (the law saw the separating step, reset
             // its state and booked its last dissipation then).
-            keep[cnt] = (p - base) as u8;
+            keep[cnt] = o as u8;
             cnt += (!far || contacts.live[p]) as usize;
         }
+        let lp = |o: usize| free[fb + o] as usize - base;
         let mut quads = keep[..cnt].chunks_exact(4);
         for q in &mut quads {
             let q = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-            let pr = |o: usize| {
-                let (i, j) = contacts.pairs[base + o];
+            let ps = [lp(q[0]), lp(q[1]), lp(q[2]), lp(q[3])];
+            let pr = |p: usize| {
+                let (i, j) = contacts.pairs[p];
                 (i as usize, j as usize)
             };
-            let ij = [pr(q[0]), pr(q[1]), pr(q[2]), pr(q[3])];
+            let ij = [pr(ps[0]), pr(ps[1]), pr(ps[2]), pr(ps[3])];
+            let fr = |o: usize| far_bits >> o & 1 != 0;
+            let far = [fr(q[0]), fr(q[1]), fr(q[2]), fr(q[3])];
             let k4 = sphere_pair4_d(
                 st,
                 ij,
@@ -1014,51 +1275,23 @@ fn eval_contacts<C: ContactLaw, B: BondLaw>(
                 dt,
             );
             let Some(k4) = k4 else {
-                for o in q {
-                    contact_one(
-                        ctx,
-                        &mut contacts,
-                        base + o,
-                        seps[o],
-                        far_bits >> o & 1 != 0,
-                    );
+                for (l, &o) in q.iter().enumerate() {
+                    contact_one(ctx, &mut contacts, ps[l], seps[o], far[l]);
                 }
                 continue;
             };
             let kin = |l: usize| {
                 sphere_pair_d(st, ij[l].0, ij[l].1, st.position[ij[l].0], seps[q[l]], dt)
             };
-            let [s0, s1, s2, s3] = four_mut(&mut contacts.states[base..], [q[0], q[1], q[2], q[3]]);
+            let [s0, s1, s2, s3] = four_mut(contacts.states, ps);
             let o4 = cl.evaluate4([s0, s1, s2, s3], &k4, kin);
-            let ratio = (-k4.gap).max_f64(0.0) / k4.r1.min(k4.r2);
-            for (l, &o) in q.iter().enumerate() {
-                let p = base + o;
-                let far = far_bits >> o & 1 != 0;
-                let dissipated = o4.dissipated.0[l];
-                contacts.out[p] = Slot {
-                    force: PairForce {
-                        force: o4.force.lane(l),
-                        torque1: o4.torque1.lane(l),
-                        torque2: o4.torque2.lane(l),
-                    },
-                    energy: o4.energy.0[l],
-                    dissipated,
-                    overlap_ratio: ratio.0[l],
-                };
-                contacts.live[p] = !far || dissipated != 0.0;
-            }
+            store4(contacts.out, contacts.live, ps, far, &k4, &o4);
         }
         for &o in quads.remainder() {
             let o = o as usize;
-            contact_one(
-                ctx,
-                &mut contacts,
-                base + o,
-                seps[o],
-                far_bits >> o & 1 != 0,
-            );
+            contact_one(ctx, &mut contacts, lp(o), seps[o], far_bits >> o & 1 != 0);
         }
-        base = end;
+        fb = end;
     }
 }
 
@@ -1072,7 +1305,8 @@ fn four_mut<T>(s: &mut [T], q: [usize; 4]) -> [&mut T; 4] {
     [a, b, c, d]
 }
 
-/// Evaluate listed pair `p` (separation `d`, out of range or not) into its slot.
+/// Evaluate listed pair `p` (local index; separation `d`, out of range or
+/// not) into its slot.
 #[inline(always)]
 fn contact_one<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
@@ -1085,7 +1319,19 @@ fn contact_one<C: ContactLaw, B: BondLaw>(
     let (i, j) = contacts.pairs[p];
     let (i, j) = (i as usize, j as usize);
     let k = sphere_pair_d(st, i, j, st.position[i], d, ctx.dt);
-    let o = ctx.cl.evaluate(&mut contacts.states[p], &k);
+    contact_one_k(ctx.cl, contacts, p, &k, far);
+}
+
+/// Evaluate listed pair `p` (local index) with kinematics `k` into its slot.
+#[inline(always)]
+fn contact_one_k<C: ContactLaw>(
+    cl: &C,
+    contacts: &mut ContactSlices<'_, C::State>,
+    p: usize,
+    k: &PairKinematics,
+    far: bool,
+) {
+    let o = cl.evaluate(&mut contacts.states[p], k);
     contacts.out[p] = Slot {
         force: o.force,
         energy: o.energy,
@@ -1244,6 +1490,38 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.contact_live.resize(np, true);
         self.contact_csr
             .build(self.state.len(), self.neighbors.pairs().iter().copied());
+        self.map_bonded_pairs();
+        // a failure moves a pair to `free_pairs`: room for all, no allocation
+        let free = self.free_pairs.len();
+        self.free_pairs.reserve(np - free);
+    }
+
+    /// `bond_pair` and `free_pairs` from the listed pairs and the intact
+    /// bonds (both sorted by (i, j)).
+    fn map_bonded_pairs(&mut self) {
+        let pairs = self.neighbors.pairs();
+        self.bond_pair.clear();
+        self.free_pairs.clear();
+        let mut k = 0;
+        for b in &self.bonds {
+            let key = (b.i, b.j);
+            while k < pairs.len() && pairs[k] < key {
+                self.free_pairs.push(k as u32);
+                k += 1;
+            }
+            if k < pairs.len() && pairs[k] == key {
+                if b.intact {
+                    self.bond_pair.push(k as u32);
+                } else {
+                    self.bond_pair.push(NO_PAIR);
+                    self.free_pairs.push(k as u32);
+                }
+                k += 1;
+            } else {
+                self.bond_pair.push(NO_PAIR);
+            }
+        }
+        self.free_pairs.extend(k as u32..pairs.len() as u32);
     }
 
     /// Benchmark hook: run only the bond pass of a step (parallel, as in
@@ -1261,9 +1539,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Returns true when some bond failed in this pass.
     fn bond_pass(&mut self) -> bool {
         bond_pass(
-            &mut self.bonds,
-            &mut self.bond_out,
-            &mut self.bond_failure_point,
+            BondSlices {
+                bonds: &mut self.bonds,
+                out: &mut self.bond_out,
+                point: &mut self.bond_failure_point,
+                pair: &self.bond_pair,
+            },
             &self.state,
             &self.bx,
             &self.bond_law,
@@ -1298,12 +1579,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 bonds: &mut self.bonds,
                 out: &mut self.bond_out,
                 point: &mut self.bond_failure_point,
+                pair: &self.bond_pair,
             },
             ContactSlices {
+                base: 0,
                 pairs: self.neighbors.pairs(),
                 states: &mut self.contact_states,
                 out: &mut self.contact_out,
                 live: &mut self.contact_live,
+                free: &self.free_pairs,
             },
         );
         // Per particle: its wall contacts, then the sum of its slots in a fixed
@@ -1578,6 +1862,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     sigma_s_max: f.sigma_s_max,
                 });
             }
+        }
+        if failed {
+            // the contacts of the failed bonds go to the contact pass
+            self.map_bonded_pairs();
         }
         // (the second half kick ran in the force pass)
         let tp = self.forces_totals;
