@@ -400,6 +400,9 @@ impl SystemBuilder {
             old_states: Vec::new(),
             bond_pair: vec![NO_PAIR; pairs.len()],
             free_pairs: Vec::new(),
+            bond_cut: Vec::new(),
+            pair_cut: Vec::new(),
+            free_cut: Vec::new(),
             walls: self.walls,
             wall_states: vec![C::State::default(); n * nw.max(1)],
             wall_out: vec![Slot::default(); n * nw.max(1)],
@@ -466,6 +469,12 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     bond_pair: Vec<u32>,
     /// Listed contact pairs without an intact bond (increasing).
     free_pairs: Vec<u32>,
+    /// Per particle chunk c (and one past the last): the number of bonds,
+    /// listed pairs and `free_pairs` with body 1 < c CHUNK (the split points
+    /// of the pair pass, refreshed with the lists).
+    bond_cut: Vec<u32>,
+    pair_cut: Vec<u32>,
+    free_cut: Vec<u32>,
     walls: Vec<Wall>,
     wall_states: Vec<C::State>,
     wall_out: Vec<Slot>,
@@ -519,6 +528,9 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             old_states: self.old_states.clone(),
             bond_pair: self.bond_pair.clone(),
             free_pairs: self.free_pairs.clone(),
+            bond_cut: self.bond_cut.clone(),
+            pair_cut: self.pair_cut.clone(),
+            free_cut: self.free_cut.clone(),
             walls: self.walls.clone(),
             wall_states: self.wall_states.clone(),
             wall_out: self.wall_out.clone(),
@@ -714,6 +726,7 @@ fn bond_pass<B: BondLaw>(
                 out,
                 point,
                 pair,
+                start: 0, // (not split)
             };
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx") {
@@ -903,6 +916,9 @@ struct PairCtx<'a, C, B> {
     bl: &'a B,
     cl: &'a C,
     dt: f64,
+    bond_cut: &'a [u32],
+    pair_cut: &'a [u32],
+    free_cut: &'a [u32],
 }
 
 /// A contiguous range of bonds with their outputs.
@@ -912,12 +928,15 @@ struct BondSlices<'a, S> {
     point: &'a mut [Vector3<f64>],
     /// Their listed contact pairs (`System::bond_pair`).
     pair: &'a [u32],
+    /// Global index of the first bond.
+    start: usize,
 }
 
 impl<'a, S> BondSlices<'a, S> {
-    /// Split before the first bond with body 1 >= `p`.
-    fn split(self, p: usize) -> (Self, Self) {
-        let k = self.bonds.partition_point(|b| (b.i as usize) < p);
+    /// Split before the first bond with body 1 in particle chunk `c`
+    /// (`cut`: `System::bond_cut`).
+    fn split(self, c: usize, cut: &[u32]) -> (Self, Self) {
+        let k = cut[c] as usize - self.start;
         let (b0, b1) = self.bonds.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (p0, p1) = self.point.split_at_mut(k);
@@ -928,12 +947,14 @@ impl<'a, S> BondSlices<'a, S> {
                 out: o0,
                 point: p0,
                 pair: q0,
+                start: self.start,
             },
             Self {
                 bonds: b1,
                 out: o1,
                 point: p1,
                 pair: q1,
+                start: self.start + k,
             },
         )
     }
@@ -950,17 +971,20 @@ struct ContactSlices<'a, S> {
     /// Global indices of the pairs of the range without an intact bond
     /// (evaluated by the contact pass; the others by the bond pass).
     free: &'a [u32],
+    /// Index of `free[0]` in `System::free_pairs`.
+    free_start: usize,
 }
 
 impl<'a, S> ContactSlices<'a, S> {
-    /// Split before the first pair with body 1 >= `p`.
-    fn split(self, p: usize) -> (Self, Self) {
-        let k = self.pairs.partition_point(|&(i, _)| (i as usize) < p);
+    /// Split before the first pair with body 1 in particle chunk `c`
+    /// (`cut`, `free_cut`: `System::pair_cut`, `System::free_cut`).
+    fn split(self, c: usize, cut: &[u32], free_cut: &[u32]) -> (Self, Self) {
+        let k = cut[c] as usize - self.base;
         let (q0, q1) = self.pairs.split_at(k);
         let (s0, s1) = self.states.split_at_mut(k);
         let (o0, o1) = self.out.split_at_mut(k);
         let (l0, l1) = self.live.split_at_mut(k);
-        let kf = self.free.partition_point(|&f| (f as usize) < self.base + k);
+        let kf = free_cut[c] as usize - self.free_start;
         let (f0, f1) = self.free.split_at(kf);
         (
             Self {
@@ -970,6 +994,7 @@ impl<'a, S> ContactSlices<'a, S> {
                 out: o0,
                 live: l0,
                 free: f0,
+                free_start: self.free_start,
             },
             Self {
                 base: self.base + k,
@@ -978,6 +1003,7 @@ impl<'a, S> ContactSlices<'a, S> {
                 out: o1,
                 live: l1,
                 free: f1,
+                free_start: self.free_start + kf,
             },
         )
     }
@@ -994,8 +1020,8 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
 ) -> bool {
     if chunks.len() > 1 {
         let mid = chunks.start + chunks.len() / 2;
-        let (b0, b1) = bonds.split(mid * CHUNK);
-        let (c0, c1) = contacts.split(mid * CHUNK);
+        let (b0, b1) = bonds.split(mid, ctx.bond_cut);
+        let (c0, c1) = contacts.split(mid, ctx.pair_cut, ctx.free_cut);
         let (f0, f1) = rayon::join(
             || pair_region(ctx, chunks.start..mid, b0, c0),
             || pair_region(ctx, mid..chunks.end, b1, c1),
@@ -1118,17 +1144,18 @@ impl<C: ContactLaw, B> BondedContacts<'_, '_, C, B> {
     /// Evaluate four pairs with kinematics `k4` (local indices `q` increasing).
     #[inline(always)]
     fn eval4(
-        &mut self,
+        ctx: &PairCtx<'_, C, B>,
+        c: &mut ContactSlices<'_, C::State>,
         k4: &PairKinematics4,
         q: [usize; 4],
         ij: [(usize, usize); 4],
         far: [bool; 4],
     ) {
-        let (st, bx, dt) = (self.ctx.st, self.ctx.bx, self.ctx.dt);
+        let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
         let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
-        let [s0, s1, s2, s3] = four_mut(self.c.states, q);
-        let o4 = self.ctx.cl.evaluate4([s0, s1, s2, s3], k4, kin);
-        store4(self.c.out, self.c.live, q, far, k4, &o4);
+        let [s0, s1, s2, s3] = four_mut(c.states, q);
+        let o4 = ctx.cl.evaluate4([s0, s1, s2, s3], k4, kin);
+        store4(c.out, c.live, q, far, k4, &o4);
     }
 }
 
@@ -1147,7 +1174,14 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
         if self.n == 0 {
             if let [Some(a), Some(b), Some(c), Some(e)] = sel {
                 // all four: straight from the bond's lanes
-                self.eval4(k4, [a.0, b.0, c.0, e.0], ij, [a.1, b.1, c.1, e.1]);
+                Self::eval4(
+                    self.ctx,
+                    self.c,
+                    k4,
+                    [a.0, b.0, c.0, e.0],
+                    ij,
+                    [a.1, b.1, c.1, e.1],
+                );
                 return;
             }
         }
@@ -1160,8 +1194,14 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
                 self.pend_far[n] = far;
                 self.n = n + 1;
                 if self.n == 4 {
-                    let k = self.pend;
-                    self.eval4(&k, self.pend_p, self.pend_ij, self.pend_far);
+                    Self::eval4(
+                        self.ctx,
+                        self.c,
+                        &self.pend,
+                        self.pend_p,
+                        self.pend_ij,
+                        self.pend_far,
+                    );
                     self.n = 0;
                 }
             }
@@ -1522,6 +1562,22 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             }
         }
         self.free_pairs.extend(k as u32..pairs.len() as u32);
+        let chunks = self.state.len().div_ceil(CHUNK);
+        let (bonds, free) = (&self.bonds, &self.free_pairs);
+        let cut = |c: usize| c * CHUNK;
+        self.bond_cut.clear();
+        self.bond_cut.extend(
+            (0..=chunks).map(|c| bonds.partition_point(|b| (b.i as usize) < cut(c)) as u32),
+        );
+        self.pair_cut.clear();
+        self.pair_cut.extend(
+            (0..=chunks).map(|c| pairs.partition_point(|&(i, _)| (i as usize) < cut(c)) as u32),
+        );
+        self.free_cut.clear();
+        self.free_cut
+            .extend((0..=chunks).map(|c| {
+                free.partition_point(|&f| (pairs[f as usize].0 as usize) < cut(c)) as u32
+            }));
     }
 
     /// Benchmark hook: run only the bond pass of a step (parallel, as in
@@ -1544,6 +1600,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 out: &mut self.bond_out,
                 point: &mut self.bond_failure_point,
                 pair: &self.bond_pair,
+                start: 0,
             },
             &self.state,
             &self.bx,
@@ -1570,6 +1627,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             bl: &self.bond_law,
             cl,
             dt,
+            bond_cut: &self.bond_cut,
+            pair_cut: &self.pair_cut,
+            free_cut: &self.free_cut,
         };
         let chunks = st.len().div_ceil(CHUNK);
         let failed = pair_region(
@@ -1580,6 +1640,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 out: &mut self.bond_out,
                 point: &mut self.bond_failure_point,
                 pair: &self.bond_pair,
+                start: 0,
             },
             ContactSlices {
                 base: 0,
@@ -1588,6 +1649,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 out: &mut self.contact_out,
                 live: &mut self.contact_live,
                 free: &self.free_pairs,
+                free_start: 0,
             },
         );
         // Per particle: its wall contacts, then the sum of its slots in a fixed
