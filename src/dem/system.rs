@@ -1687,6 +1687,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .enumerate()
             .map(|(c, (((((((fc, tc), vc), wc), workc), wsc), woc), wlc))| {
                 let mut p = Partial::default();
+                // in registers (not in `p`, which lives in memory)
+                let (mut diss, mut max_ov) = (0.0f64, 0.0f64);
                 let finite =
                     |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
                 for (ii, (((f, t), v), w)) in fc
@@ -1721,8 +1723,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         };
                         *live = !far || o.dissipated != 0.0;
                         if *live {
-                            p.dissipated += out.dissipated;
-                            p.max_overlap = p.max_overlap.max(out.overlap_ratio);
+                            diss += out.dissipated;
+                            max_ov = max_ov.max(out.overlap_ratio);
                             p.wall_force[wk] += out.force.force;
                         }
                     }
@@ -1746,8 +1748,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         let slot = &contact_out[k as usize];
                         add(&slot.force, b2);
                         if !b2 {
-                            p.dissipated += slot.dissipated;
-                            p.max_overlap = p.max_overlap.max(slot.overlap_ratio);
+                            diss += slot.dissipated;
+                            max_ov = max_ov.max(slot.overlap_ratio);
                         }
                     }
                     for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
@@ -1762,7 +1764,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             let dtq = alpha * ti[a].abs();
                             fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
                             ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
-                            p.dissipated += (df * v[a].abs() + dtq * w[a].abs()) * dt;
+                            diss += (df * v[a].abs() + dtq * w[a].abs()) * dt;
                         }
                     }
                     *f = fi;
@@ -1783,6 +1785,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         p.non_finite |= !(finite(&st.position[i]) && finite(v) && finite(w));
                     }
                 }
+                p.dissipated = diss;
+                p.max_overlap = max_ov;
                 p
             })
             .collect_into_vec(&mut self.partials);
