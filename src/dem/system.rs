@@ -1660,14 +1660,19 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let stride = self.wall_stride();
         let walls = &self.walls;
         let alpha = self.solver.local_damping;
-        let bond_out = &self.bond_out;
-        let bond_csr = &self.bond_csr;
-        let contact_out = &self.contact_out;
-        let contact_csr = &self.contact_csr;
+        // plain slices (not `&Vec`s): the loop keeps their pointers in
+        // registers instead of reloading them through the Vec per term
+        let bond_out: &[PairForce] = &self.bond_out;
+        let (bond_off, bond_ent): (&[u32], &[(u32, bool)]) =
+            (&self.bond_csr.offsets, &self.bond_csr.entries);
+        let contact_out: &[Slot] = &self.contact_out;
+        let (contact_off, contact_ent): (&[u32], &[(u32, bool)]) =
+            (&self.contact_csr.offsets, &self.contact_csr.entries);
+        let of = |off: &[u32], i: usize| off[i] as usize..off[i + 1] as usize;
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
         let external = self.external_loads;
-        let (hm, hi) = (&self.h_over_mass, &self.h_over_inertia);
+        let (hm, hi): (&[f64], &[f64]) = (&self.h_over_mass, &self.h_over_inertia);
         // force, torque and velocities move out of the state for the pass (no
         // copy), so the wall kinematics can read the rest of it
         let mut force = std::mem::take(&mut self.state.force);
@@ -1739,12 +1744,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                         fi += f.force * sign;
                         ti += if body2 { f.torque2 } else { f.torque1 };
                     };
-                    for &(k, b2) in bond_csr.of(i) {
+                    for &(k, b2) in &bond_ent[of(bond_off, i)] {
                         add(&bond_out[k as usize], b2);
                     }
                     // A slot that is not live is all zero (the law returned
                     // nothing out of range): added without a test.
-                    for &(k, b2) in contact_csr.of(i) {
+                    for &(k, b2) in &contact_ent[of(contact_off, i)] {
                         let slot = &contact_out[k as usize];
                         add(&slot.force, b2);
                         if !b2 {
