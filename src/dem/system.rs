@@ -13,7 +13,9 @@
 //! Three parallel passes per step, each over fixed chunks of `CHUNK` (64)
 //! particles (reductions summed per chunk, then in chunk order): (1) kick,
 //! drift and the largest displacement; (3a) bonds and contact pairs, split
-//! by the chunk of body 1 (bonds and pairs are sorted by (i, j)); (3b) wall
+//! by the chunk of body 1 (bonds and pairs are sorted by (i, j); the contact
+//! of an intact bonded pair is evaluated with its bond, from the bond's
+//! kinematics, the other listed pairs after the bonds); (3b) wall
 //! contacts, accumulation, local damping, the wall forces, dissipation and
 //! largest overlap, and the second half kick (4) with the work and the
 //! finite check. Nothing is allocated in a step (buffers are reused; a
