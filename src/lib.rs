@@ -21,6 +21,7 @@ pub mod dem;
 pub mod error;
 pub mod experiment;
 pub mod io;
+pub mod peers;
 pub mod report;
 pub mod shs;
 pub mod space;

@@ -28,6 +28,8 @@ enum Command {
     Demo(cli::compress::DemoArgs),
     /// Run a custom DEM scene from a JSON file.
     Scene(cli::scene::SceneArgs),
+    /// Export the compression scene to LAMMPS or LIGGGHTS (data file, input script, parameters).
+    Export(cli::export::ExportArgs),
     /// Speed benchmarks, written as CSV.
     Bench(cli::bench::BenchArgs),
 }
@@ -40,6 +42,7 @@ fn main() {
         Command::Compress(a) => cli::compress::run(a),
         Command::Demo(a) => cli::compress::run_demo(a),
         Command::Scene(a) => cli::scene::run(a),
+        Command::Export(a) => cli::export::run(a),
         Command::Bench(a) => cli::bench::run(a),
     };
     if let Err(e) = result {

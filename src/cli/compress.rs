@@ -3,12 +3,13 @@
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use shsdem::dem::Simulation;
+use shsdem::dem::System;
+use shsdem::dem::laws::{BondLaw, LinearContact};
 use shsdem::experiment::output::DumpWriter;
 use shsdem::experiment::setup::Member;
 use shsdem::experiment::{
-    CurveRow, ExperimentParams, Observer, RunStatus, Seating, Summary, compress, output, prepare,
-    summary,
+    BondLawKind, CurveRow, ExperimentParams, Observer, RunStatus, Seating, Summary, WithBondLaw,
+    compress, dispatch, output, prepare_with, summary,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
@@ -54,6 +55,12 @@ pub struct RunOptions {
     /// Write dump.lammpstrj (OVITO-readable) every K steps.
     #[arg(long, value_name = "K")]
     pub dump_every: Option<u64>,
+    /// Bond law: pfc (the paper's parallel bond), bpm (LAMMPS bpm/rotational), central (harmonic spring, no failure).
+    #[arg(long, value_enum)]
+    pub bond_law: Option<BondLawKind>,
+    /// bpm only: LAMMPS's `smooth yes` (loads scaled by 1 - B^4 before breaking).
+    #[arg(long)]
+    pub bond_smooth: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -89,7 +96,7 @@ pub const DEMO_N: usize = 1024;
 /// The demo's default final strain (the lambda fit needs the curve to 0.5).
 pub const DEMO_STRAIN: f64 = 0.5;
 
-fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<ExperimentParams> {
+pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<ExperimentParams> {
     let mut p = match &o.params {
         Some(f) => ExperimentParams::from_toml_file(f)?,
         None => {
@@ -126,6 +133,12 @@ fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experiment
     if let Some(v) = o.dump_every {
         p.compression.dump_interval = v;
     }
+    if let Some(v) = o.bond_law {
+        p.bond.law = v;
+    }
+    if o.bond_smooth {
+        p.bond.smooth = true;
+    }
     p.validate()?;
     Ok(p)
 }
@@ -140,8 +153,8 @@ struct CliObserver {
     n: usize,
 }
 
-impl Observer for CliObserver {
-    fn row(&mut self, rows: &[CurveRow], sim: &Simulation, steps_total: u64) {
+impl<B: BondLaw> Observer<B> for CliObserver {
+    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>, steps_total: u64) {
         let r = rows.last().expect("a row was just pushed");
         if let Some(b) = &self.bar {
             b.set_length(steps_total);
@@ -163,7 +176,7 @@ impl Observer for CliObserver {
             self.last_checkpoint = Instant::now();
         }
     }
-    fn frame(&mut self, sim: &Simulation, member: &[Member]) {
+    fn frame(&mut self, sim: &System<LinearContact, B>, member: &[Member]) {
         if let Some(d) = &mut self.dump {
             d.frame(sim, member);
         }
@@ -173,19 +186,63 @@ impl Observer for CliObserver {
 /// Compress `packing` with `params` into `dir`; print the result. Returns
 /// the summary; an interrupted or unstable run still writes every file and
 /// then returns an error (non-zero exit).
-fn run_experiment(
+pub fn run_experiment(
     packing: &Packing,
     source: &str,
     params: &ExperimentParams,
     dir: &Path,
     quiet: bool,
 ) -> anyhow::Result<Summary> {
-    let mut spec = prepare(packing, params)?;
+    dispatch(
+        params,
+        Experiment {
+            packing,
+            source,
+            params,
+            dir,
+            quiet,
+        },
+    )
+}
+
+/// One compression run, for [`dispatch`].
+struct Experiment<'a> {
+    packing: &'a Packing,
+    source: &'a str,
+    params: &'a ExperimentParams,
+    dir: &'a Path,
+    quiet: bool,
+}
+
+impl WithBondLaw for Experiment<'_> {
+    type Output = anyhow::Result<Summary>;
+    fn run<B: BondLaw + 'static>(self, bond: B) -> Self::Output {
+        let Experiment {
+            packing,
+            source,
+            params,
+            dir,
+            quiet,
+        } = self;
+        run_with(packing, source, params, dir, quiet, bond)
+    }
+}
+
+fn run_with<B: BondLaw>(
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    dir: &Path,
+    quiet: bool,
+    bond: B,
+) -> anyhow::Result<Summary> {
+    let mut spec = prepare_with(packing, params, bond)?;
     let info = spec.info.clone();
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     println!(
-        "specimen: N = {}, R = {:.4e} m, seating {:?}, H0 = {:.4} m, phi0 = {:.4}, bonds {} \
+        "specimen: bond law {}, N = {}, R = {:.4e} m, seating {:?}, H0 = {:.4} m, phi0 = {:.4}, bonds {} \
          (z_c0 = {:.3}; SHS z_c = {:.3}), nu_c0 = {:.3}, grips {}/{}, spanning cluster: {}",
+        params.bond.law.name(),
         info.n,
         info.radius,
         info.seating,

@@ -2,5 +2,6 @@
 
 pub mod bench;
 pub mod compress;
+pub mod export;
 pub mod pack;
 pub mod scene;

@@ -13,7 +13,8 @@
 use super::params::ExperimentParams;
 use super::setup::{Member, Specimen};
 use crate::dem::laws::FailureMode;
-use crate::dem::{FailureEvent, Simulation};
+use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
+use crate::dem::{FailureEvent, System};
 use crate::error::Error;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -152,22 +153,22 @@ impl CompressionRun {
 
 /// Called after every row (progress display, checkpoints) and at every
 /// dump step.
-pub trait Observer {
+pub trait Observer<B: BondLaw = ParallelBond> {
     /// A new row (the last of `rows`); `sim` is the state it was measured on.
-    fn row(&mut self, rows: &[CurveRow], sim: &Simulation, steps_total: u64);
+    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>, steps_total: u64);
     /// A dump step (every `dump_interval` steps when that is not 0).
-    fn frame(&mut self, _sim: &Simulation, _member: &[Member]) {}
+    fn frame(&mut self, _sim: &System<LinearContact, B>, _member: &[Member]) {}
 }
 
 /// An observer that does nothing.
 pub struct Silent;
 
-impl Observer for Silent {
-    fn row(&mut self, _: &[CurveRow], _: &Simulation, _: u64) {}
+impl<B: BondLaw> Observer<B> for Silent {
+    fn row(&mut self, _: &[CurveRow], _: &System<LinearContact, B>, _: u64) {}
 }
 
 /// Platen reactions (top, bottom), N, compression positive.
-fn platen_forces(sim: &Simulation, member: &[Member]) -> (f64, f64) {
+fn platen_forces<B: BondLaw>(sim: &System<LinearContact, B>, member: &[Member]) -> (f64, f64) {
     let wf = sim.wall_forces();
     let force = &sim.state().force;
     let (mut top, mut bottom) = (wf[1].z, -wf[0].z);
@@ -181,7 +182,7 @@ fn platen_forces(sim: &Simulation, member: &[Member]) -> (f64, f64) {
     (top, bottom)
 }
 
-fn measure(spec: &Specimen, v: f64, broken: (usize, usize)) -> CurveRow {
+fn measure<B: BondLaw>(spec: &Specimen<B>, v: f64, broken: (usize, usize)) -> CurveRow {
     let sim = &spec.sim;
     let info = &spec.info;
     let disp = v * sim.time();
@@ -205,8 +206,8 @@ fn measure(spec: &Specimen, v: f64, broken: (usize, usize)) -> CurveRow {
     }
 }
 
-fn snapshot(
-    sim: &Simulation,
+fn snapshot<B: BondLaw>(
+    sim: &System<LinearContact, B>,
     target: f64,
     strain: f64,
     params: &ExperimentParams,
@@ -259,11 +260,11 @@ fn event_row(e: &FailureEvent, v: f64, height: f64) -> EventRow {
 
 /// Compress the specimen to `strain_max` (or until `stop` is set or a
 /// stability check fires; the measurements so far are returned either way).
-pub fn compress(
-    spec: &mut Specimen,
+pub fn compress<B: BondLaw>(
+    spec: &mut Specimen<B>,
     params: &ExperimentParams,
     stop: &AtomicBool,
-    observer: &mut dyn Observer,
+    observer: &mut dyn Observer<B>,
 ) -> CompressionRun {
     let c = &params.compression;
     let v = c.wall_speed;

@@ -5,12 +5,16 @@
 //! [`crate::analysis`] and written by [`output`].
 
 pub mod compression;
+pub mod laws;
 pub mod output;
 pub mod params;
 pub mod setup;
 pub mod summary;
 
 pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Silent, compress};
-pub use params::{AnalysisParams, CompressionParams, ExperimentParams, Seating};
-pub use setup::{Specimen, SpecimenInfo, prepare};
+pub use params::{
+    AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating,
+};
+pub use laws::{WithBondLaw, dispatch};
+pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};
 pub use summary::{CurveAnalysis, Summary, analyse, summarize};

@@ -7,7 +7,8 @@
 use super::compression::{BondStressSnapshot, CompressionRun};
 use super::setup::Member;
 use super::summary::CurveAnalysis;
-use crate::dem::Simulation;
+use crate::dem::System;
+use crate::dem::laws::{BondLaw, LinearContact};
 use crate::error::{Error, Result};
 use crate::io::write_csv;
 use std::io::Write;
@@ -78,7 +79,7 @@ impl DumpWriter {
     }
 
     /// Append one frame.
-    pub fn frame(&mut self, sim: &Simulation, member: &[Member]) {
+    pub fn frame<B: BondLaw>(&mut self, sim: &System<LinearContact, B>, member: &[Member]) {
         if self.error.is_some() {
             return;
         }
@@ -87,7 +88,11 @@ impl DumpWriter {
         }
     }
 
-    fn write_frame(&mut self, sim: &Simulation, member: &[Member]) -> std::io::Result<()> {
+    fn write_frame<B: BondLaw>(
+        &mut self,
+        sim: &System<LinearContact, B>,
+        member: &[Member],
+    ) -> std::io::Result<()> {
         let st = sim.state();
         let l = sim.periodic_box().lengths;
         let (zlo, zhi) = (sim.walls()[0].z, sim.walls()[1].z);

@@ -13,6 +13,9 @@
 //! strain_max = 0.5
 //! [analysis]            # AnalysisParams
 //! drop_fraction = 0.05
+//! [bond]                # BondParams: which bond law
+//! law = "pfc"           # pfc | bpm | central
+//! smooth = false        # bpm only: LAMMPS's 1 - B^4 softening
 //! ```
 
 use crate::dem::{DEFAULT_BOND_GAP_RATIO, MaterialParams, SolverParams};
@@ -34,6 +37,51 @@ pub enum Seating {
     /// and the walls placed touching the lowest and highest sphere. The
     /// walls pick up spheres one by one: a convex toe (kept for comparison).
     Touch,
+}
+
+/// Which bond law a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum BondLawKind {
+    /// PFC parallel bond (the paper's model, Eqs. 4-5): the default.
+    Pfc,
+    /// LAMMPS `bond_style bpm/rotational` (total formulation, summed
+    /// breaking criterion): runs the same physics as LAMMPS BPM.
+    Bpm,
+    /// A harmonic central spring per bond, no failure: what LIGGGHTS and
+    /// Debian's LAMMPS run.
+    Central,
+}
+
+impl BondLawKind {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            BondLawKind::Pfc => "pfc",
+            BondLawKind::Bpm => "bpm",
+            BondLawKind::Central => "central",
+        }
+    }
+}
+
+/// The bond law and its options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BondParams {
+    /// Which law.
+    pub law: BondLawKind,
+    /// `bpm` only: scale the bond's loads by 1 - B^4 before it breaks
+    /// (LAMMPS's `smooth yes`); false (LAMMPS `smooth no`) keeps bonds brittle.
+    pub smooth: bool,
+}
+
+impl Default for BondParams {
+    fn default() -> Self {
+        Self {
+            law: BondLawKind::Pfc,
+            smooth: false,
+        }
+    }
 }
 
 /// The loading and output protocol.
@@ -202,6 +250,8 @@ pub struct ExperimentParams {
     pub compression: CompressionParams,
     /// Curve analysis.
     pub analysis: AnalysisParams,
+    /// Bond law.
+    pub bond: BondParams,
 }
 
 impl Default for ExperimentParams {
@@ -211,6 +261,7 @@ impl Default for ExperimentParams {
             solver: compression_solver(),
             compression: CompressionParams::default(),
             analysis: AnalysisParams::default(),
+            bond: BondParams::default(),
         }
     }
 }

@@ -7,7 +7,8 @@
 //! a platen on each side, by the [`Seating`] rule.
 
 use super::params::{ExperimentParams, Seating};
-use crate::dem::{ParticleSpec, Simulation, SystemBuilder, Wall};
+use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
+use crate::dem::{ParticleSpec, System, SystemBuilder, Wall};
 use crate::error::{Error, Result};
 use crate::shs::Packing;
 use crate::space::PeriodicBox;
@@ -58,10 +59,11 @@ pub struct SpecimenInfo {
     pub largest_cluster_fraction: f64,
 }
 
-/// A specimen ready to compress.
-pub struct Specimen {
+/// A specimen ready to compress, with bond law `B` (the paper's parallel
+/// bond by default).
+pub struct Specimen<B: BondLaw = ParallelBond> {
     /// The DEM system (walls 0 = bottom, 1 = top).
-    pub sim: Simulation,
+    pub sim: System<LinearContact, B>,
     /// Platen membership per sphere.
     pub member: Vec<Member>,
     /// Descriptors.
@@ -102,8 +104,18 @@ fn clusters(n: usize, bonds: &[(usize, usize)], bottom: &[bool], top: &[bool]) -
     (spanning, size.into_iter().max().unwrap_or(0))
 }
 
-/// Build the specimen from a packing (see the module docs and [`Seating`]).
+/// Build the specimen from a packing (see the module docs and [`Seating`])
+/// with the paper's parallel bond.
 pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Specimen> {
+    prepare_with(packing, params, ParallelBond::new(&params.material))
+}
+
+/// [`prepare`] with any bond law (the contact law stays the linear one).
+pub fn prepare_with<B: BondLaw>(
+    packing: &Packing,
+    params: &ExperimentParams,
+    bond: B,
+) -> Result<Specimen<B>> {
     params.validate()?;
     let n = packing.positions.len();
     if n == 0 || n != packing.n {
@@ -197,7 +209,7 @@ pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Specimen>
         .bonds_by_gap(params.compression.bond_gap_ratio)
         .wall(Wall::bottom(wall_bottom, 0.0))
         .wall(Wall::top(wall_top, -v))
-        .build()?;
+        .build_with(LinearContact::new(&params.material), bond)?;
     let bond_pairs: Vec<(usize, usize)> = sim
         .bonds()
         .iter()

@@ -1,0 +1,140 @@
+//! `shsdem export`: a [`PeerScene`] written as a peer's data file, its
+//! parameters as commented `variable` lines (`params.in`) and the input
+//! script template from `lammps_inputs/` (copied verbatim, it `include`s
+//! params.in), plus `scene.json` (the scene as the native side sees it).
+
+use super::datafile::{DataLayout, data_file};
+use super::scene::PeerScene;
+use super::Peer;
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Template of the LAMMPS BPM compression (bond_style bpm/rotational).
+pub const TEMPLATE_LAMMPS_BPM: &str = include_str!("../../lammps_inputs/compress_bpm.in");
+/// Template of the Debian LAMMPS compression (harmonic central bonds).
+pub const TEMPLATE_LAMMPS_CENTRAL: &str = include_str!("../../lammps_inputs/compress_central.in");
+/// Template of the LIGGGHTS compression (harmonic central bonds, mesh top wall).
+pub const TEMPLATE_LIGGGHTS: &str = include_str!("../../lammps_inputs/compress_liggghts.in");
+
+/// Input script name in the export directory.
+pub const SCRIPT: &str = "in.compress";
+/// Data file name.
+pub const DATA: &str = "data.compress";
+/// Parameter file name.
+pub const PARAMS: &str = "params.in";
+/// The curve the script writes.
+pub const CURVE: &str = "curve.txt";
+
+struct Vars(String);
+
+impl Vars {
+    fn num(&mut self, name: &str, v: f64, comment: &str) {
+        let _ = writeln!(self.0, "variable {name:<16} equal {v:e}   # {comment}");
+    }
+    fn int(&mut self, name: &str, v: u64, comment: &str) {
+        let _ = writeln!(self.0, "variable {name:<16} equal {v}   # {comment}");
+    }
+    fn string(&mut self, name: &str, v: &str, comment: &str) {
+        let _ = writeln!(self.0, "variable {name:<16} string {v}   # {comment}");
+    }
+}
+
+/// The `params.in` text of a scene for a peer.
+pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
+    let mut v = Vars(String::new());
+    let _ = writeln!(v.0, "# {header}");
+    let _ = writeln!(
+        v.0,
+        "# Parameters of the scene, SI units, mapped from shsdem's laws (see validation/cross_code.md).\n"
+    );
+    let c = &scene.contact;
+    v.num("dt", scene.dt, "time step, s (the native run's)");
+    v.int("steps", scene.steps, "steps to the final strain");
+    v.int("steps_per_row", scene.steps_per_row, "steps between curve rows");
+    v.int("thermo_every", (scene.steps / 20).max(1), "steps between screen lines");
+    v.num("vz", -scene.wall_speed, "top platen velocity, m/s (down)");
+    v.num("wall_bottom", scene.wall_bottom, "bottom wall plane z, m");
+    v.num("wall_top", scene.wall_top, "top wall plane z at step 0, m");
+    v.num("height", scene.height, "initial height H0 (strain gauge), m");
+    v.num("area", scene.area, "cross-section Lx Ly, m^2");
+    v.num("radius", scene.radius, "sphere radius R, m");
+    v.num("skin", 0.2 * scene.radius, "neighbour skin, m");
+    v.num("comm_cutoff", scene.comm_cutoff(), "ghost cutoff above the longest stretched bond, m");
+    v.num("kn", c.kn, "contact kn = pi E_u R / 2, N/m");
+    v.num("kt", c.kt, "contact kt = kn / kappa, N/m");
+    v.num("kn_wall", c.kn_wall, "wall contact kn = pi E_u R, N/m");
+    v.num("kt_wall", c.kt_wall, "wall contact kt, N/m");
+    v.num("e", c.restitution, "restitution coefficient");
+    v.num("mu", c.friction, "Coulomb friction coefficient");
+    match peer {
+        Peer::Lammps => {
+            let b = &scene.bpm;
+            let smooth = if scene.smooth { "yes" } else { "no" };
+            v.string("smooth", smooth, "bpm/rotational smooth (1 - B^4 softening)");
+            v.num("Kr", b.kr, "Kr = kn_b A, N/m");
+            v.num("Ks", b.ks, "Ks = ks_b A, N/m");
+            v.num("Kt", b.kt, "Kt = ks_b J, N m/rad");
+            v.num("Kb", b.kb, "Kb = kn_b I, N m/rad");
+            v.num("Fcr", b.fcr, "Fcr = sigma_t A, N");
+            v.num("Fcs", b.fcs, "Fcs = sigma_s A, N");
+            v.num("Tct", b.tct, "Tct = sigma_s J / r_b, N m (7th coeff: twist)");
+            v.num("Tcb", b.tcb, "Tcb = sigma_t I / r_b, N m (8th coeff: bending)");
+        }
+        Peer::LammpsDebian | Peer::Liggghts => {
+            v.num("k_bond", scene.central_k, "central spring k = kn_b A, N/m (Bond Coeffs K = k/2)");
+            v.num("gamman", c.gamman, "LIGGGHTS gamman sphere-sphere = 2 beta sqrt(kn / m_eff), 1/s");
+            v.num("gamman_wall", c.gamman_wall, "LIGGGHTS gamman sphere-wall, 1/s");
+            v.num("lx", scene.lx, "box side x, m");
+            v.num("ly", scene.ly, "box side y, m");
+        }
+    }
+    v.0
+}
+
+/// A binary STL of the top wall: two triangles covering the box in x, y
+/// at z = `z` (LIGGGHTS moving mesh), with a margin beyond the periodic box.
+pub fn wall_stl(lx: f64, ly: f64, z: f64) -> String {
+    let (a, b) = (-0.5 * lx, 1.5 * lx);
+    let (c, d) = (-0.5 * ly, 1.5 * ly);
+    let mut s = String::from("solid top_wall\n");
+    for tri in [
+        [[a, c, z], [b, c, z], [b, d, z]],
+        [[a, c, z], [b, d, z], [a, d, z]],
+    ] {
+        let _ = writeln!(s, "facet normal 0 0 -1\n outer loop");
+        for p in tri {
+            let _ = writeln!(s, "  vertex {:e} {:e} {:e}", p[0], p[1], p[2]);
+        }
+        let _ = writeln!(s, " endloop\nendfacet");
+    }
+    s.push_str("endsolid top_wall\n");
+    s
+}
+
+/// Write the export of `scene` for `peer` into `dir`; returns the files.
+pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let (layout, types, template) = match peer {
+        Peer::Lammps => (DataLayout::BpmSphere, 3, TEMPLATE_LAMMPS_BPM),
+        Peer::LammpsDebian => (DataLayout::HybridSphereBond, 3, TEMPLATE_LAMMPS_CENTRAL),
+        Peer::Liggghts => (DataLayout::HybridSphereBond, 4, TEMPLATE_LIGGGHTS),
+    };
+    let mut files = Vec::new();
+    let mut put = |name: &str, text: &str| -> Result<()> {
+        let p = dir.join(name);
+        write_atomic(&p, text.as_bytes())?;
+        files.push(p);
+        Ok(())
+    };
+    put(DATA, &data_file(scene, layout, types, &format!("LAMMPS data file: {header}")))?;
+    put(PARAMS, &params_in(scene, peer, header))?;
+    put(SCRIPT, template)?;
+    if peer == Peer::Liggghts {
+        put("top_wall.stl", &wall_stl(scene.lx, scene.ly, scene.wall_top))?;
+    }
+    let json = serde_json::to_string_pretty(scene).map_err(|e| Error::Other(e.to_string()))?;
+    put("scene.json", &json)?;
+    Ok(files)
+}

@@ -1,0 +1,61 @@
+//! The peer codes: the scene a peer runs ([`scene`]), its data file
+//! ([`datafile`]), the export ([`export`]) and running a peer and reading
+//! its curve back ([`run`]).
+//!
+//! | peer | binary | bond law it can run |
+//! |---|---|---|
+//! | `lammps` | LAMMPS 22Jul2025 wheel in the project venv (`target/peers/venv/bin/lmp`) | `bpm/rotational` (native `bpm`; `pfc` compared, not matched) |
+//! | `lammps-debian` | Debian's LAMMPS 7Jan2022 (`/usr/bin/lmp`) | harmonic central springs (native `central`) |
+//! | `liggghts` | Debian's LIGGGHTS-PUBLIC 3.8.0 (`/usr/bin/liggghts`) | harmonic central springs (native `central`) |
+
+pub mod datafile;
+pub mod export;
+pub mod run;
+pub mod scene;
+
+use crate::experiment::params::BondLawKind;
+use serde::{Deserialize, Serialize};
+
+pub use export::export;
+pub use run::{PeerCurve, PeerRun, find_executable, run_peer};
+pub use scene::PeerScene;
+
+/// A peer code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Peer {
+    /// LAMMPS with the BPM package (PyPI wheel in the project venv).
+    Lammps,
+    /// Debian's LAMMPS (no BPM package: central springs).
+    LammpsDebian,
+    /// Debian's LIGGGHTS (central springs).
+    Liggghts,
+}
+
+impl Peer {
+    /// The name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Peer::Lammps => "lammps",
+            Peer::LammpsDebian => "lammps-debian",
+            Peer::Liggghts => "liggghts",
+        }
+    }
+
+    /// The native bond law that runs the same physics as this peer.
+    pub fn matching_law(self) -> BondLawKind {
+        match self {
+            Peer::Lammps => BondLawKind::Bpm,
+            Peer::LammpsDebian | Peer::Liggghts => BondLawKind::Central,
+        }
+    }
+
+    /// Whether the peer can run a scene made for `law`.
+    pub fn supports(self, law: BondLawKind) -> bool {
+        match self {
+            // the pfc scene is exported with the bpm mapping (compared, not matched)
+            Peer::Lammps => matches!(law, BondLawKind::Bpm | BondLawKind::Pfc),
+            Peer::LammpsDebian | Peer::Liggghts => law == BondLawKind::Central,
+        }
+    }
+}

@@ -1,0 +1,148 @@
+//! Finding a peer's binary, running an exported scene in its directory and
+//! reading the curve it wrote (`curve.txt`: step, force on the top grips,
+//! force on the top wall, intact bonds).
+
+use super::Peer;
+use super::export::{CURVE, SCRIPT};
+use super::scene::PeerScene;
+use crate::error::{Error, Result};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// The project's peer venv: `$SHSDEM_PEERS_VENV`, else `target/peers/venv`
+/// under the crate (where `validation/setup.sh` creates it).
+pub fn peers_venv() -> PathBuf {
+    match std::env::var_os("SHSDEM_PEERS_VENV") {
+        Some(v) => PathBuf::from(v),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target/peers/venv"),
+    }
+}
+
+/// The binary of a peer, or an error that says how to install it.
+pub fn find_executable(peer: Peer) -> Result<PathBuf> {
+    let p = match peer {
+        Peer::Lammps => peers_venv().join("bin/lmp"),
+        Peer::LammpsDebian => PathBuf::from("/usr/bin/lmp"),
+        Peer::Liggghts => PathBuf::from("/usr/bin/liggghts"),
+    };
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(Error::Other(format!(
+            "peer {} not found at {}: run ./validation/setup.sh (it installs the Debian \
+             packages liggghts and lammps and the venv with the lammps and mpich wheels)",
+            peer.name(),
+            p.display()
+        )))
+    }
+}
+
+/// The curve a peer wrote, in the native curve's terms.
+#[derive(Debug, Clone, Default)]
+pub struct PeerCurve {
+    /// Steps of the rows.
+    pub step: Vec<u64>,
+    /// Axial strain v t / H0.
+    pub strain: Vec<f64>,
+    /// Top platen stress (grips + wall) / A, Pa, compression positive.
+    pub stress: Vec<f64>,
+    /// Intact bonds.
+    pub bonds: Vec<usize>,
+}
+
+/// A finished peer run.
+#[derive(Debug, Clone)]
+pub struct PeerRun {
+    /// The curve.
+    pub curve: PeerCurve,
+    /// Wall-clock time of the peer process, s.
+    pub wall_seconds: f64,
+    /// The command that ran.
+    pub command: String,
+}
+
+/// Read `curve.txt` of a run of `scene` (when it has no row at step 0, one
+/// with zero stress and all bonds intact is prepended: the scene starts unloaded).
+pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<PeerCurve> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut c = PeerCurve::default();
+    let strain_of = |step: u64| scene.wall_speed * step as f64 * scene.dt / scene.height;
+    for (k, l) in text.lines().enumerate() {
+        let l = l.trim();
+        if l.is_empty() || l.starts_with('#') {
+            continue;
+        }
+        let w: Vec<&str> = l.split_whitespace().collect();
+        let bad = || Error::Format {
+            path: path.to_path_buf(),
+            reason: format!("line {}: expected `step f_grips f_wall bonds`, got {l:?}", k + 1),
+        };
+        if w.len() < 4 {
+            return Err(bad());
+        }
+        let step: u64 = w[0].parse().map_err(|_| bad())?;
+        let fg: f64 = w[1].parse().map_err(|_| bad())?;
+        let fw: f64 = w[2].parse().map_err(|_| bad())?;
+        let nb: f64 = w[3].parse().map_err(|_| bad())?;
+        if c.step.is_empty() && step > 0 {
+            // the peer printed no row at step 0: the scene starts unloaded
+            c.step.push(0);
+            c.strain.push(0.0);
+            c.stress.push(0.0);
+            c.bonds.push(scene.bonds.len());
+        }
+        c.step.push(step);
+        c.strain.push(strain_of(step));
+        c.stress.push((fg + fw) / scene.area);
+        c.bonds.push(nb.round() as usize);
+    }
+    Ok(c)
+}
+
+/// Run the exported scene in `dir` with `peer` (`ranks` > 1: the venv's
+/// `mpirun -np ranks`, LAMMPS BPM only); the peer's screen output goes to
+/// `dir/log.txt`.
+pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Result<PeerRun> {
+    let exe = find_executable(peer)?;
+    let log = dir.join("log.txt");
+    let mut cmd = if ranks > 1 {
+        if peer != Peer::Lammps {
+            return Err(Error::invalid("ranks", ranks, "1 for this peer (MPI runs use LAMMPS BPM)"));
+        }
+        let mut c = Command::new(peers_venv().join("bin/mpirun"));
+        c.arg("-np").arg(ranks.to_string()).arg(&exe);
+        c
+    } else {
+        Command::new(&exe)
+    };
+    cmd.args(["-in", SCRIPT, "-log", "log.lammps"]).current_dir(dir);
+    let command = format!("{cmd:?}");
+    let out_file = std::fs::File::create(&log).map_err(|e| Error::io(&log, e))?;
+    let err_file = out_file.try_clone().map_err(|e| Error::io(&log, e))?;
+    let _ = std::fs::remove_file(dir.join(CURVE));
+    let t0 = Instant::now();
+    let status = cmd
+        .stdout(out_file)
+        .stderr(err_file)
+        .status()
+        .map_err(|e| Error::Other(format!("could not start {}: {e}", exe.display())))?;
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    if !status.success() {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(15).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        return Err(Error::Other(format!(
+            "{} failed ({status}); last lines of {}:\n{}",
+            peer.name(),
+            log.display(),
+            tail.join("\n")
+        )));
+    }
+    let curve = read_curve(&dir.join(CURVE), scene)?;
+    Ok(PeerRun {
+        curve,
+        wall_seconds,
+        command,
+    })
+}

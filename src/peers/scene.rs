@@ -1,0 +1,233 @@
+//! The exported scene: everything a peer code needs to run the same
+//! compression the native `compress` runs (box, spheres and their platen
+//! groups, bonds with rest lengths, walls, time step, wall speed, number of
+//! steps, output interval) and the parameter mapping of the laws.
+//!
+//! Taken from a prepared [`Specimen`], so the bond set, the grips and the
+//! time step are the native run's own, not recomputed.
+
+use crate::dem::laws::{BondLaw, LinearContact, PairKind};
+use crate::experiment::params::{BondLawKind, ExperimentParams};
+use crate::experiment::setup::{Member, Specimen};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// LAMMPS atom types of the three groups (1 free, 2 bottom grip, 3 top grip).
+pub fn atom_type(m: Member) -> u8 {
+    match m {
+        Member::Free => 1,
+        Member::Bottom => 2,
+        Member::Top => 3,
+    }
+}
+
+/// Linear contact mapped to the peers' Hookean contact.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ContactMap {
+    /// Sphere-sphere normal stiffness kn = pi E_u R / 2, N/m.
+    pub kn: f64,
+    /// Sphere-sphere shear stiffness kt = kn / kappa, N/m.
+    pub kt: f64,
+    /// Sphere-wall normal stiffness pi E_u R, N/m.
+    pub kn_wall: f64,
+    /// Sphere-wall shear stiffness, N/m.
+    pub kt_wall: f64,
+    /// Restitution coefficient e (LAMMPS `damping coeff_restitution`).
+    pub restitution: f64,
+    /// Coulomb coefficient.
+    pub friction: f64,
+    /// LIGGGHTS gamman = c_n / m_eff = 2 beta sqrt(kn / m_eff), sphere-sphere
+    /// (m_eff = m / 2), 1/s.
+    pub gamman: f64,
+    /// The same against a wall (m_eff = m), 1/s.
+    pub gamman_wall: f64,
+}
+
+/// LAMMPS `bond_style bpm/rotational` coefficients of the parallel bond
+/// (peers.md mapping, normalize no, dampings 0).
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct BpmMap {
+    /// Kr = kn_b A, N/m.
+    pub kr: f64,
+    /// Ks = ks_b A, N/m.
+    pub ks: f64,
+    /// Kt = ks_b J, N m/rad.
+    pub kt: f64,
+    /// Kb = kn_b I, N m/rad.
+    pub kb: f64,
+    /// Fcr = sigma_t A, N.
+    pub fcr: f64,
+    /// Fcs = sigma_s A, N.
+    pub fcs: f64,
+    /// Tct = sigma_s J / r_b, N m (the 7th bond_coeff value).
+    pub tct: f64,
+    /// Tcb = sigma_t I / r_b, N m (the 8th bond_coeff value).
+    pub tcb: f64,
+}
+
+impl BpmMap {
+    /// For equal spheres of radius `r` with the material of `p`.
+    pub fn of(p: &ExperimentParams, r: f64) -> Self {
+        let m = &p.material;
+        let rb = m.bond_radius_ratio * r;
+        let a = PI * rb * rb;
+        let i = PI * rb.powi(4) / 4.0;
+        let j = PI * rb.powi(4) / 2.0;
+        let kn_b = m.bond_modulus / (2.0 * r);
+        let ks_b = kn_b / m.bond_kappa();
+        Self {
+            kr: kn_b * a,
+            ks: ks_b * a,
+            kt: ks_b * j,
+            kb: kn_b * i,
+            fcr: m.tensile_strength * a,
+            fcs: m.shear_strength * a,
+            tct: m.shear_strength * j / rb,
+            tcb: m.tensile_strength * i / rb,
+        }
+    }
+}
+
+/// One bond of the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SceneBond {
+    /// First sphere (0-based, i < j).
+    pub i: usize,
+    /// Second sphere.
+    pub j: usize,
+    /// Centre distance at creation (minimum image), m.
+    pub rest_length: f64,
+}
+
+/// The scene a peer runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct PeerScene {
+    /// Sphere radius, m.
+    pub radius: f64,
+    /// Sphere density, kg/m^3.
+    pub density: f64,
+    /// Periodic box sides in x and y, m (from 0).
+    pub lx: f64,
+    /// See `lx`.
+    pub ly: f64,
+    /// Box bounds in z (fixed boundary), m: a radius beyond each wall.
+    pub zlo: f64,
+    /// See `zlo`.
+    pub zhi: f64,
+    /// Centres, m.
+    pub positions: Vec<[f64; 3]>,
+    /// Atom type per sphere ([`atom_type`]).
+    pub types: Vec<u8>,
+    /// Bonds (i < j).
+    pub bonds: Vec<SceneBond>,
+    /// Bottom wall plane (particles above), m.
+    pub wall_bottom: f64,
+    /// Top wall plane at step 0 (particles below), m.
+    pub wall_top: f64,
+    /// Top platen speed (it moves down), m/s.
+    pub wall_speed: f64,
+    /// Time step, s.
+    pub dt: f64,
+    /// Steps of the run.
+    pub steps: u64,
+    /// Steps between output rows.
+    pub steps_per_row: u64,
+    /// Initial height H0 (strain gauge length), m.
+    pub height: f64,
+    /// Cross-section A = Lx Ly, m^2.
+    pub area: f64,
+    /// Contact mapping.
+    pub contact: ContactMap,
+    /// Bond law the scene is for.
+    pub bond_law: BondLawKind,
+    /// bpm: LAMMPS's `smooth`.
+    pub smooth: bool,
+    /// bpm coefficients (also written for other laws, for reference).
+    pub bpm: BpmMap,
+    /// Central spring constant k = kn_b A, N/m (LAMMPS/LIGGGHTS harmonic K = k / 2).
+    pub central_k: f64,
+}
+
+impl PeerScene {
+    /// The scene of a prepared specimen (step 0, grip or touch seating).
+    pub fn of<B: BondLaw>(spec: &Specimen<B>, params: &ExperimentParams) -> Self {
+        let sim = &spec.sim;
+        let st = sim.state();
+        let r = spec.info.radius;
+        let lengths = sim.periodic_box().lengths;
+        let m = &params.material;
+        let law = LinearContact::new(m);
+        let kn = law.kn(PairKind::SphereSphere, r, r);
+        let kn_wall = law.kn(PairKind::SphereWall, r, r);
+        let mass = st.mass[0];
+        let beta = m.damping_ratio();
+        let bonds = sim
+            .bonds()
+            .iter()
+            .map(|b| {
+                let (i, j) = (b.i as usize, b.j as usize);
+                let d = sim
+                    .periodic_box()
+                    .min_image(st.position[j] - st.position[i])
+                    .norm();
+                SceneBond {
+                    i,
+                    j,
+                    rest_length: d,
+                }
+            })
+            .collect();
+        let (wall_bottom, wall_top) = (sim.walls()[0].z, sim.walls()[1].z);
+        let c = &params.compression;
+        let dt = sim.dt();
+        let h0 = spec.info.height;
+        let bpm = BpmMap::of(params, r);
+        Self {
+            radius: r,
+            density: m.density,
+            lx: lengths[0],
+            ly: lengths[1],
+            zlo: wall_bottom - r,
+            zhi: wall_top + r,
+            positions: st.position.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            types: spec.member.iter().map(|&m| atom_type(m)).collect(),
+            bonds,
+            wall_bottom,
+            wall_top,
+            wall_speed: c.wall_speed,
+            dt,
+            steps: (c.strain_max * h0 / (c.wall_speed * dt)).ceil() as u64,
+            steps_per_row: ((c.output_strain_interval * h0 / (c.wall_speed * dt)).round() as u64)
+                .max(1),
+            height: h0,
+            area: spec.info.area,
+            contact: ContactMap {
+                kn,
+                kt: kn / m.contact_kappa(),
+                kn_wall,
+                kt_wall: kn_wall / m.contact_kappa(),
+                restitution: m.restitution,
+                friction: m.friction,
+                gamman: 2.0 * beta * (kn / (0.5 * mass)).sqrt(),
+                gamman_wall: 2.0 * beta * (kn_wall / mass).sqrt(),
+            },
+            bond_law: params.bond.law,
+            smooth: params.bond.smooth,
+            bpm,
+            central_k: bpm.kr,
+        }
+    }
+
+    /// Spheres.
+    pub fn n(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Longest bond a peer must see across processors before it breaks
+    /// (rest length + the 10 % stretch of Table I, with margin), m: the
+    /// communication cutoff must exceed it.
+    pub fn comm_cutoff(&self) -> f64 {
+        let longest = self.bonds.iter().map(|b| b.rest_length).fold(0.0, f64::max);
+        (1.5 * longest).max(3.0 * self.radius)
+    }
+}
