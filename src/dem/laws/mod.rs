@@ -14,10 +14,12 @@ use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use simd::{F4, V4};
 
+pub mod bpm_rotational;
 pub mod linear_contact;
 pub mod parallel_bond;
 pub mod simd;
 
+pub use bpm_rotational::{BpmCoeffs, BpmRotational};
 pub use linear_contact::LinearContact;
 pub use parallel_bond::ParallelBond;
 
