@@ -272,6 +272,8 @@ struct Agreement {
     force: f64,
     torque: f64,
     pointwise: f64,
+    f_scale: f64,
+    t_scale: f64,
     break_lammps: Option<usize>,
     break_native: Option<usize>,
 }
@@ -331,6 +333,8 @@ fn compare(sc: &Scene, frames: &[[Atom; 2]]) -> Agreement {
         force: df,
         torque: dtq,
         pointwise: pw,
+        f_scale,
+        t_scale,
         break_lammps,
         break_native,
     }
@@ -406,8 +410,16 @@ fn bpm_rotational_matches_lammps() {
             assert!(df > 1e-2 && dt > 1e-2, "damping too weak to be checked");
         }
         eprintln!(
-            "{:>14} smooth {:>5}: max |dF|/Fmax {:.2e}, |dT|/Tmax {:.2e}, pointwise {:.2e}, break lammps {:?} native {:?}",
-            sc.name, sc.smooth, a.force, a.torque, a.pointwise, a.break_lammps, a.break_native
+            "{:>14} smooth {:>5}: Fmax {:.3e} N, Tmax {:.3e} N m, max |dF|/Fmax {:.2e}, |dT|/Tmax {:.2e}, pointwise {:.2e}, break lammps {:?} native {:?}",
+            sc.name,
+            sc.smooth,
+            a.f_scale,
+            a.t_scale,
+            a.force,
+            a.torque,
+            a.pointwise,
+            a.break_lammps,
+            a.break_native
         );
         worst = (
             worst.0.max(a.force),

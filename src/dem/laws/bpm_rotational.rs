@@ -336,17 +336,12 @@ struct Elastic {
     breaking: f64,
 }
 
-/// The elastic part and the breaking measure (body 2's frame, rotated back).
-fn elastic(
-    c: &BpmCoeffs,
-    r: &V,
-    r_mag: f64,
-    r_mag_inv: f64,
-    r0: &V,
-    r0_mag: f64,
-    q1: &Q,
-    q2: &Q,
-) -> Elastic {
+/// The elastic part and the breaking measure (body 2's frame, rotated back)
+/// of the bond vector `r` (|r| and 1/|r| given, as `rm`) with reference `r0`
+/// (|r0| given), orientations `q` = (q1, q2).
+fn elastic(c: &BpmCoeffs, r: &V, rm: (f64, f64), r0: &V, r0_mag: f64, q: (&Q, &Q)) -> Elastic {
+    let (r_mag, r_mag_inv) = rm;
+    let (q1, q2) = q;
     let (kr, ks) = (c.kr, c.ks);
     let r0_mag_inv = 1.0 / r0_mag;
     let q2inv = conj(q2);
@@ -475,7 +470,7 @@ impl BondLaw for BpmRotational {
         let r_mag_inv = 1.0 / r_mag;
         let rhat = scale(r_mag_inv, &r);
         let (q1, q2) = (quat(&k.q1), quat(&k.q2));
-        let e = elastic(&c, &r, r_mag, r_mag_inv, &r0, s.r0_mag, &q1, &q2);
+        let e = elastic(&c, &r, (r_mag, r_mag_inv), &r0, s.r0_mag, (&q1, &q2));
         s.fr = e.fr;
         s.fs = k.q2 * vec(&e.fs);
         s.tt = k.q2 * vec(&e.tt);
