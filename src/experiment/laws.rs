@@ -3,7 +3,7 @@
 //! [`WithBondLaw`] once and [`dispatch`] calls it with the chosen law.
 
 use super::params::{BondLawKind, ExperimentParams};
-use crate::dem::laws::{BondLaw, CentralSpring, ParallelBond};
+use crate::dem::laws::{BondLaw, BpmRotational, CentralSpring, ParallelBond};
 
 /// Something to do with a bond law of any type.
 pub trait WithBondLaw {
@@ -19,6 +19,6 @@ pub fn dispatch<V: WithBondLaw>(params: &ExperimentParams, v: V) -> V::Output {
     match params.bond.law {
         BondLawKind::Pfc => v.run(ParallelBond::new(m)),
         BondLawKind::Central => v.run(CentralSpring::new(m)),
-        BondLawKind::Bpm => panic!("bpm law not merged yet"),
+        BondLawKind::Bpm => v.run(BpmRotational::new(m, params.bond.smooth)),
     }
 }

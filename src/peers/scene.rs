@@ -228,6 +228,6 @@ impl PeerScene {
     /// communication cutoff must exceed it.
     pub fn comm_cutoff(&self) -> f64 {
         let longest = self.bonds.iter().map(|b| b.rest_length).fold(0.0, f64::max);
-        (1.5 * longest).max(3.0 * self.radius)
+        (2.0 * longest).max(4.0 * self.radius)
     }
 }
