@@ -30,6 +30,8 @@ enum Command {
     Scene(cli::scene::SceneArgs),
     /// Export the compression scene to LAMMPS or LIGGGHTS (data file, input script, parameters).
     Export(cli::export::ExportArgs),
+    /// Run the native solver and a peer code on the same scene and compare the curves.
+    Validate(cli::validate::ValidateArgs),
     /// Speed benchmarks, written as CSV.
     Bench(cli::bench::BenchArgs),
 }
@@ -43,6 +45,7 @@ fn main() {
         Command::Demo(a) => cli::compress::run_demo(a),
         Command::Scene(a) => cli::scene::run(a),
         Command::Export(a) => cli::export::run(a),
+        Command::Validate(a) => cli::validate::run(a),
         Command::Bench(a) => cli::bench::run(a),
     };
     if let Err(e) = result {

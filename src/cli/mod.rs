@@ -5,3 +5,4 @@ pub mod compress;
 pub mod export;
 pub mod pack;
 pub mod scene;
+pub mod validate;

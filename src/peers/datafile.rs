@@ -62,6 +62,13 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
             }
         }
     }
+    // the top grips move from step 0 on, as in the native run (their velocity
+    // enters the first force evaluation through the dashpots)
+    let _ = writeln!(s, "\nVelocities\n");
+    for (k, t) in scene.types.iter().enumerate() {
+        let vz = if *t == 3 { -scene.wall_speed } else { 0.0 };
+        let _ = writeln!(s, "{} 0 0 {vz:e} 0 0 0", k + 1);
+    }
     if nb > 0 {
         let _ = writeln!(s, "\nBonds\n");
         for (k, b) in scene.bonds.iter().enumerate() {
@@ -100,7 +107,8 @@ fn bad(path: &Path, reason: impl Into<String>) -> Error {
     }
 }
 
-/// Parse a data file written by [`data_file`] (either layout).
+/// Parse a data file written by [`data_file`] (either layout; the
+/// `Velocities` section is skipped).
 pub fn read_data_file(path: &Path) -> Result<DataContents> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut lines = text.lines().skip(1).peekable();

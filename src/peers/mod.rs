@@ -8,6 +8,7 @@
 //! | `lammps-debian` | Debian's LAMMPS 7Jan2022 (`/usr/bin/lmp`) | harmonic central springs (native `central`) |
 //! | `liggghts` | Debian's LIGGGHTS-PUBLIC 3.8.0 (`/usr/bin/liggghts`) | harmonic central springs (native `central`) |
 
+pub mod compare;
 pub mod datafile;
 pub mod export;
 pub mod run;
