@@ -36,6 +36,9 @@ impl Vars {
     fn int(&mut self, name: &str, v: u64, comment: &str) {
         let _ = writeln!(self.0, "variable {name:<16} equal {v}   # {comment}");
     }
+    fn raw(&mut self, name: &str, v: &str, comment: &str) {
+        let _ = writeln!(self.0, "variable {name:<16} string {v}\n# ^ {comment}");
+    }
     fn string(&mut self, name: &str, v: &str, comment: &str) {
         let _ = writeln!(self.0, "variable {name:<16} string {v}   # {comment}");
     }
@@ -53,6 +56,7 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
     v.num("dt", scene.dt, "time step, s (the native run's)");
     v.int("steps", scene.steps, "steps to the final strain");
     v.int("steps_per_row", scene.steps_per_row, "steps between curve rows");
+    v.int("n_bonds", scene.bonds.len() as u64, "bonds in the data file");
     v.int("thermo_every", (scene.steps / 20).max(1), "steps between screen lines");
     v.num("vz", -scene.wall_speed, "top platen velocity, m/s (down)");
     v.num("wall_bottom", scene.wall_bottom, "bottom wall plane z, m");
@@ -88,16 +92,32 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
             v.num("gamman_wall", c.gamman_wall, "LIGGGHTS gamman sphere-wall, 1/s");
             v.num("lx", scene.lx, "box side x, m");
             v.num("ly", scene.ly, "box side y, m");
+            // LIGGGHTS property/global peratomtypepair matrices over types
+            // 1-3 (spheres) and 4 (walls)
+            let m = |sphere: f64, wall: f64| -> String {
+                let mut out = Vec::new();
+                for a in 1..=4 {
+                    for b in 1..=4 {
+                        out.push(format!("{:e}", if a == 4 || b == 4 { wall } else { sphere }));
+                    }
+                }
+                format!("\"{}\"", out.join(" "))
+            };
+            v.raw("kn_matrix", &m(c.kn, c.kn_wall), "LIGGGHTS kn, 4x4 over atom types (4 = walls), N/m");
+            v.raw("kt_matrix", &m(c.kt, c.kt_wall), "LIGGGHTS kt, N/m");
+            v.raw("gamman_matrix", &m(c.gamman, c.gamman_wall), "LIGGGHTS gamman, 1/s");
+            v.raw("zero_matrix", &m(0.0, 0.0), "LIGGGHTS gammat: no tangential dashpot");
+            v.raw("mu_matrix", &m(c.friction, c.friction), "LIGGGHTS coefficientFriction");
         }
     }
     v.0
 }
 
-/// A binary STL of the top wall: two triangles covering the box in x, y
-/// at z = `z` (LIGGGHTS moving mesh), with a margin beyond the periodic box.
+/// An ASCII STL of the top wall: two triangles covering the box in x, y
+/// at z = `z` (LIGGGHTS moving mesh), exactly the periodic box's x-y extent.
 pub fn wall_stl(lx: f64, ly: f64, z: f64) -> String {
-    let (a, b) = (-0.5 * lx, 1.5 * lx);
-    let (c, d) = (-0.5 * ly, 1.5 * ly);
+    let (a, b) = (0.0, lx);
+    let (c, d) = (0.0, ly);
     let mut s = String::from("solid top_wall\n");
     for tri in [
         [[a, c, z], [b, c, z], [b, d, z]],
