@@ -9,6 +9,9 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+echo "== peers (LAMMPS BPM venv, Debian LAMMPS and LIGGGHTS): the cross-code tests need them"
+./validation/setup.sh
+
 echo "== format and lints"
 cargo fmt --all -- --check
 cargo clippy --release --all-targets -- -D warnings

@@ -38,7 +38,11 @@ impl WithBondLaw for SceneOf<'_> {
 
 /// The experiment parameters for `peer`: the options, with the peer's
 /// matching bond law unless `--bond-law` names one it can run.
-pub fn peer_params(o: &RunOptions, peer: Peer, default_strain: f64) -> anyhow::Result<ExperimentParams> {
+pub fn peer_params(
+    o: &RunOptions,
+    peer: Peer,
+    default_strain: f64,
+) -> anyhow::Result<ExperimentParams> {
     let mut p = params_from(o, default_strain)?;
     if o.bond_law.is_none() && o.params.is_none() {
         p.bond.law = peer.matching_law();
@@ -68,7 +72,11 @@ pub fn header(packing: &Packing, source: &str, p: &ExperimentParams) -> String {
 }
 
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
-    let params = peer_params(&a.run, a.to, ExperimentParams::default().compression.strain_max)?;
+    let params = peer_params(
+        &a.run,
+        a.to,
+        ExperimentParams::default().compression.strain_max,
+    )?;
     let packing = Packing::load(&a.packing)?;
     let scene = dispatch(
         &params,

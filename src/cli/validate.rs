@@ -73,7 +73,8 @@ fn native_curve(path: &Path) -> anyhow::Result<Curve> {
         bonds: usize,
     }
     let mut c = Curve::default();
-    let mut r = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
     for row in r.deserialize::<Row>() {
         let row = row?;
         c.step.push(row.step);
@@ -137,7 +138,12 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         },
     )?;
     let peer_dir = a.out.join(a.peer.name());
-    peers::export(&scene, a.peer, &peer_dir, &header(&packing, &source, &params))?;
+    peers::export(
+        &scene,
+        a.peer,
+        &peer_dir,
+        &header(&packing, &source, &params),
+    )?;
     println!(
         "{}: N = {}, {} bonds, {} steps ...",
         a.peer.name(),
@@ -178,18 +184,27 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     let pass = cs.iter().all(|c| c.pass);
 
     let fig = Figure::new(
-        &format!("native {} vs {}", law.name(), a.peer.name()),
+        format!("native {} vs {}", law.name(), a.peer.name()),
         "axial strain eps_zz",
         "stress sigma_zz (Pa)",
     )
     .with(Series::new(
         format!("native ({})", law.name()),
-        native.strain.iter().copied().zip(native.stress.iter().copied()).collect(),
+        native
+            .strain
+            .iter()
+            .copied()
+            .zip(native.stress.iter().copied())
+            .collect(),
         SeriesStyle::Line,
     ))
     .with(Series::new(
         a.peer.name(),
-        peer.strain.iter().copied().zip(peer.stress.iter().copied()).collect(),
+        peer.strain
+            .iter()
+            .copied()
+            .zip(peer.stress.iter().copied())
+            .collect(),
         SeriesStyle::Line,
     ))
     .note(format!(
@@ -218,8 +233,16 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     };
     shsdem::io::write_json(&a.out.join("metrics.json"), &report)?;
 
-    println!("metric                      native        {:<13} rel diff", a.peer.name());
-    println!("E (Pa)                      {:<13} {:<13} {}", fmt(m.e_native), fmt(m.e_peer), fmt(m.e_rel_diff));
+    println!(
+        "metric                      native        {:<13} rel diff",
+        a.peer.name()
+    );
+    println!(
+        "E (Pa)                      {:<13} {:<13} {}",
+        fmt(m.e_native),
+        fmt(m.e_peer),
+        fmt(m.e_rel_diff)
+    );
     println!(
         "first failure strain        {:<13} {:<13} {}",
         fmt(m.first_failure_native),
@@ -232,9 +255,16 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         fmt(m.sigma_c_peer),
         fmt(m.sigma_c_rel_diff)
     );
-    println!("NRMSE to strain {:.4}       {}", m.nrmse_strain_max, fmt(m.nrmse));
+    println!(
+        "NRMSE to strain {:.4}       {}",
+        m.nrmse_strain_max,
+        fmt(m.nrmse)
+    );
     for b in &m.broken_at {
-        println!("broken bonds at {:.3}       {:<13} {}", b.strain, b.native, b.peer);
+        println!(
+            "broken bonds at {:.3}       {:<13} {}",
+            b.strain, b.native, b.peer
+        );
     }
     println!(
         "wall time (s)               {:<13.2} {:.2}",
@@ -250,11 +280,18 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         );
     }
     match plots {
-        Ok(p) => println!("wrote {} and {}", a.out.join("metrics.json").display(), p[0].display()),
+        Ok(p) => println!(
+            "wrote {} and {}",
+            a.out.join("metrics.json").display(),
+            p[0].display()
+        ),
         Err(e) => eprintln!("warning: overlay plot not written: {e}"),
     }
     if !pass {
-        anyhow::bail!("agreement beyond the tolerances (see {})", a.out.join("metrics.json").display());
+        anyhow::bail!(
+            "agreement beyond the tolerances (see {})",
+            a.out.join("metrics.json").display()
+        );
     }
     Ok(())
 }

@@ -12,9 +12,9 @@ pub mod setup;
 pub mod summary;
 
 pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Silent, compress};
+pub use laws::{WithBondLaw, dispatch};
 pub use params::{
     AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating,
 };
-pub use laws::{WithBondLaw, dispatch};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};
 pub use summary::{CurveAnalysis, Summary, analyse, summarize};

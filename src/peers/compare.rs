@@ -31,9 +31,14 @@ impl Curve {
     }
     /// E by the native analysis rule (LSQ before the first broken bond).
     pub fn modulus(&self) -> Option<f64> {
-        elastic_modulus(&self.strain, &self.stress, &self.broken(), &ModulusOptions::default())
-            .ok()
-            .map(|m| m.modulus)
+        elastic_modulus(
+            &self.strain,
+            &self.stress,
+            &self.broken(),
+            &ModulusOptions::default(),
+        )
+        .ok()
+        .map(|m| m.modulus)
     }
     /// sigma_c by the native analysis rule, with whether a drop was found.
     pub fn strength(&self, opts: &StrengthOptions) -> Option<(f64, f64, bool)> {
@@ -136,9 +141,11 @@ pub fn compare(
             .map(|&(k, j)| (peer.stress[j] - native.stress[k]).powi(2))
             .sum();
         let rms = (sq / window.len() as f64).sqrt();
-        let (lo, hi) = window.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &(k, _)| {
-            (a.0.min(native.stress[k]), a.1.max(native.stress[k]))
-        });
+        let (lo, hi) = window
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &(k, _)| {
+                (a.0.min(native.stress[k]), a.1.max(native.stress[k]))
+            });
         (hi > lo).then(|| rms / (hi - lo))
     } else {
         None
@@ -242,17 +249,29 @@ mod tests {
             stress: (0..n)
                 .map(|k| {
                     let e = k as f64 * 1e-3;
-                    if k < break_row { scale * 1e5 * e } else { scale * 1e5 * 0.5 * e }
+                    if k < break_row {
+                        scale * 1e5 * e
+                    } else {
+                        scale * 1e5 * 0.5 * e
+                    }
                 })
                 .collect(),
-            bonds: (0..n).map(|k| if k < break_row { 100 } else { 90 }).collect(),
+            bonds: (0..n)
+                .map(|k| if k < break_row { 100 } else { 90 })
+                .collect(),
         }
     }
 
     #[test]
     fn identical_curves_agree_and_a_scaled_one_shows_its_scale() {
         let a = curve(1.0, 30);
-        let m = compare(&a, &a, &StrengthOptions::default(), &[0.02, 0.035], (1.0, 2.0));
+        let m = compare(
+            &a,
+            &a,
+            &StrengthOptions::default(),
+            &[0.02, 0.035],
+            (1.0, 2.0),
+        );
         assert_eq!(m.rows_compared, 39);
         assert_eq!(m.e_rel_diff, Some(0.0));
         assert_eq!(m.nrmse, Some(0.0));
@@ -264,7 +283,11 @@ mod tests {
         // its range is 0.03 sqrt(mean(k^2)) / max k = 0.03 * 0.5868 (k = 1..29)
         assert!((m.e_rel_diff.unwrap() - 0.03).abs() < 1e-9);
         let want = 0.03 * ((1..30).map(|k| (k * k) as f64).sum::<f64>() / 29.0).sqrt() / 29.0;
-        assert!((m.nrmse.unwrap() - want).abs() < 1e-9, "{:?} vs {want}", m.nrmse);
+        assert!(
+            (m.nrmse.unwrap() - want).abs() < 1e-9,
+            "{:?} vs {want}",
+            m.nrmse
+        );
         let c = checks(&m, true, false);
         assert!(!c.iter().find(|c| c.metric == "e_rel_diff").unwrap().pass);
         assert_eq!(m.broken_at[0].native, 10);

@@ -38,7 +38,10 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
         DataLayout::HybridSphereBond => nb.max(1),
     };
     let _ = writeln!(s, "{title}\n");
-    let _ = writeln!(s, "{n} atoms\n{atom_types} atom types\n{nb} bonds\n{bond_types} bond types\n");
+    let _ = writeln!(
+        s,
+        "{n} atoms\n{atom_types} atom types\n{nb} bonds\n{bond_types} bond types\n"
+    );
     let _ = writeln!(s, "0 {:e} xlo xhi", scene.lx);
     let _ = writeln!(s, "0 {:e} ylo yhi", scene.ly);
     let _ = writeln!(s, "{:e} {:e} zlo zhi\n", scene.zlo, scene.zhi);
@@ -48,17 +51,37 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
         DataLayout::BpmSphere => {
             let _ = writeln!(s, "Atoms # bpm/sphere\n");
             for (k, (p, t)) in scene.positions.iter().zip(&scene.types).enumerate() {
-                let _ = writeln!(s, "{} 0 {t} {d:e} {rho:e} {:e} {:e} {:e}", k + 1, p[0], p[1], p[2]);
+                let _ = writeln!(
+                    s,
+                    "{} 0 {t} {d:e} {rho:e} {:e} {:e} {:e}",
+                    k + 1,
+                    p[0],
+                    p[1],
+                    p[2]
+                );
             }
         }
         DataLayout::HybridSphereBond => {
             let _ = writeln!(s, "Bond Coeffs\n");
             for (k, b) in scene.bonds.iter().enumerate() {
-                let _ = writeln!(s, "{} {:e} {:e}", k + 1, 0.5 * scene.central_k, b.rest_length);
+                let _ = writeln!(
+                    s,
+                    "{} {:e} {:e}",
+                    k + 1,
+                    0.5 * scene.central_k,
+                    b.rest_length
+                );
             }
             let _ = writeln!(s, "\nAtoms\n");
             for (k, (p, t)) in scene.positions.iter().zip(&scene.types).enumerate() {
-                let _ = writeln!(s, "{} {t} {:e} {:e} {:e} {d:e} {rho:e} 0", k + 1, p[0], p[1], p[2]);
+                let _ = writeln!(
+                    s,
+                    "{} {t} {:e} {:e} {:e} {d:e} {rho:e} 0",
+                    k + 1,
+                    p[0],
+                    p[1],
+                    p[2]
+                );
             }
         }
     }
@@ -185,12 +208,24 @@ pub fn read_data_file(path: &Path) -> Result<DataContents> {
                         if w.len() < 8 {
                             return Err(bad(path, "bpm/sphere Atoms row needs 8 columns"));
                         }
-                        (int(w[0])?, int(w[2])?, num(w[3])?, num(w[4])?, [num(w[5])?, num(w[6])?, num(w[7])?])
+                        (
+                            int(w[0])?,
+                            int(w[2])?,
+                            num(w[3])?,
+                            num(w[4])?,
+                            [num(w[5])?, num(w[6])?, num(w[7])?],
+                        )
                     } else {
                         if w.len() < 8 {
                             return Err(bad(path, "hybrid Atoms row needs 8 columns"));
                         }
-                        (int(w[0])?, int(w[1])?, num(w[5])?, num(w[6])?, [num(w[2])?, num(w[3])?, num(w[4])?])
+                        (
+                            int(w[0])?,
+                            int(w[1])?,
+                            num(w[5])?,
+                            num(w[6])?,
+                            [num(w[2])?, num(w[3])?, num(w[4])?],
+                        )
                     };
                     if id == 0 || id > n_atoms {
                         return Err(bad(path, format!("atom id {id} outside 1..={n_atoms}")));

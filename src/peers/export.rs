@@ -3,9 +3,9 @@
 //! script template from `lammps_inputs/` (copied verbatim, it `include`s
 //! params.in), plus `scene.json` (the scene as the native side sees it).
 
+use super::Peer;
 use super::datafile::{DataLayout, data_file};
 use super::scene::PeerScene;
-use super::Peer;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use std::fmt::Write as _;
@@ -55,17 +55,37 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
     let c = &scene.contact;
     v.num("dt", scene.dt, "time step, s (the native run's)");
     v.int("steps", scene.steps, "steps to the final strain");
-    v.int("steps_per_row", scene.steps_per_row, "steps between curve rows");
-    v.int("n_bonds", scene.bonds.len() as u64, "bonds in the data file");
-    v.int("thermo_every", (scene.steps / 20).max(1), "steps between screen lines");
+    v.int(
+        "steps_per_row",
+        scene.steps_per_row,
+        "steps between curve rows",
+    );
+    v.int(
+        "n_bonds",
+        scene.bonds.len() as u64,
+        "bonds in the data file",
+    );
+    v.int(
+        "thermo_every",
+        (scene.steps / 20).max(1),
+        "steps between screen lines",
+    );
     v.num("vz", -scene.wall_speed, "top platen velocity, m/s (down)");
     v.num("wall_bottom", scene.wall_bottom, "bottom wall plane z, m");
     v.num("wall_top", scene.wall_top, "top wall plane z at step 0, m");
-    v.num("height", scene.height, "initial height H0 (strain gauge), m");
+    v.num(
+        "height",
+        scene.height,
+        "initial height H0 (strain gauge), m",
+    );
     v.num("area", scene.area, "cross-section Lx Ly, m^2");
     v.num("radius", scene.radius, "sphere radius R, m");
     v.num("skin", 0.2 * scene.radius, "neighbour skin, m");
-    v.num("comm_cutoff", scene.comm_cutoff(), "ghost cutoff above the longest stretched bond, m");
+    v.num(
+        "comm_cutoff",
+        scene.comm_cutoff(),
+        "ghost cutoff above the longest stretched bond, m",
+    );
     v.num("kn", c.kn, "contact kn = pi E_u R / 2, N/m");
     v.num("kt", c.kt, "contact kt = kn / kappa, N/m");
     v.num("kn_wall", c.kn_wall, "wall contact kn = pi E_u R, N/m");
@@ -76,20 +96,44 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
         Peer::Lammps => {
             let b = &scene.bpm;
             let smooth = if scene.smooth { "yes" } else { "no" };
-            v.string("smooth", smooth, "bpm/rotational smooth (1 - B^4 softening)");
+            v.string(
+                "smooth",
+                smooth,
+                "bpm/rotational smooth (1 - B^4 softening)",
+            );
             v.num("Kr", b.kr, "Kr = kn_b A, N/m");
             v.num("Ks", b.ks, "Ks = ks_b A, N/m");
             v.num("Kt", b.kt, "Kt = ks_b J, N m/rad");
             v.num("Kb", b.kb, "Kb = kn_b I, N m/rad");
             v.num("Fcr", b.fcr, "Fcr = sigma_t A, N");
             v.num("Fcs", b.fcs, "Fcs = sigma_s A, N");
-            v.num("Tct", b.tct, "Tct = sigma_s J / r_b, N m (7th coeff: twist)");
-            v.num("Tcb", b.tcb, "Tcb = sigma_t I / r_b, N m (8th coeff: bending)");
+            v.num(
+                "Tct",
+                b.tct,
+                "Tct = sigma_s J / r_b, N m (7th coeff: twist)",
+            );
+            v.num(
+                "Tcb",
+                b.tcb,
+                "Tcb = sigma_t I / r_b, N m (8th coeff: bending)",
+            );
         }
         Peer::LammpsDebian | Peer::Liggghts => {
-            v.num("k_bond", scene.central_k, "central spring k = kn_b A, N/m (Bond Coeffs K = k/2)");
-            v.num("gamman", c.gamman, "LIGGGHTS gamman sphere-sphere = 2 beta sqrt(kn / m_eff), 1/s");
-            v.num("gamman_wall", c.gamman_wall, "LIGGGHTS gamman sphere-wall, 1/s");
+            v.num(
+                "k_bond",
+                scene.central_k,
+                "central spring k = kn_b A, N/m (Bond Coeffs K = k/2)",
+            );
+            v.num(
+                "gamman",
+                c.gamman,
+                "LIGGGHTS gamman sphere-sphere = 2 beta sqrt(kn / m_eff), 1/s",
+            );
+            v.num(
+                "gamman_wall",
+                c.gamman_wall,
+                "LIGGGHTS gamman sphere-wall, 1/s",
+            );
             v.num("lx", scene.lx, "box side x, m");
             v.num("ly", scene.ly, "box side y, m");
             // LIGGGHTS property/global peratomtypepair matrices over types
@@ -98,16 +142,35 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
                 let mut out = Vec::new();
                 for a in 1..=4 {
                     for b in 1..=4 {
-                        out.push(format!("{:e}", if a == 4 || b == 4 { wall } else { sphere }));
+                        out.push(format!(
+                            "{:e}",
+                            if a == 4 || b == 4 { wall } else { sphere }
+                        ));
                     }
                 }
                 format!("\"{}\"", out.join(" "))
             };
-            v.raw("kn_matrix", &m(c.kn, c.kn_wall), "LIGGGHTS kn, 4x4 over atom types (4 = walls), N/m");
+            v.raw(
+                "kn_matrix",
+                &m(c.kn, c.kn_wall),
+                "LIGGGHTS kn, 4x4 over atom types (4 = walls), N/m",
+            );
             v.raw("kt_matrix", &m(c.kt, c.kt_wall), "LIGGGHTS kt, N/m");
-            v.raw("gamman_matrix", &m(c.gamman, c.gamman_wall), "LIGGGHTS gamman, 1/s");
-            v.raw("zero_matrix", &m(0.0, 0.0), "LIGGGHTS gammat: no tangential dashpot");
-            v.raw("mu_matrix", &m(c.friction, c.friction), "LIGGGHTS coefficientFriction");
+            v.raw(
+                "gamman_matrix",
+                &m(c.gamman, c.gamman_wall),
+                "LIGGGHTS gamman, 1/s",
+            );
+            v.raw(
+                "zero_matrix",
+                &m(0.0, 0.0),
+                "LIGGGHTS gammat: no tangential dashpot",
+            );
+            v.raw(
+                "mu_matrix",
+                &m(c.friction, c.friction),
+                "LIGGGHTS coefficientFriction",
+            );
         }
     }
     v.0
@@ -148,11 +211,17 @@ pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result
         files.push(p);
         Ok(())
     };
-    put(DATA, &data_file(scene, layout, types, &format!("LAMMPS data file: {header}")))?;
+    put(
+        DATA,
+        &data_file(scene, layout, types, &format!("LAMMPS data file: {header}")),
+    )?;
     put(PARAMS, &params_in(scene, peer, header))?;
     put(SCRIPT, template)?;
     if peer == Peer::Liggghts {
-        put("top_wall.stl", &wall_stl(scene.lx, scene.ly, scene.wall_top))?;
+        put(
+            "top_wall.stl",
+            &wall_stl(scene.lx, scene.ly, scene.wall_top),
+        )?;
     }
     let json = serde_json::to_string_pretty(scene).map_err(|e| Error::Other(e.to_string()))?;
     put("scene.json", &json)?;

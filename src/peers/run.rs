@@ -76,7 +76,10 @@ pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<PeerCurve> {
         let w: Vec<&str> = l.split_whitespace().collect();
         let bad = || Error::Format {
             path: path.to_path_buf(),
-            reason: format!("line {}: expected `step f_grips f_wall bonds`, got {l:?}", k + 1),
+            reason: format!(
+                "line {}: expected `step f_grips f_wall bonds`, got {l:?}",
+                k + 1
+            ),
         };
         if w.len() < 4 {
             return Err(bad());
@@ -108,7 +111,11 @@ pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Resu
     let log = dir.join("log.txt");
     let mut cmd = if ranks > 1 {
         if peer != Peer::Lammps {
-            return Err(Error::invalid("ranks", ranks, "1 for this peer (MPI runs use LAMMPS BPM)"));
+            return Err(Error::invalid(
+                "ranks",
+                ranks,
+                "1 for this peer (MPI runs use LAMMPS BPM)",
+            ));
         }
         let mut c = Command::new(peers_venv().join("bin/mpirun"));
         c.arg("-np").arg(ranks.to_string()).arg(&exe);
@@ -116,7 +123,8 @@ pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Resu
     } else {
         Command::new(&exe)
     };
-    cmd.args(["-in", SCRIPT, "-log", "log.lammps"]).current_dir(dir);
+    cmd.args(["-in", SCRIPT, "-log", "log.lammps"])
+        .current_dir(dir);
     let command = format!("{cmd:?}");
     let out_file = std::fs::File::create(&log).map_err(|e| Error::io(&log, e))?;
     let err_file = out_file.try_clone().map_err(|e| Error::io(&log, e))?;

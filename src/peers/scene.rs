@@ -6,11 +6,10 @@
 //! Taken from a prepared [`Specimen`], so the bond set, the grips and the
 //! time step are the native run's own, not recomputed.
 
-use crate::dem::laws::{BondLaw, LinearContact, PairKind};
+use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
 use crate::experiment::params::{BondLawKind, ExperimentParams};
 use crate::experiment::setup::{Member, Specimen};
 use serde::Serialize;
-use std::f64::consts::PI;
 
 /// LAMMPS atom types of the three groups (1 free, 2 bottom grip, 3 top grip).
 pub fn atom_type(m: Member) -> u8 {
@@ -41,51 +40,6 @@ pub struct ContactMap {
     pub gamman: f64,
     /// The same against a wall (m_eff = m), 1/s.
     pub gamman_wall: f64,
-}
-
-/// LAMMPS `bond_style bpm/rotational` coefficients of the parallel bond
-/// (peers.md mapping, normalize no, dampings 0).
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct BpmMap {
-    /// Kr = kn_b A, N/m.
-    pub kr: f64,
-    /// Ks = ks_b A, N/m.
-    pub ks: f64,
-    /// Kt = ks_b J, N m/rad.
-    pub kt: f64,
-    /// Kb = kn_b I, N m/rad.
-    pub kb: f64,
-    /// Fcr = sigma_t A, N.
-    pub fcr: f64,
-    /// Fcs = sigma_s A, N.
-    pub fcs: f64,
-    /// Tct = sigma_s J / r_b, N m (the 7th bond_coeff value).
-    pub tct: f64,
-    /// Tcb = sigma_t I / r_b, N m (the 8th bond_coeff value).
-    pub tcb: f64,
-}
-
-impl BpmMap {
-    /// For equal spheres of radius `r` with the material of `p`.
-    pub fn of(p: &ExperimentParams, r: f64) -> Self {
-        let m = &p.material;
-        let rb = m.bond_radius_ratio * r;
-        let a = PI * rb * rb;
-        let i = PI * rb.powi(4) / 4.0;
-        let j = PI * rb.powi(4) / 2.0;
-        let kn_b = m.bond_modulus / (2.0 * r);
-        let ks_b = kn_b / m.bond_kappa();
-        Self {
-            kr: kn_b * a,
-            ks: ks_b * a,
-            kt: ks_b * j,
-            kb: kn_b * i,
-            fcr: m.tensile_strength * a,
-            fcs: m.shear_strength * a,
-            tct: m.shear_strength * j / rb,
-            tcb: m.tensile_strength * i / rb,
-        }
-    }
 }
 
 /// One bond of the scene.
@@ -142,8 +96,9 @@ pub struct PeerScene {
     pub bond_law: BondLawKind,
     /// bpm: LAMMPS's `smooth`.
     pub smooth: bool,
-    /// bpm coefficients (also written for other laws, for reference).
-    pub bpm: BpmMap,
+    /// bpm/rotational coefficients of the parallel bond (peers.md mapping,
+    /// dampings 0; also kept for other laws, for reference).
+    pub bpm: BpmCoeffs,
     /// Central spring constant k = kn_b A, N/m (LAMMPS/LIGGGHTS harmonic K = k / 2).
     pub central_k: f64,
 }
@@ -181,7 +136,7 @@ impl PeerScene {
         let c = &params.compression;
         let dt = sim.dt();
         let h0 = spec.info.height;
-        let bpm = BpmMap::of(params, r);
+        let bpm = BpmCoeffs::from_material(m, r, r);
         Self {
             radius: r,
             density: m.density,

@@ -1,0 +1,132 @@
+//! The export to the peers: the data file read back reproduces the packing
+//! exactly (positions to the bit, groups, diameters, densities, bonds and
+//! rest lengths), the parameter file carries the mapped coefficients, and
+//! the bpm mapping equals the native bpm law's coefficients.
+
+use shsdem::dem::MaterialParams;
+use shsdem::dem::laws::{BpmCoeffs, BpmRotational};
+use shsdem::experiment::params::BondLawKind;
+use shsdem::experiment::{ExperimentParams, prepare_with};
+use shsdem::peers::datafile::read_data_file;
+use shsdem::peers::{Peer, PeerScene, export};
+use shsdem::shs::{self, Packing, SamplerConfig};
+
+fn packing() -> Packing {
+    let cfg = SamplerConfig {
+        n: 128,
+        phi: 0.3,
+        tau: 0.13,
+        seed: 5,
+        passes: 200,
+        ..Default::default()
+    };
+    let s = shs::sample(&cfg, |_| {}).unwrap();
+    Packing::from_sample(&cfg, &s).unwrap()
+}
+
+fn scene(law: BondLawKind) -> (PeerScene, ExperimentParams) {
+    let p = packing();
+    let mut params = ExperimentParams::default();
+    params.bond.law = law;
+    params.compression.strain_max = 0.05;
+    let spec = prepare_with(&p, &params, BpmRotational::new(&params.material, false)).unwrap();
+    (PeerScene::of(&spec, &params), params)
+}
+
+#[test]
+fn data_files_read_back_reproduce_the_scene_exactly() {
+    let (sc, _) = scene(BondLawKind::Bpm);
+    assert!(sc.bonds.len() > 100, "{} bonds", sc.bonds.len());
+    assert!(sc.types.contains(&2) && sc.types.contains(&3));
+    for peer in [Peer::Lammps, Peer::LammpsDebian, Peer::Liggghts] {
+        let dir = tempfile::tempdir().unwrap();
+        let files = export(&sc, peer, dir.path(), "test").unwrap();
+        assert!(files.iter().any(|f| f.ends_with("in.compress")));
+        let d = read_data_file(&dir.path().join("data.compress")).unwrap();
+        assert_eq!(d.positions, sc.positions, "{peer:?}: positions bit for bit");
+        assert_eq!(d.types, sc.types);
+        assert!(d.diameters.iter().all(|&x| x == 2.0 * sc.radius));
+        assert!(d.densities.iter().all(|&x| x == sc.density));
+        assert_eq!(d.bounds[0], [0.0, sc.lx]);
+        assert_eq!(d.bounds[2], [sc.zlo, sc.zhi]);
+        assert_eq!(d.bonds.len(), sc.bonds.len());
+        for (a, b) in d.bonds.iter().zip(&sc.bonds) {
+            assert_eq!((a.i, a.j), (b.i, b.j));
+            if peer == Peer::Lammps {
+                assert!(
+                    a.rest_length.is_nan(),
+                    "bpm/sphere data has no rest lengths"
+                );
+            } else {
+                assert_eq!(a.rest_length, b.rest_length, "rest length bit for bit");
+            }
+        }
+        if peer == Peer::Liggghts {
+            assert!(dir.path().join("top_wall.stl").is_file());
+        }
+    }
+}
+
+#[test]
+fn bpm_mapping_equals_the_native_bpm_law_and_is_written() {
+    let (sc, params) = scene(BondLawKind::Bpm);
+    // the native law's coefficients of a bond equal the exported ones
+    let law = BpmRotational::new(&params.material, false);
+    let c = law.coeffs_for(sc.radius, sc.radius);
+    let m = sc.bpm;
+    for (a, b) in [
+        (m.kr, c.kr),
+        (m.ks, c.ks),
+        (m.kt, c.kt),
+        (m.kb, c.kb),
+        (m.fcr, c.fcr),
+        (m.fcs, c.fcs),
+        (m.tct, c.tct),
+        (m.tcb, c.tcb),
+    ] {
+        assert!((a - b).abs() <= 1e-12 * b.abs(), "{a} vs {b}");
+    }
+    // peers.md numbers for R = 0.5 mm, Table I
+    let m = BpmCoeffs::from_material(&MaterialParams::default(), 0.5e-3, 0.5e-3);
+    assert!((m.kr - 1963.5).abs() < 0.05 && (m.ks - 755.19).abs() < 0.01);
+    assert!((m.tct / 2.4544e-5 - 1.0).abs() < 1e-4 && (m.tcb / 1.2272e-5 - 1.0).abs() < 1e-4);
+    let dir = tempfile::tempdir().unwrap();
+    export(&sc, Peer::Lammps, dir.path(), "test").unwrap();
+    let text = std::fs::read_to_string(dir.path().join("params.in")).unwrap();
+    let line = |name: &str| {
+        text.lines()
+            .find(|l| l.split_whitespace().nth(1) == Some(name))
+            .unwrap_or_else(|| panic!("no variable {name}"))
+            .split_whitespace()
+            .nth(3)
+            .unwrap()
+            .parse::<f64>()
+            .unwrap()
+    };
+    assert_eq!(line("Kr"), sc.bpm.kr);
+    assert_eq!(line("Tct"), sc.bpm.tct);
+    assert_eq!(line("dt"), sc.dt);
+    assert_eq!(line("steps") as u64, sc.steps);
+    assert_eq!(line("kn"), sc.contact.kn);
+    assert!(text.contains("variable smooth           string no"));
+}
+
+#[test]
+fn the_scene_is_the_native_runs_scene() {
+    let (sc, params) = scene(BondLawKind::Bpm);
+    // steps and rows as the native compress computes them
+    let h0 = sc.height;
+    let c = &params.compression;
+    assert_eq!(
+        sc.steps,
+        (c.strain_max * h0 / (c.wall_speed * sc.dt)).ceil() as u64
+    );
+    assert!(sc.wall_bottom < 0.0 && sc.wall_top > h0);
+    // the top wall moves with the top grips, R outside the face
+    assert!((sc.wall_top - h0 - sc.radius).abs() < 1e-12);
+    // every bond's rest length is the initial minimum-image distance, within the gap rule
+    for b in &sc.bonds {
+        assert!(b.i < b.j);
+        assert!(b.rest_length <= 2.0 * sc.radius * (1.0 + c.bond_gap_ratio) + 1e-12);
+    }
+}
