@@ -2,6 +2,7 @@
 
 use super::compress::{RunOptions, params_from};
 use clap::Args;
+use shsdem::dem::CoulombNormal;
 use shsdem::dem::laws::BondLaw;
 use shsdem::experiment::{ExperimentParams, WithBondLaw, dispatch, prepare_with};
 use shsdem::peers::{self, Peer, PeerScene};
@@ -37,13 +38,16 @@ impl WithBondLaw for SceneOf<'_> {
 }
 
 /// The experiment parameters for `peer`: the options, with the peer's
-/// matching bond law unless `--bond-law` names one it can run.
+/// matching bond law unless `--bond-law` names one it can run, and the
+/// peers' Coulomb bound (total normal force) on the native side.
 pub fn peer_params(
     o: &RunOptions,
     peer: Peer,
     default_strain: f64,
 ) -> anyhow::Result<ExperimentParams> {
     let mut p = params_from(o, default_strain)?;
+    // the peers bound friction by the total normal force (dashpot included)
+    p.material.coulomb_normal = CoulombNormal::Total;
     if o.bond_law.is_none() && o.params.is_none() {
         p.bond.law = peer.matching_law();
     }

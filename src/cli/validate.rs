@@ -88,7 +88,6 @@ fn native_curve(path: &Path) -> anyhow::Result<Curve> {
 /// The physics the native side and the peer do not share, stated.
 fn differences(peer: Peer, law: BondLawKind) -> Vec<&'static str> {
     let mut d = vec![
-        "Coulomb cap: native |Fs| <= mu kn u (elastic normal force, as PFC); LAMMPS granular caps at mu |Fn| with the dashpot included",
         "tangential history: native carries the shear force and rotates it with the contact plane and the mean spin; LAMMPS linear_history stores the displacement and rotates/rescales it",
         "orientation update: native exponential map per step; LAMMPS richardson iteration (O(dt^3) apart)",
     ];

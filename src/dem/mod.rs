@@ -43,7 +43,7 @@ pub mod system;
 pub mod testpack;
 pub mod walls;
 
-pub use params::{DEFAULT_DT_FACTOR, MaterialParams, SolverParams};
+pub use params::{CoulombNormal, DEFAULT_DT_FACTOR, MaterialParams, SolverParams};
 pub use state::{ParticleSpec, ParticleState};
 pub use system::{
     Bond, DEFAULT_BOND_GAP_RATIO, Energies, FailureEvent, Simulation, System, SystemBuilder,

@@ -4,6 +4,20 @@
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
+/// Which normal force bounds the Coulomb friction of a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoulombNormal {
+    /// |Fs| <= mu kn u, the elastic normal force (PFC's linear model; the
+    /// paper's, default).
+    #[default]
+    Elastic,
+    /// |Fs| <= mu |kn u - c_n v_n|, the total normal force with the dashpot
+    /// (LAMMPS `pair granular` and LIGGGHTS): used when the native solver is
+    /// compared with them.
+    Total,
+}
+
 /// Material of the contact (unbonded) and bonded parts, SI units.
 ///
 /// Every field has a default (Table I), so a JSON/TOML object may give any
@@ -21,6 +35,8 @@ pub struct MaterialParams {
     pub contact_kappa: Option<f64>,
     /// mu_u: Coulomb friction coefficient.
     pub friction: f64,
+    /// The normal force of the Coulomb bound (see [`CoulombNormal`]).
+    pub coulomb_normal: CoulombNormal,
     /// e_u: normal restitution coefficient, in (0, 1]; 1 switches the dashpot off.
     pub restitution: f64,
     /// E_b: bond Young's modulus, Pa. Table I: 10 MPa.
@@ -46,6 +62,7 @@ impl Default for MaterialParams {
             contact_poisson: 0.3,
             contact_kappa: None,
             friction: 0.2,
+            coulomb_normal: CoulombNormal::Elastic,
             restitution: 0.1,
             bond_modulus: 10e6,
             bond_poisson: 0.3,

@@ -19,7 +19,8 @@
 //! - shear: incremental, Fs <- R(Fs) - ks dUs, with R carrying the stored
 //!   force into the new contact plane ([`carry_tangential`]: n_old -> n_new,
 //!   then the mean spin about n); then |Fs| <= mu kn u (Coulomb, on the
-//!   elastic normal force, as PFC), scaling Fs back onto the cone when it slips;
+//!   elastic normal force, as PFC), scaling Fs back onto the cone when it slips
+//!   ([`CoulombNormal::Total`]: mu |kn u - c_n v_n|, as LAMMPS and LIGGGHTS);
 //! - history reset when the bodies separate;
 //! - energy: kn u^2 / 2 + |Fs|^2 / (2 ks); dissipation: the work of each
 //!   step's viscous force over the two half kicks it drives,
@@ -33,7 +34,7 @@ use super::{
     ContactLaw, ContactOutcome, ContactOutcome4, PairForce, PairKind, PairKinematics,
     PairKinematics4, Stiffness, carry_tangential,
 };
-use crate::dem::params::MaterialParams;
+use crate::dem::params::{CoulombNormal, MaterialParams};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -49,6 +50,8 @@ pub struct LinearContact {
     pub friction: f64,
     /// Damping ratio beta of the normal dashpot.
     pub beta: f64,
+    /// Normal force of the Coulomb bound.
+    pub coulomb_normal: CoulombNormal,
 }
 
 /// Shear history of one contact.
@@ -74,6 +77,7 @@ impl LinearContact {
             kappa: m.contact_kappa(),
             friction: m.friction,
             beta: m.damping_ratio(),
+            coulomb_normal: m.coulomb_normal,
         }
     }
 
@@ -137,7 +141,15 @@ impl ContactLaw for LinearContact {
         let dus = du - n * du.dot(&n);
         fs -= dus * ks;
         let fn_el = kn * overlap;
-        let cap = self.friction * fn_el;
+        let cn = if self.beta > 0.0 {
+            self.cn(kn, k.m_eff)
+        } else {
+            0.0
+        };
+        let cap = match self.coulomb_normal {
+            CoulombNormal::Elastic => self.friction * fn_el,
+            CoulombNormal::Total => self.friction * (fn_el - cn * vn).abs(),
+        };
         let fs2 = fs.norm_squared();
         if fs2 > cap * cap {
             let scaled = if fs2 > 0.0 { cap / fs2.sqrt() } else { 0.0 };
@@ -147,11 +159,6 @@ impl ContactLaw for LinearContact {
             fs = fc;
         }
         s.shear_force = fs;
-        let cn = if self.beta > 0.0 {
-            self.cn(kn, k.m_eff)
-        } else {
-            0.0
-        };
         s.damping_force = cn * vn;
         s.vn = vn;
         let fnorm = fn_el - cn * vn;
@@ -174,6 +181,14 @@ impl ContactLaw for LinearContact {
         k: &PairKinematics4,
         kin: impl Fn(usize) -> PairKinematics,
     ) -> ContactOutcome4 {
+        if self.coulomb_normal == CoulombNormal::Total {
+            // the peers' bound (validation runs only): the scalar law
+            let mut out = ContactOutcome4::zero();
+            for (l, st) in s.into_iter().enumerate() {
+                out.set_lane(l, &self.evaluate(st, &kin(l)));
+            }
+            return out;
+        }
         let dt = k.dt;
         let n = k.normal;
         let vn = k.rel_velocity.dot(&n);
@@ -278,6 +293,68 @@ impl ContactLaw for LinearContact {
             normal: kn,
             shear: kn / self.kappa,
             rotation: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// A sphere pressed into a wall (overlap u) approaching at `vn` < 0 and
+    /// sliding at `vt` along x for one step.
+    fn kin(u: f64, vn: f64, vt: f64, dt: f64) -> PairKinematics {
+        let r: f64 = 0.5e-3;
+        let m = 4.0 / 3.0 * PI * r.powi(3) * 1e4;
+        PairKinematics {
+            kind: PairKind::SphereWall,
+            normal: -Vector3::z(),
+            distance: r - u,
+            gap: -u,
+            r1: r,
+            r2: 0.0,
+            lever1: r - u / 2.0,
+            lever2: -u / 2.0,
+            // body 2 (the wall) relative to the sphere: the sphere moves
+            // down (towards the wall, -z) and along +x
+            rel_velocity: Vector3::new(-vt, 0.0, -vn),
+            w1: Vector3::zeros(),
+            w2: Vector3::zeros(),
+            q1: UnitQuaternion::identity(),
+            q2: UnitQuaternion::identity(),
+            x1: Vector3::zeros(),
+            x2: Vector3::new(0.0, 0.0, -(r - u)),
+            m_eff: m,
+            dt,
+        }
+    }
+
+    #[test]
+    fn coulomb_bound_on_the_elastic_or_the_total_normal_force() {
+        let mut m = MaterialParams::default();
+        let elastic = LinearContact::new(&m);
+        m.coulomb_normal = CoulombNormal::Total;
+        let total = LinearContact::new(&m);
+        // approaching at 0.05 m/s, sliding fast enough to slip in one step
+        let k = kin(1e-7, -0.05, 10.0, 1e-5);
+        let kn = elastic.kn(PairKind::SphereWall, k.r1, 0.0);
+        let cn = elastic.cn(kn, k.m_eff);
+        let fn_el = kn * 1e-7;
+        // the dashpot resists the approach: |Fn| = kn u + cn |vn|
+        let fn_total = fn_el + cn * 0.05;
+        assert!(cn * 0.05 > fn_el, "the case must separate the two rules");
+        for (law, bound) in [(&elastic, fn_el), (&total, fn_total)] {
+            let mut s = LinearContactState::default();
+            let o = law.evaluate(&mut s, &k);
+            let f = o.force.force;
+            let ft = (f - k.normal * f.dot(&k.normal)).norm();
+            assert!(
+                (ft - 0.2 * bound).abs() <= 1e-12 * bound,
+                "{ft} vs {}",
+                0.2 * bound
+            );
+            assert!((f.dot(&k.normal).abs() - fn_total).abs() <= 1e-12 * fn_total);
         }
     }
 }
