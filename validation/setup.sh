@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Install the peer codes the cross-code validation needs (idempotent).
 #   - Debian packages `liggghts` (LIGGGHTS-PUBLIC 3.8.0) and `lammps` (7Jan2022)
-#   - a virtual environment at target/peers/venv with the PyPI wheels
+#   - a virtual environment at target/peers/venv with the PyPI wheels (pinned:
+#     the versions the cross-code results were made with)
 #     `lammps` (22Jul2025 or newer: has the BPM package) and `mpich`.
 # Prints the versions found. Downloads nothing but those packages.
 set -euo pipefail
@@ -22,7 +23,7 @@ fi
 if [ ! -x "$VENV/bin/lmp" ] || ! "$VENV/bin/python" -c 'import lammps, mpich' 2>/dev/null; then
   echo "== venv $VENV: pip install lammps mpich"
   python3 -m venv "$VENV"
-  "$VENV/bin/pip" install -q --disable-pip-version-check 'lammps>=2025.7.22' mpich
+  "$VENV/bin/pip" install -q --disable-pip-version-check 'lammps==2025.7.22.4.0' 'mpich==5.0.2'
 fi
 
 echo "== peers"
