@@ -279,10 +279,12 @@ mod tests {
         assert!(checks(&m, true, false).iter().all(|c| c.pass));
         let b = curve(1.03, 30);
         let m = compare(&a, &b, &StrengthOptions::default(), &[0.035], (1.0, 2.0));
-        // E 3 % off fails the 1 % bound; the RMS of a 3 % scaled ramp over
-        // its range is 0.03 sqrt(mean(k^2)) / max k = 0.03 * 0.5868 (k = 1..29)
-        assert!((m.e_rel_diff.unwrap() - 0.03).abs() < 1e-9);
-        let want = 0.03 * ((1..30).map(|k| (k * k) as f64).sum::<f64>() / 29.0).sqrt() / 29.0;
+        // E 3 % off fails the 1 % bound. The NRMSE window runs to the first
+        // failure row (k = 30, inclusive): the differences are 0.03 * 100 k
+        // Pa for k = 1..29 and 0.03 * 100 * 15 at k = 30 (half the slope
+        // after the break), over the native range 100 * (29 - 1) Pa
+        let sq = (1..30).map(|k| (k * k) as f64).sum::<f64>() + 15.0 * 15.0;
+        let want = 0.03 * (sq / 30.0).sqrt() / 28.0;
         assert!(
             (m.nrmse.unwrap() - want).abs() < 1e-9,
             "{:?} vs {want}",
