@@ -130,3 +130,71 @@ fn the_scene_is_the_native_runs_scene() {
         assert!(b.rest_length <= 2.0 * sc.radius * (1.0 + c.bond_gap_ratio) + 1e-12);
     }
 }
+
+fn shsdem(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_shsdem"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run shsdem")
+}
+
+#[test]
+fn bad_peer_requests_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p.json");
+    packing().save(&p).unwrap();
+    let ps = p.to_str().unwrap();
+    let out = dir.path().join("out");
+    let os = out.to_str().unwrap();
+    // a law the peer cannot run
+    let o = shsdem(
+        &[
+            "export",
+            ps,
+            "--to",
+            "liggghts",
+            "--bond-law",
+            "bpm",
+            "--out",
+            os,
+        ],
+        &[],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("bond_law bpm") && err.contains("--bond-law central"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written on refusal");
+    // a missing peer names the setup script (and fails: no silent skip)
+    let o = shsdem(
+        &[
+            "validate",
+            "--peer",
+            "lammps",
+            ps,
+            "--out",
+            os,
+            "--strain-max",
+            "0.01",
+            "--quiet",
+        ],
+        &[("SHSDEM_PEERS_VENV", "/nonexistent/venv")],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("validation/setup.sh"), "{err}");
+    // ranks > 1 only for LAMMPS BPM
+    let o = shsdem(
+        &[
+            "validate", "--peer", "liggghts", ps, "--out", os, "--ranks", "2", "--quiet",
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("ranks = 2"));
+    assert!(!out.exists(), "nothing written on refusal");
+}

@@ -111,6 +111,14 @@ fn fmt(v: Option<f64>) -> String {
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
+    if a.ranks == 0 || (a.ranks > 1 && a.peer != Peer::Lammps) {
+        anyhow::bail!(
+            "ranks = {}: valid values are 1, or >= 2 with --peer lammps (MPI runs use LAMMPS BPM)",
+            a.ranks
+        );
+    }
+    // a missing peer fails before anything is written
+    peers::find_executable(a.peer)?;
     let mut params = peer_params(&a.run, a.peer, default_strain(a.peer))?;
     if a.run.output_interval.is_none() {
         params.compression.output_strain_interval = VALIDATION_ROW_STRAIN;
