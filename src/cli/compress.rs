@@ -28,13 +28,13 @@ pub enum SeatingArg {
 /// Options shared by `compress` and `demo`.
 #[derive(Args)]
 pub struct RunOptions {
-    /// Final axial strain, in (0, 0.95] [default: 0.7 for compress, 0.5 for demo].
+    /// Final axial strain, in (0, 0.95] [default: 0.7 for compress and export, 0.5 for demo, 0.2 for validate --peer lammps, 0.1 for the central-spring peers].
     #[arg(long, allow_negative_numbers = true)]
     pub strain_max: Option<f64>,
     /// Speed of the top wall, m/s, > 0 (it moves down) [default: 0.01].
     #[arg(long, allow_negative_numbers = true)]
     pub wall_velocity: Option<f64>,
-    /// Parameter file (TOML: [material], [solver], [compression], [analysis]); flags override it.
+    /// Parameter file (TOML: [material], [solver], [compression], [analysis], [bond]); flags override it.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Platen rule.
