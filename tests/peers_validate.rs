@@ -7,7 +7,7 @@
 use shsdem::analysis::strength::StrengthOptions;
 use shsdem::dem::laws::BpmRotational;
 use shsdem::experiment::{ExperimentParams, prepare_with};
-use shsdem::peers::compare::{Curve, checks, compare};
+use shsdem::peers::compare::{checks, compare};
 use shsdem::peers::{Peer, PeerScene, export, find_executable, run_peer};
 use shsdem::shs::Packing;
 use std::path::{Path, PathBuf};
@@ -142,13 +142,7 @@ fn lammps_bpm_on_two_mpi_ranks_gives_the_same_curve() {
     let run = |ranks: usize| {
         let d = dir.path().join(format!("np{ranks}"));
         export(&scene, Peer::Lammps, &d, "mpi test").unwrap();
-        let r = run_peer(Peer::Lammps, &d, &scene, ranks).unwrap();
-        Curve {
-            step: r.curve.step,
-            strain: r.curve.strain,
-            stress: r.curve.stress,
-            bonds: r.curve.bonds,
-        }
+        run_peer(Peer::Lammps, &d, &scene, ranks).unwrap().curve
     };
     let one = run(1);
     let two = run(2);

@@ -8,8 +8,8 @@ use shsdem::dem::laws::{BondLaw, LinearContact};
 use shsdem::experiment::output::DumpWriter;
 use shsdem::experiment::setup::Member;
 use shsdem::experiment::{
-    BondLawKind, CurveRow, ExperimentParams, Observer, RunStatus, Seating, Summary, WithBondLaw,
-    compress, dispatch, output, prepare_with, summary,
+    BondLawKind, CompressionRun, CurveRow, ExperimentParams, Observer, RunStatus, Seating,
+    Specimen, Summary, WithBondLaw, compress, dispatch, output, prepare_with, summary,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
@@ -186,7 +186,7 @@ impl<B: BondLaw> Observer<B> for CliObserver {
 /// Compress `packing` with `params` into `dir`; print the result. Returns
 /// the summary; an interrupted or unstable run still writes every file and
 /// then returns an error (non-zero exit).
-pub fn run_experiment(
+fn run_experiment(
     packing: &Packing,
     source: &str,
     params: &ExperimentParams,
@@ -236,7 +236,21 @@ fn run_with<B: BondLaw>(
     quiet: bool,
     bond: B,
 ) -> anyhow::Result<Summary> {
-    let mut spec = prepare_with(packing, params, bond)?;
+    let spec = prepare_with(packing, params, bond)?;
+    run_specimen(spec, packing, source, params, dir, quiet).map(|(s, _)| s)
+}
+
+/// Compress a prepared specimen (of `packing`) into `dir`; print the
+/// result. Returns the summary and the run; an interrupted or unstable run
+/// still writes every file and then returns an error (non-zero exit).
+pub fn run_specimen<B: BondLaw>(
+    mut spec: Specimen<B>,
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    dir: &Path,
+    quiet: bool,
+) -> anyhow::Result<(Summary, CompressionRun)> {
     let info = spec.info.clone();
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     println!(
@@ -318,7 +332,7 @@ fn run_with<B: BondLaw>(
     shsdem::io::write_json(&dir.join("summary.json"), &s)?;
     print_summary(&s, dir);
     match &s.status {
-        RunStatus::Completed => Ok(s),
+        RunStatus::Completed => Ok((s, run)),
         RunStatus::Interrupted { reason } | RunStatus::Unstable { reason } => bail!(
             "run stopped at strain {:.4}: {reason}; the outputs so far are in {}",
             s.strain_reached,

@@ -2,16 +2,18 @@
 //! scene, their curves compared (metrics.json, an overlay plot), exit code
 //! non-zero beyond the tolerances.
 
-use super::compress::{RunOptions, run_experiment};
-use super::export::{SceneOf, header, peer_params};
+use super::compress::{RunOptions, run_specimen};
+use super::export::{header, peer_params};
 use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
-use shsdem::analysis::strength::StrengthOptions;
+use shsdem::dem::laws::BondLaw;
 use shsdem::experiment::params::BondLawKind;
-use shsdem::experiment::{ExperimentParams, dispatch};
+use shsdem::experiment::{
+    CompressionRun, ExperimentParams, Summary, WithBondLaw, dispatch, prepare_with,
+};
 use shsdem::peers::compare::{Check, Curve, Metrics, checks, compare};
-use shsdem::peers::{self, Peer, PeerScene};
+use shsdem::peers::{self, Peer, PeerRun, PeerScene};
 use shsdem::report::plots::{Figure, Series, SeriesStyle, save};
 use shsdem::shs::Packing;
 use std::path::{Path, PathBuf};
@@ -64,25 +66,50 @@ struct Report<'a> {
     params: &'a ExperimentParams,
 }
 
-fn native_curve(path: &Path) -> anyhow::Result<Curve> {
-    #[derive(serde::Deserialize)]
-    struct Row {
-        step: u64,
-        strain: f64,
-        stress: f64,
-        bonds: usize,
+/// Both runs on one prepared specimen: its scene is exported and run by
+/// the peer first (a failing peer stops before the long native run), then
+/// the same specimen is compressed natively.
+struct BothSides<'a> {
+    packing: &'a Packing,
+    source: &'a str,
+    params: &'a ExperimentParams,
+    peer: Peer,
+    ranks: usize,
+    out: &'a Path,
+    quiet: bool,
+}
+
+impl WithBondLaw for BothSides<'_> {
+    type Output = anyhow::Result<(PeerScene, PeerRun, Summary, CompressionRun)>;
+    fn run<B: BondLaw + 'static>(self, bond: B) -> Self::Output {
+        let spec = prepare_with(self.packing, self.params, bond)?;
+        let scene = PeerScene::of(&spec, self.params);
+        let peer_dir = self.out.join(self.peer.name());
+        peers::export(
+            &scene,
+            self.peer,
+            &peer_dir,
+            &header(self.packing, self.source, self.params),
+        )?;
+        println!(
+            "{}: N = {}, {} bonds, {} steps ...",
+            self.peer.name(),
+            scene.n(),
+            scene.bonds.len(),
+            scene.steps
+        );
+        let pr = peers::run_peer(self.peer, &peer_dir, &scene, self.ranks)?;
+        println!("{}: {:.1} s", self.peer.name(), pr.wall_seconds);
+        let (summary, run) = run_specimen(
+            spec,
+            self.packing,
+            self.source,
+            self.params,
+            &self.out.join("native"),
+            self.quiet,
+        )?;
+        Ok((scene, pr, summary, run))
     }
-    let mut c = Curve::default();
-    let mut r =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    for row in r.deserialize::<Row>() {
-        let row = row?;
-        c.step.push(row.step);
-        c.strain.push(row.strain);
-        c.stress.push(row.stress);
-        c.bonds.push(row.bonds);
-    }
-    Ok(c)
 }
 
 /// The physics the native side and the peer do not share, stated.
@@ -136,45 +163,21 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         params.compression.strain_max
     );
 
-    // the peer first: a missing peer fails before the long native run
-    let scene: PeerScene = dispatch(
+    let (scene, pr, summary, run) = dispatch(
         &params,
-        SceneOf {
+        BothSides {
             packing: &packing,
+            source: &source,
             params: &params,
+            peer: a.peer,
+            ranks: a.ranks,
+            out: &a.out,
+            quiet: a.run.quiet,
         },
     )?;
-    let peer_dir = a.out.join(a.peer.name());
-    peers::export(
-        &scene,
-        a.peer,
-        &peer_dir,
-        &header(&packing, &source, &params),
-    )?;
-    println!(
-        "{}: N = {}, {} bonds, {} steps ...",
-        a.peer.name(),
-        scene.n(),
-        scene.bonds.len(),
-        scene.steps
-    );
-    let pr = peers::run_peer(a.peer, &peer_dir, &scene, a.ranks)?;
-    println!("{}: {:.1} s", a.peer.name(), pr.wall_seconds);
-
-    let native_dir = a.out.join("native");
-    let summary = run_experiment(&packing, &source, &params, &native_dir, a.run.quiet)?;
-    let native = native_curve(&native_dir.join("curve.csv"))?;
-    let peer = Curve {
-        step: pr.curve.step.clone(),
-        strain: pr.curve.strain.clone(),
-        stress: pr.curve.stress.clone(),
-        bonds: pr.curve.bonds.clone(),
-    };
-    let sopts = StrengthOptions {
-        drop_fraction: params.analysis.drop_fraction,
-        sustain_strain: params.analysis.drop_sustain_strain,
-        ..Default::default()
-    };
+    let native = Curve::of_rows(&run.rows);
+    let peer = pr.curve;
+    let sopts = params.analysis.strength_options();
     let broken_strains: Vec<f64> = [0.05, 0.1, 0.15, 0.2, 0.3, 0.5]
         .into_iter()
         .filter(|&e| e <= params.compression.strain_max + 1e-12)

@@ -191,6 +191,15 @@ impl Default for AnalysisParams {
 }
 
 impl AnalysisParams {
+    /// The sigma_c rule's options with these values (the rest default).
+    pub fn strength_options(&self) -> crate::analysis::strength::StrengthOptions {
+        crate::analysis::strength::StrengthOptions {
+            drop_fraction: self.drop_fraction,
+            sustain_strain: self.drop_sustain_strain,
+            ..Default::default()
+        }
+    }
+
     /// Check every field.
     pub fn validate(&self) -> Result<()> {
         check(

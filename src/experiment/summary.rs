@@ -7,7 +7,7 @@ use super::compression::{CompressionRun, RunStatus};
 use super::params::ExperimentParams;
 use super::setup::SpecimenInfo;
 use crate::analysis::{
-    Consolidation, ConsolidationOptions, Modulus, ModulusOptions, Strength, StrengthOptions,
+    Consolidation, ConsolidationOptions, Modulus, ModulusOptions, Strength,
     compressive_strength_at_failure, elastic_modulus, plasticity_index,
 };
 use crate::io::program_version;
@@ -65,11 +65,7 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         Ok(m) => out.modulus = Some(m),
         Err(e) => notes.push(format!("E: {e}")),
     }
-    let sopts = StrengthOptions {
-        drop_fraction: p.analysis.drop_fraction,
-        sustain_strain: p.analysis.drop_sustain_strain,
-        ..Default::default()
-    };
+    let sopts = p.analysis.strength_options();
     match compressive_strength_at_failure(&strain, &stress, &broken, &sopts) {
         Ok(s) => {
             if !s.drop_found {

@@ -4,6 +4,7 @@
 
 use crate::analysis::modulus::{ModulusOptions, elastic_modulus};
 use crate::analysis::strength::{StrengthOptions, compressive_strength_at_failure};
+use crate::experiment::CurveRow;
 use serde::Serialize;
 
 /// One code's curve: strain, stress (Pa) and intact bonds per row, by step.
@@ -40,11 +41,21 @@ impl Curve {
         .ok()
         .map(|m| m.modulus)
     }
-    /// sigma_c by the native analysis rule, with whether a drop was found.
-    pub fn strength(&self, opts: &StrengthOptions) -> Option<(f64, f64, bool)> {
+    /// sigma_c by the native analysis rule.
+    pub fn strength(&self, opts: &StrengthOptions) -> Option<f64> {
         compressive_strength_at_failure(&self.strain, &self.stress, &self.broken(), opts)
             .ok()
-            .map(|s| (s.sigma_c, s.strain_c, s.drop_found))
+            .map(|s| s.sigma_c)
+    }
+
+    /// The native run's curve.
+    pub fn of_rows(rows: &[CurveRow]) -> Self {
+        Self {
+            step: rows.iter().map(|r| r.step).collect(),
+            strain: rows.iter().map(|r| r.strain).collect(),
+            stress: rows.iter().map(|r| r.stress).collect(),
+            bonds: rows.iter().map(|r| r.bonds).collect(),
+        }
     }
 }
 
@@ -152,8 +163,8 @@ pub fn compare(
     };
     let e_n = native.modulus();
     let e_p = peer.modulus();
-    let s_n = native.strength(strengths).map(|s| s.0);
-    let s_p = peer.strength(strengths).map(|s| s.0);
+    let s_n = native.strength(strengths);
+    let s_p = peer.strength(strengths);
     let bn = native.broken();
     let bp = peer.broken();
     let broken_at = broken_strains

@@ -18,7 +18,7 @@ use crate::experiment::params::BondLawKind;
 use serde::{Deserialize, Serialize};
 
 pub use export::export;
-pub use run::{PeerCurve, PeerRun, find_executable, run_peer};
+pub use run::{PeerRun, find_executable, run_peer};
 pub use scene::PeerScene;
 
 /// A peer code.

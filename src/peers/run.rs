@@ -3,6 +3,7 @@
 //! force on the top wall, intact bonds).
 
 use super::Peer;
+use super::compare::Curve;
 use super::export::{CURVE, SCRIPT};
 use super::scene::PeerScene;
 use crate::error::{Error, Result};
@@ -38,24 +39,12 @@ pub fn find_executable(peer: Peer) -> Result<PathBuf> {
     }
 }
 
-/// The curve a peer wrote, in the native curve's terms.
-#[derive(Debug, Clone, Default)]
-pub struct PeerCurve {
-    /// Steps of the rows.
-    pub step: Vec<u64>,
-    /// Axial strain v t / H0.
-    pub strain: Vec<f64>,
-    /// Top platen stress (grips + wall) / A, Pa, compression positive.
-    pub stress: Vec<f64>,
-    /// Intact bonds.
-    pub bonds: Vec<usize>,
-}
-
 /// A finished peer run.
 #[derive(Debug, Clone)]
 pub struct PeerRun {
-    /// The curve.
-    pub curve: PeerCurve,
+    /// The curve: strain v t / H0, top platen stress (grips + wall) / A
+    /// (Pa, compression positive), intact bonds.
+    pub curve: Curve,
     /// Wall-clock time of the peer process, s.
     pub wall_seconds: f64,
     /// The command that ran.
@@ -64,9 +53,9 @@ pub struct PeerRun {
 
 /// Read `curve.txt` of a run of `scene` (when it has no row at step 0, one
 /// with zero stress and all bonds intact is prepended: the scene starts unloaded).
-pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<PeerCurve> {
+pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<Curve> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut c = PeerCurve::default();
+    let mut c = Curve::default();
     let strain_of = |step: u64| scene.wall_speed * step as f64 * scene.dt / scene.height;
     for (k, l) in text.lines().enumerate() {
         let l = l.trim();

@@ -181,14 +181,6 @@ impl ContactLaw for LinearContact {
         k: &PairKinematics4,
         kin: impl Fn(usize) -> PairKinematics,
     ) -> ContactOutcome4 {
-        if self.coulomb_normal == CoulombNormal::Total {
-            // the peers' bound (validation runs only): the scalar law
-            let mut out = ContactOutcome4::zero();
-            for (l, st) in s.into_iter().enumerate() {
-                out.set_lane(l, &self.evaluate(st, &kin(l)));
-            }
-            return out;
-        }
         let dt = k.dt;
         let n = k.normal;
         let vn = k.rel_velocity.dot(&n);
@@ -210,7 +202,14 @@ impl ContactLaw for LinearContact {
         let twist = F4::splat(0.5) * (k.w1 + k.w2).dot(&n) * dt;
         let n_old = V4::gather([&s[0].normal, &s[1].normal, &s[2].normal, &s[3].normal]);
         let c = n_old.dot(&n);
-        let regular = active
+        // the lanes only have the elastic Coulomb bound; the peers' bound
+        // (validation runs) makes every lane take the scalar law
+        let lanes = match self.coulomb_normal {
+            CoulombNormal::Elastic => 0xF,
+            CoulombNormal::Total => 0,
+        };
+        let regular = lanes
+            & active
             & k.gap.lt_mask(zero)
             & c.gt_mask(F4::splat(-0.999_999))
             & twist.abs().lt_mask(F4::splat(1e-2));
