@@ -68,7 +68,7 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
                     s,
                     "{} {:e} {:e}",
                     k + 1,
-                    0.5 * scene.central_k,
+                    0.5 * scene.central_k(),
                     b.rest_length
                 );
             }

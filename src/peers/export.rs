@@ -121,7 +121,7 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
         Peer::LammpsDebian | Peer::Liggghts => {
             v.num(
                 "k_bond",
-                scene.central_k,
+                scene.central_k(),
                 "central spring k = kn_b A, N/m (Bond Coeffs K = k/2)",
             );
             v.num(

@@ -99,8 +99,6 @@ pub struct PeerScene {
     /// bpm/rotational coefficients of the parallel bond (peers.md mapping,
     /// dampings 0; also kept for other laws, for reference).
     pub bpm: BpmCoeffs,
-    /// Central spring constant k = kn_b A, N/m (LAMMPS/LIGGGHTS harmonic K = k / 2).
-    pub central_k: f64,
 }
 
 impl PeerScene {
@@ -169,8 +167,13 @@ impl PeerScene {
             bond_law: params.bond.law,
             smooth: params.bond.smooth,
             bpm,
-            central_k: bpm.kr,
         }
+    }
+
+    /// Central spring constant k = kn_b A = Kr, N/m (LAMMPS/LIGGGHTS
+    /// harmonic K = k / 2).
+    pub fn central_k(&self) -> f64 {
+        self.bpm.kr
     }
 
     /// Spheres.
