@@ -101,49 +101,61 @@ impl NeighborList {
     }
 }
 
-/// Compressed per-particle lists of interaction indices (CSR): for particle
-/// `i`, `entries[offsets[i]..offsets[i+1]]`, each `(interaction, is_body2)`,
-/// in increasing interaction order. Accumulating forces through it gives a
-/// fixed summation order, hence results independent of the thread count.
+/// For each particle, the interactions in which it is body 2 while body 1
+/// lies in an earlier chunk of particles (CSR, increasing interaction index
+/// per particle). The pair pass of a chunk accumulates every interaction
+/// with body 1 in the chunk into both bodies when both are in it; these are
+/// the rest, added afterwards from their slots. The order is fixed by the
+/// chunks, not by the threads: results independent of the thread count.
 #[derive(Debug, Clone, Default)]
 pub struct Csr {
     /// Start of each particle's entries; length n + 1.
     pub offsets: Vec<u32>,
-    /// (interaction index, particle is body 2).
-    pub entries: Vec<(u32, bool)>,
+    /// Interaction indices.
+    pub entries: Vec<u32>,
     cursor: Vec<u32>,
 }
 
 impl Csr {
-    /// Build from pairs (reusing allocations).
-    pub fn build(&mut self, n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) {
+    /// Build from pairs (i, j), i < j, for chunks of `chunk` particles
+    /// (reusing allocations).
+    pub fn build(
+        &mut self,
+        n: usize,
+        chunk: usize,
+        pairs: impl Iterator<Item = (u32, u32)> + Clone,
+    ) {
+        let crosses = |(i, j): (u32, u32)| {
+            debug_assert!(i < j, "pairs with i < j");
+            (i as usize) < j as usize / chunk * chunk
+        };
         self.offsets.clear();
         self.offsets.resize(n + 1, 0);
         for (i, j) in pairs.clone() {
-            self.offsets[i as usize + 1] += 1;
-            self.offsets[j as usize + 1] += 1;
+            if crosses((i, j)) {
+                self.offsets[j as usize + 1] += 1;
+            }
         }
         for k in 0..n {
             self.offsets[k + 1] += self.offsets[k];
         }
         let total = self.offsets[n] as usize;
         self.entries.clear();
-        self.entries.resize(total, (0, false));
+        self.entries.resize(total, 0);
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.offsets[..n]);
         for (k, (i, j)) in pairs.enumerate() {
-            let ci = &mut self.cursor[i as usize];
-            self.entries[*ci as usize] = (k as u32, false);
-            *ci += 1;
-            let cj = &mut self.cursor[j as usize];
-            self.entries[*cj as usize] = (k as u32, true);
-            *cj += 1;
+            if crosses((i, j)) {
+                let cj = &mut self.cursor[j as usize];
+                self.entries[*cj as usize] = k as u32;
+                *cj += 1;
+            }
         }
     }
 
     /// Entries of particle `i`.
     #[inline]
-    pub fn of(&self, i: usize) -> &[(u32, bool)] {
+    pub fn of(&self, i: usize) -> &[u32] {
         &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
     }
 }

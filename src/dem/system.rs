@@ -360,7 +360,7 @@ impl SystemBuilder {
             });
         }
         let mut bond_csr = Csr::default();
-        bond_csr.build(n, pairs.iter().copied());
+        bond_csr.build(n, CHUNK, pairs.iter().copied());
         let neighbors = NeighborList::new(&bx, r_max, skin, lo, hi);
         let pool = if self.solver.threads > 0 {
             Some(Arc::new(
@@ -1007,6 +1007,8 @@ trait BondSink {
     fn one(&mut self, k: &PairKinematics, i: usize, j: usize, pair: u32);
     /// After the last bond.
     fn finish(&mut self);
+    /// The loads `f` of bond (i, j) (evaluated, possibly failed: then zero).
+    fn deposit(&mut self, i: usize, j: usize, f: &PairForce);
 }
 
 impl BondSink for () {
@@ -1023,6 +1025,8 @@ impl BondSink for () {
     fn one(&mut self, _: &PairKinematics, _: usize, _: usize, _: u32) {}
     #[inline(always)]
     fn finish(&mut self) {}
+    #[inline(always)]
+    fn deposit(&mut self, _: usize, _: usize, _: &PairForce) {}
 }
 
 /// Evaluate a range of bonds (four at a time, see below) into their slots,
@@ -1094,7 +1098,7 @@ fn eval_bonds<B: BondLaw, K: BondSink>(
                 [&mut b0.state, &mut b1.state, &mut b2.state, &mut b3.state],
                 &k4,
                 kin,
-                [o0, o1, o2, o3],
+                [&mut *o0, &mut *o1, &mut *o2, &mut *o3],
                 [
                     &mut b0.failure,
                     &mut b1.failure,
@@ -1102,6 +1106,9 @@ fn eval_bonds<B: BondLaw, K: BondSink>(
                     &mut b3.failure,
                 ],
             );
+            for (l, o) in [&*o0, &*o1, &*o2, &*o3].into_iter().enumerate() {
+                sink.deposit(ij[l].0, ij[l].1, o);
+            }
             if f {
                 // (rare) the contact points of the failed bonds
                 failed = true;
@@ -1125,6 +1132,7 @@ fn eval_bonds<B: BondLaw, K: BondSink>(
                     sink.one(&k, i, j, pair[l]);
                     let o = bl.evaluate(&mut b.state, &k);
                     failed |= record(b, out, point, &k, o);
+                    sink.deposit(i, j, out);
                 }
             }
         }
@@ -1142,6 +1150,7 @@ fn eval_bonds<B: BondLaw, K: BondSink>(
             sink.one(&k, i, j, q);
             let o = bl.evaluate(&mut b.state, &k);
             failed |= record(b, out, point, &k, o);
+            sink.deposit(i, j, out);
         }
     }
     sink.finish();
@@ -1248,6 +1257,75 @@ impl<'a, S> ContactSlices<'a, S> {
     }
 }
 
+/// Forces and torques of a range of particles (whole chunks), accumulated
+/// by the pair pass: an interaction adds into body 1 (always in the chunk
+/// of the pass) and into body 2 when it is in the same chunk (the others
+/// from their slots, see [`Csr`]); and the dissipation and largest overlap
+/// of the contacts, each booked by its body 1.
+struct Acc<'a> {
+    /// Index of the first particle.
+    base: usize,
+    force: &'a mut [Vector3<f64>],
+    torque: &'a mut [Vector3<f64>],
+    dissipated: f64,
+    max_overlap: f64,
+}
+
+impl<'a> Acc<'a> {
+    /// Split before particle chunk `c`.
+    fn split(self, c: usize) -> (Self, Self) {
+        let k = c * CHUNK - self.base;
+        let (f0, f1) = self.force.split_at_mut(k);
+        let (t0, t1) = self.torque.split_at_mut(k);
+        (
+            Acc {
+                base: self.base,
+                force: f0,
+                torque: t0,
+                dissipated: 0.0,
+                max_overlap: 0.0,
+            },
+            Acc {
+                base: self.base + k,
+                force: f1,
+                torque: t1,
+                dissipated: 0.0,
+                max_overlap: 0.0,
+            },
+        )
+    }
+
+    /// The loads `f` of pair (i, j) (i in the range) into its bodies.
+    #[inline(always)]
+    fn deposit(&mut self, i: usize, j: usize, f: &PairForce) {
+        let a = i - self.base;
+        self.force[a] -= f.force;
+        self.torque[a] += f.torque1;
+        let b = j.wrapping_sub(self.base);
+        if b < self.force.len() {
+            self.force[b] += f.force;
+            self.torque[b] += f.torque2;
+        }
+    }
+
+    /// A contact slot of pair (i, j): its loads, dissipation and overlap.
+    #[inline(always)]
+    fn contact(&mut self, i: usize, j: usize, s: &Slot) {
+        self.deposit(i, j, &s.force);
+        self.dissipated += s.dissipated;
+        self.max_overlap = self.max_overlap.max(s.overlap_ratio);
+    }
+}
+
+/// What a pair region returns: a bond failed, the dissipation and largest
+/// overlap of its contacts.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairTotals {
+    failed: bool,
+    dissipated: f64,
+    max_overlap: f64,
+}
+
 /// Evaluate the bonds and contact pairs whose body 1 lies in the particle
 /// chunks `chunks` (halving recursively with `rayon::join`; no allocation).
 /// Returns true when some bond failed.
@@ -1256,23 +1334,30 @@ fn pair_region<C: ContactLaw, B: BondLaw>(
     chunks: std::ops::Range<usize>,
     bonds: BondSlices<'_, B::State>,
     contacts: ContactSlices<'_, C::State>,
-) -> bool {
+    acc: Acc<'_>,
+) -> PairTotals {
     if chunks.len() > 1 {
         let mid = chunks.start + chunks.len() / 2;
         let (b0, b1) = bonds.split(mid, ctx.bond_cut);
         let (c0, c1) = contacts.split(mid, ctx.pair_cut, ctx.free_cut);
-        let (f0, f1) = rayon::join(
-            || pair_region(ctx, chunks.start..mid, b0, c0),
-            || pair_region(ctx, mid..chunks.end, b1, c1),
+        let (a0, a1) = acc.split(mid);
+        let (t0, t1) = rayon::join(
+            || pair_region(ctx, chunks.start..mid, b0, c0, a0),
+            || pair_region(ctx, mid..chunks.end, b1, c1, a1),
         );
-        return f0 || f1;
+        // (a fixed tree of chunks: the same sums for any thread count)
+        return PairTotals {
+            failed: t0.failed || t1.failed,
+            dissipated: t0.dissipated + t1.dissipated,
+            max_overlap: t0.max_overlap.max(t1.max_overlap),
+        };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        return unsafe { pair_leaf_avx(ctx, bonds, contacts) };
+        return unsafe { pair_leaf_avx(ctx, bonds, contacts, acc) };
     }
-    pair_leaf(ctx, bonds, contacts)
+    pair_leaf(ctx, bonds, contacts, acc)
 }
 
 /// [`pair_leaf`] compiled with AVX: the batched bond kernel gets 4-lane
@@ -1284,8 +1369,9 @@ unsafe fn pair_leaf_avx<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     bonds: BondSlices<'_, B::State>,
     contacts: ContactSlices<'_, C::State>,
-) -> bool {
-    pair_leaf(ctx, bonds, contacts)
+    acc: Acc<'_>,
+) -> PairTotals {
+    pair_leaf(ctx, bonds, contacts, acc)
 }
 
 /// The bonds and contact pairs of one chunk of body-1 particles: the bonds
@@ -1295,11 +1381,15 @@ fn pair_leaf<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     bonds: BondSlices<'_, B::State>,
     mut contacts: ContactSlices<'_, C::State>,
-) -> bool {
+    mut acc: Acc<'_>,
+) -> PairTotals {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
+    acc.force.fill(Vector3::zeros());
+    acc.torque.fill(Vector3::zeros());
     let mut sink = BondedContacts {
         ctx,
         c: &mut contacts,
+        acc: &mut acc,
         pend: zero_kinematics4(),
         pend_p: [0; 4],
         pend_ij: [(0, 0); 4],
@@ -1307,8 +1397,12 @@ fn pair_leaf<C: ContactLaw, B: BondLaw>(
         n: 0,
     };
     let failed = eval_bonds(ctx.bl, st, bx, dt, bonds, &mut sink);
-    eval_contacts(ctx, contacts);
-    failed
+    eval_contacts(ctx, contacts, &mut acc);
+    PairTotals {
+        failed,
+        dissipated: acc.dissipated,
+        max_overlap: acc.max_overlap,
+    }
 }
 
 /// A [`PairKinematics4`] of zeros.
@@ -1354,9 +1448,10 @@ fn copy_lane(dst: &mut PairKinematics4, dl: usize, src: &PairKinematics4, sl: us
 /// pairs to evaluate (in range, or live) are staged lane by lane and go
 /// through [`ContactLaw::evaluate4`] four at a time, the rest (fewer than
 /// four at the end) one by one.
-struct BondedContacts<'c, 'a, C: ContactLaw, B> {
+struct BondedContacts<'c, 'a, 'f, C: ContactLaw, B> {
     ctx: &'c PairCtx<'c, C, B>,
     c: &'c mut ContactSlices<'a, C::State>,
+    acc: &'c mut Acc<'f>,
     pend: PairKinematics4,
     /// Local pair indices of the staged lanes (increasing).
     pend_p: [usize; 4],
@@ -1365,7 +1460,7 @@ struct BondedContacts<'c, 'a, C: ContactLaw, B> {
     n: usize,
 }
 
-impl<C: ContactLaw, B> BondedContacts<'_, '_, C, B> {
+impl<C: ContactLaw, B> BondedContacts<'_, '_, '_, C, B> {
     /// Listed pair `pair` (global), separation `d`: its local index and
     /// whether it is out of range, or None when there is nothing to do (not
     /// listed; out of range and not live, as in [`eval_contacts`]).
@@ -1385,6 +1480,7 @@ impl<C: ContactLaw, B> BondedContacts<'_, '_, C, B> {
     fn eval4(
         ctx: &PairCtx<'_, C, B>,
         c: &mut ContactSlices<'_, C::State>,
+        acc: &mut Acc<'_>,
         k4: &PairKinematics4,
         q: [usize; 4],
         ij: [(usize, usize); 4],
@@ -1394,11 +1490,11 @@ impl<C: ContactLaw, B> BondedContacts<'_, '_, C, B> {
         let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
         let [s0, s1, s2, s3] = four_mut(c.states, q);
         let o4 = ctx.cl.evaluate4([s0, s1, s2, s3], k4, kin);
-        store4(c.out, c.live, q, far, k4, &o4);
+        store4(c.out, c.live, acc, q, ij, far, k4, &o4);
     }
 }
 
-impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
+impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, '_, C, B> {
     #[inline(always)]
     fn quad(
         &mut self,
@@ -1416,6 +1512,7 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
                 Self::eval4(
                     self.ctx,
                     self.c,
+                    self.acc,
                     k4,
                     [a.0, b.0, c.0, e.0],
                     ij,
@@ -1436,6 +1533,7 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
                     Self::eval4(
                         self.ctx,
                         self.c,
+                        self.acc,
                         &self.pend,
                         self.pend_p,
                         self.pend_ij,
@@ -1452,7 +1550,7 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
         let st = self.ctx.st;
         let d = self.ctx.bx.delta_wrapped(&st.position[i], &st.position[j]);
         if let Some((p, far)) = self.select(pair, k.r1, k.r2, &d) {
-            contact_one_k(self.ctx.cl, self.c, p, k, far);
+            contact_one_k(self.ctx.cl, self.c, self.acc, p, (i, j), k, far);
         }
     }
 
@@ -1462,19 +1560,28 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, C, B> {
         for l in 0..self.n {
             let (i, j) = self.pend_ij[l];
             let k = sphere_pair(st, bx, i, j, dt);
-            contact_one_k(self.ctx.cl, self.c, self.pend_p[l], &k, self.pend_far[l]);
+            let (p, far) = (self.pend_p[l], self.pend_far[l]);
+            contact_one_k(self.ctx.cl, self.c, self.acc, p, (i, j), &k, far);
         }
         self.n = 0;
+    }
+
+    #[inline(always)]
+    fn deposit(&mut self, i: usize, j: usize, f: &PairForce) {
+        self.acc.deposit(i, j, f);
     }
 }
 
 /// The outcomes `o4` of four pairs (local indices `q`, out of range `far`,
 /// kinematics `k4`) into their slots.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn store4(
     out: &mut [Slot],
     live: &mut [bool],
+    acc: &mut Acc<'_>,
     q: [usize; 4],
+    ij: [(usize, usize); 4],
     far: [bool; 4],
     k4: &PairKinematics4,
     o4: &crate::dem::laws::ContactOutcome4,
@@ -1482,7 +1589,7 @@ fn store4(
     let ratio = (-k4.gap).max_f64(0.0) / k4.r1.min(k4.r2);
     for (l, &p) in q.iter().enumerate() {
         let dissipated = o4.dissipated.0[l];
-        out[p] = Slot {
+        let slot = Slot {
             force: PairForce {
                 force: o4.force.lane(l),
                 torque1: o4.torque1.lane(l),
@@ -1492,6 +1599,8 @@ fn store4(
             dissipated,
             overlap_ratio: ratio.0[l],
         };
+        acc.contact(ij[l].0, ij[l].1, &slot);
+        out[p] = slot;
         live[p] = !far[l] || dissipated != 0.0;
     }
 }
@@ -1501,6 +1610,7 @@ fn store4(
 fn eval_contacts<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     mut contacts: ContactSlices<'_, C::State>,
+    acc: &mut Acc<'_>,
 ) {
     let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
     let cl = ctx.cl;
@@ -1555,7 +1665,7 @@ fn eval_contacts<C: ContactLaw, B: BondLaw>(
             );
             let Some(k4) = k4 else {
                 for (l, &o) in q.iter().enumerate() {
-                    contact_one(ctx, &mut contacts, ps[l], seps[o], far[l]);
+                    contact_one(ctx, &mut contacts, acc, ps[l], seps[o], far[l]);
                 }
                 continue;
             };
@@ -1564,11 +1674,12 @@ fn eval_contacts<C: ContactLaw, B: BondLaw>(
             };
             let [s0, s1, s2, s3] = four_mut(contacts.states, ps);
             let o4 = cl.evaluate4([s0, s1, s2, s3], &k4, kin);
-            store4(contacts.out, contacts.live, ps, far, &k4, &o4);
+            store4(contacts.out, contacts.live, acc, ps, ij, far, &k4, &o4);
         }
         for &o in quads.remainder() {
             let o = o as usize;
-            contact_one(ctx, &mut contacts, lp(o), seps[o], far_bits >> o & 1 != 0);
+            let far = far_bits >> o & 1 != 0;
+            contact_one(ctx, &mut contacts, acc, lp(o), seps[o], far);
         }
         fb = end;
     }
@@ -1590,6 +1701,7 @@ fn four_mut<T>(s: &mut [T], q: [usize; 4]) -> [&mut T; 4] {
 fn contact_one<C: ContactLaw, B: BondLaw>(
     ctx: &PairCtx<'_, C, B>,
     contacts: &mut ContactSlices<'_, C::State>,
+    acc: &mut Acc<'_>,
     p: usize,
     d: Vector3<f64>,
     far: bool,
@@ -1598,7 +1710,7 @@ fn contact_one<C: ContactLaw, B: BondLaw>(
     let (i, j) = contacts.pairs[p];
     let (i, j) = (i as usize, j as usize);
     let k = sphere_pair_d(st, i, j, st.position[i], d, ctx.dt);
-    contact_one_k(ctx.cl, contacts, p, &k, far);
+    contact_one_k(ctx.cl, contacts, acc, p, (i, j), &k, far);
 }
 
 /// Evaluate listed pair `p` (local index) with kinematics `k` into its slot.
@@ -1606,17 +1718,21 @@ fn contact_one<C: ContactLaw, B: BondLaw>(
 fn contact_one_k<C: ContactLaw>(
     cl: &C,
     contacts: &mut ContactSlices<'_, C::State>,
+    acc: &mut Acc<'_>,
     p: usize,
+    (i, j): (usize, usize),
     k: &PairKinematics,
     far: bool,
 ) {
     let o = cl.evaluate(&mut contacts.states[p], k);
-    contacts.out[p] = Slot {
+    let slot = Slot {
         force: o.force,
         energy: o.energy,
         dissipated: o.dissipated,
         overlap_ratio: (-k.gap).max(0.0) / k.r1.min(k.r2),
     };
+    acc.contact(i, j, &slot);
+    contacts.out[p] = slot;
     contacts.live[p] = !far || o.dissipated != 0.0;
 }
 
@@ -1767,8 +1883,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         // a carried active state is live (it is evaluated next step)
         self.contact_live.clear();
         self.contact_live.resize(np, true);
-        self.contact_csr
-            .build(self.state.len(), self.neighbors.pairs().iter().copied());
+        self.contact_csr.build(
+            self.state.len(),
+            CHUNK,
+            self.neighbors.pairs().iter().copied(),
+        );
         self.map_bonded_pairs();
         // a failure moves a pair to `free_pairs`: room for all, no allocation
         let free = self.free_pairs.len();
@@ -1854,6 +1973,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// (totals in `forces_totals`).
     fn compute_forces(&mut self, kick: bool) -> bool {
         let dt = self.dt;
+        // force, torque and velocities move out of the state for the passes
+        // (no copy), so the kinematics can read the rest of it
+        let mut force = std::mem::take(&mut self.state.force);
+        let mut torque = std::mem::take(&mut self.state.torque);
         let st = &self.state;
         let bx = &self.bx;
         let cl = &self.contact_law;
@@ -1871,7 +1994,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             free_cut: &self.free_cut,
         };
         let chunks = st.len().div_ceil(CHUNK);
-        let failed = pair_region(
+        let totals = pair_region(
             &ctx,
             0..chunks,
             BondSlices {
@@ -1890,7 +2013,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 free: &self.free_pairs,
                 free_start: 0,
             },
+            Acc {
+                base: 0,
+                force: &mut force,
+                torque: &mut torque,
+                dissipated: 0.0,
+                max_overlap: 0.0,
+            },
         );
+        let failed = totals.failed;
         // Per particle: its wall contacts, then the sum of its slots in a fixed
         // order (bonds, contacts, walls), then local damping; in the same pass
         // (fixed chunks of particles) the wall forces, the dissipation and the
@@ -1902,20 +2033,12 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         // plain slices (not `&Vec`s): the loop keeps their pointers in
         // registers instead of reloading them through the Vec per term
         let bond_out: &[PairForce] = &self.bond_out;
-        let (bond_off, bond_ent): (&[u32], &[(u32, bool)]) =
-            (&self.bond_csr.offsets, &self.bond_csr.entries);
         let contact_out: &[Slot] = &self.contact_out;
-        let (contact_off, contact_ent): (&[u32], &[(u32, bool)]) =
-            (&self.contact_csr.offsets, &self.contact_csr.entries);
-        let of = |off: &[u32], i: usize| off[i] as usize..off[i + 1] as usize;
+        let (bond_csr, contact_csr) = (&self.bond_csr, &self.contact_csr);
         let ext_f = &self.state.external_force;
         let ext_t = &self.state.external_torque;
         let external = self.external_loads;
         let (hm, hi): (&[f64], &[f64]) = (&self.h_over_mass, &self.h_over_inertia);
-        // force, torque and velocities move out of the state for the pass (no
-        // copy), so the wall kinematics can read the rest of it
-        let mut force = std::mem::take(&mut self.state.force);
-        let mut torque = std::mem::take(&mut self.state.torque);
         let mut velocity = std::mem::take(&mut self.state.velocity);
         let mut omega = std::mem::take(&mut self.state.angular_velocity);
         let st = &self.state;
@@ -1972,34 +2095,28 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                             p.wall_force[wk] += out.force.force;
                         }
                     }
-                    let (mut fi, mut ti) = if external {
-                        (ext_f[i], ext_t[i])
-                    } else {
-                        (Vector3::zeros(), Vector3::zeros())
-                    };
-                    // branch-free on the side (fi - f == fi + (-f) exactly)
-                    let mut add = |f: &PairForce, body2: bool| {
-                        let sign = if body2 { 1.0 } else { -1.0 };
-                        fi += f.force * sign;
-                        ti += if body2 { f.torque2 } else { f.torque1 };
-                    };
-                    for &(k, b2) in &bond_ent[of(bond_off, i)] {
-                        add(&bond_out[k as usize], b2);
+                    // the pair pass accumulated all but the loads from
+                    // earlier chunks (as body 2), added here from their slots
+                    let (mut fi, mut ti) = (*f, *t);
+                    for &k in bond_csr.of(i) {
+                        let b = &bond_out[k as usize];
+                        fi += b.force;
+                        ti += b.torque2;
                     }
-                    // A slot that is not live is all zero (the law returned
-                    // nothing out of range): added without a test.
-                    for &(k, b2) in &contact_ent[of(contact_off, i)] {
-                        let slot = &contact_out[k as usize];
-                        add(&slot.force, b2);
-                        if !b2 {
-                            diss += slot.dissipated;
-                            max_ov = max_ov.max(slot.overlap_ratio);
-                        }
+                    for &k in contact_csr.of(i) {
+                        let c = &contact_out[k as usize].force;
+                        fi += c.force;
+                        ti += c.torque2;
                     }
                     for (slot, live) in wos[..nw].iter().zip(&wls[..nw]) {
                         if *live {
-                            add(&slot.force, false);
+                            fi -= slot.force.force;
+                            ti += slot.force.torque1;
                         }
+                    }
+                    if external {
+                        fi += ext_f[i];
+                        ti += ext_t[i];
                     }
                     if alpha > 0.0 {
                         let (v, w) = (*v, *w);
@@ -2038,7 +2155,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.state.torque = torque;
         self.state.velocity = velocity;
         self.state.angular_velocity = omega;
-        let tw = fold_partials(&self.partials);
+        let mut tw = fold_partials(&self.partials);
+        tw.dissipated += totals.dissipated;
+        tw.max_overlap = tw.max_overlap.max(totals.max_overlap);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
             *wf = tw.wall_force[w];
         }
