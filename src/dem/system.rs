@@ -5,9 +5,11 @@
 //!    drift x += v dt, q <- exp(w dt) q, wrap x into the box; walls move;
 //! 2. rebuild the contact neighbour list if some particle moved > skin/2;
 //! 3. forces: every bond, listed contact pair and sphere-wall pair evaluated
-//!    independently (in parallel) into its own slot; then each particle sums
-//!    its slots in a fixed order (CSR), so results are bit-identical for any
-//!    number of rayon threads; optional local damping;
+//!    (in parallel, by fixed chunks of body 1) into its own slot, and added
+//!    at once into the bodies that lie in the chunk; the loads on a body 2
+//!    of another chunk are added afterwards from their slots in a fixed
+//!    order (CSR), so results are bit-identical for any number of rayon
+//!    threads; optional local damping;
 //! 4. half kick; work/energy bookkeeping; stability checks.
 //!
 //! Three parallel passes per step, each over fixed chunks of `CHUNK` (64)
@@ -15,10 +17,10 @@
 //! drift and the largest displacement; (3a) bonds and contact pairs, split
 //! by the chunk of body 1 (bonds and pairs are sorted by (i, j); the contact
 //! of an intact bonded pair is evaluated with its bond, from the bond's
-//! kinematics, the other listed pairs after the bonds); (3b) wall
-//! contacts, accumulation, local damping, the wall forces, dissipation and
-//! largest overlap, and the second half kick (4) with the work and the
-//! finite check. Nothing is allocated in a step (buffers are reused; a
+//! kinematics, the other listed pairs after the bonds; forces, torques,
+//! dissipation and largest overlap accumulated per chunk); (3b) wall
+//! contacts, the loads from other chunks, local damping, the wall forces,
+//! and the second half kick (4) with the work and the finite check. Nothing is allocated in a step (buffers are reused; a
 //! neighbour rebuild may grow them).
 //!
 //! Forces are evaluated with the half-step velocities, so the incremental
