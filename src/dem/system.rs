@@ -20,8 +20,9 @@
 //! kinematics, the other listed pairs after the bonds; forces, torques,
 //! dissipation and largest overlap accumulated per chunk); (3b) wall
 //! contacts, the loads from other chunks, local damping, the wall forces,
-//! and the second half kick (4) with the work and the finite check. Nothing is allocated in a step (buffers are reused; a
-//! neighbour rebuild may grow them).
+//! and the second half kick (4) with the work and the finite check.
+//! Nothing is allocated in a step (buffers are reused; a neighbour rebuild
+//! may grow them).
 //!
 //! Forces are evaluated with the half-step velocities, so the incremental
 //! displacements V_c dt are exactly the displacements of the drift.
@@ -1975,8 +1976,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// (totals in `forces_totals`).
     fn compute_forces(&mut self, kick: bool) -> bool {
         let dt = self.dt;
-        // force, torque and velocities move out of the state for the passes
-        // (no copy), so the kinematics can read the rest of it
+        // forces and torques (here) and velocities (below) move out of the
+        // state for the passes (no copy), so the kinematics can read the rest
         let mut force = std::mem::take(&mut self.state.force);
         let mut torque = std::mem::take(&mut self.state.torque);
         let st = &self.state;
@@ -2024,10 +2025,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             },
         );
         let failed = totals.failed;
-        // Per particle: its wall contacts, then the sum of its slots in a fixed
-        // order (bonds, contacts, walls), then local damping; in the same pass
-        // (fixed chunks of particles) the wall forces, the dissipation and the
-        // largest overlap (each contact booked by its body 1).
+        // Per particle: its wall contacts, then to what the pair pass
+        // accumulated the loads from pairs of other chunks (in CSR order), its
+        // walls and external loads, then local damping; in the same pass
+        // (fixed chunks of particles) the wall forces and the walls'
+        // dissipation and largest overlap (the pairs' came with `totals`).
         let nw = self.walls.len();
         let stride = self.wall_stride();
         let walls = &self.walls;
