@@ -1,15 +1,10 @@
 //! `shsdem compress` end to end: the files, their columns and keys, the
 //! plots, the dump, bad input that leaves nothing behind, Ctrl-C.
 
+mod common;
+use common::shsdem;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn shsdem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args(args)
-        .output()
-        .expect("run shsdem")
-}
+use std::process::Command;
 
 fn small_packing(dir: &Path) -> std::path::PathBuf {
     let p = dir.join("p.json");

@@ -1,16 +1,11 @@
 //! The `pack` command end to end: the file, the JSON line, reproducibility,
 //! and bad input that must leave existing files alone.
 
+mod common;
+use common::shsdem;
 use shsdem::shs::Packing;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn shsdem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args(args)
-        .output()
-        .expect("run shsdem")
-}
+use std::process::Output;
 
 fn small_pack(out: &Path, seed: &str) -> Output {
     shsdem(&[

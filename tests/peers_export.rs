@@ -3,6 +3,8 @@
 //! rest lengths), the parameter file carries the mapped coefficients, and
 //! the bpm mapping equals the native bpm law's coefficients.
 
+mod common;
+use common::shsdem_with_env;
 use shsdem::dem::MaterialParams;
 use shsdem::dem::laws::{BpmCoeffs, BpmRotational};
 use shsdem::experiment::params::BondLawKind;
@@ -131,15 +133,6 @@ fn the_scene_is_the_native_runs_scene() {
     }
 }
 
-fn shsdem(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
-    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_shsdem"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("run shsdem")
-}
-
 #[test]
 fn bad_peer_requests_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
@@ -149,7 +142,7 @@ fn bad_peer_requests_are_refused_by_name() {
     let out = dir.path().join("out");
     let os = out.to_str().unwrap();
     // a law the peer cannot run
-    let o = shsdem(
+    let o = shsdem_with_env(
         &[
             "export",
             ps,
@@ -170,7 +163,7 @@ fn bad_peer_requests_are_refused_by_name() {
     );
     assert!(!out.exists(), "nothing written on refusal");
     // a missing peer names the setup script (and fails: no silent skip)
-    let o = shsdem(
+    let o = shsdem_with_env(
         &[
             "validate",
             "--peer",
@@ -188,7 +181,7 @@ fn bad_peer_requests_are_refused_by_name() {
     assert!(!o.status.success());
     assert!(err.contains("validation/setup.sh"), "{err}");
     // ranks > 1 only for LAMMPS BPM
-    let o = shsdem(
+    let o = shsdem_with_env(
         &[
             "validate", "--peer", "liggghts", ps, "--out", os, "--ranks", "2", "--quiet",
         ],

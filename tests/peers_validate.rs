@@ -4,6 +4,8 @@
 //! LAMMPS BPM, LIGGGHTS and Debian LAMMPS, within the stated tolerances;
 //! and LAMMPS BPM on 1 and 2 MPI ranks giving the same curve.
 
+mod common;
+use common::shsdem;
 use shsdem::analysis::strength::StrengthOptions;
 use shsdem::dem::laws::BpmRotational;
 use shsdem::experiment::{ExperimentParams, prepare_with};
@@ -11,14 +13,6 @@ use shsdem::peers::compare::{checks, compare};
 use shsdem::peers::{Peer, PeerScene, export, find_executable, run_peer};
 use shsdem::shs::Packing;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn shsdem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args(args)
-        .output()
-        .expect("run shsdem")
-}
 
 /// N = 256 at (0.3, 0.13), seed 3: 421 bonds, first failure near strain 0.064.
 fn packing(dir: &Path) -> PathBuf {

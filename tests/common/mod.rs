@@ -1,10 +1,26 @@
-//! Shared helpers of the DEM tests.
+//! Shared helpers of the tests (DEM set-ups, running the binary).
 #![allow(dead_code)]
 
 use nalgebra::Vector3;
 use shsdem::dem::{MaterialParams, ParticleSpec, SolverParams, SystemBuilder};
 use shsdem::space::PeriodicBox;
 use std::f64::consts::PI;
+use std::process::{Command, Output};
+
+/// Run the `shsdem` binary with `args` and its output captured.
+pub fn shsdem(args: &[&str]) -> Output {
+    shsdem_with_env(args, &[])
+}
+
+/// [`shsdem`] with extra environment variables.
+pub fn shsdem_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_shsdem"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run shsdem")
+}
 
 /// Sphere radius of the two-sphere tests, m.
 pub const R: f64 = 0.01;
