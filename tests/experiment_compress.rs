@@ -117,7 +117,6 @@ fn grip_seating_has_no_toe_and_touch_seating_reports_one() {
     let bonded: std::collections::HashSet<(usize, usize)> = spec
         .sim
         .bonds()
-        .iter()
         .map(|b| (b.i as usize, b.j as usize))
         .collect();
     for c in &p.contacts {

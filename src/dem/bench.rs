@@ -19,6 +19,25 @@ use std::time::Instant;
 /// the walls engage within the timed steps).
 pub const BENCH_WALL_VELOCITY: f64 = -0.1;
 
+/// Fraction of the bonds broken in the post-peak variant of the benchmark:
+/// the broken fraction of the reference compression (N = 2048, phi = 0.3,
+/// tau = 0.13) at strain 0.5.
+pub const BENCH_BROKEN_FRACTION: f64 = 0.37;
+
+/// The benchmark system with a random [`BENCH_BROKEN_FRACTION`] of its bonds
+/// broken (seed 1): the state of a compression after the peak, where broken
+/// bonds are spread through the bond list.
+pub fn post_peak(base: &Simulation) -> Simulation {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let ids: Vec<usize> = (0..base.bonds().len())
+        .filter(|_| rng.random::<f64>() < BENCH_BROKEN_FRACTION)
+        .collect();
+    let mut s = base.clone();
+    s.bench_break_bonds(&ids);
+    s
+}
+
 /// The benchmark system for given centres (m) and radius (m) in the unit
 /// box: gap-rule bonds, bottom wall touching the lowest sphere, top wall the
 /// highest, the top one moving at [`BENCH_WALL_VELOCITY`].
@@ -215,7 +234,10 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
     );
     let t1 = time_at(1, &base, warm, steps, reps)?;
     let t2 = time_at(2, &base, warm, steps, reps)?;
-    let identical = t1.positions == t2.positions;
+    let post = post_peak(&base);
+    let p1 = time_at(1, &post, warm, steps, reps)?;
+    let p2 = time_at(2, &post, warm, steps, reps)?;
+    let identical = t1.positions == t2.positions && p1.positions == p2.positions;
     let speedup = t1.ns_particle_step / t2.ns_particle_step;
     println!("threads  ns/particle-step (best chunk, mean)  ns/bond-evaluation (best)");
     println!(
@@ -231,6 +253,15 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
         t1.contacts, t1.broken
     );
     println!("state checksum (1 thread): {:016x}", t1.checksum);
+    println!(
+        "after the peak ({} of {nb} bonds broken at random, seed 1): 1 thread {:.1} ns/particle-step, {:.1} ns per intact bond; 2 threads {:.1} ({:.2}x); checksum {:016x}",
+        p1.broken,
+        p1.ns_particle_step,
+        p1.ns_bond * nb as f64 / (nb - p1.broken).max(1) as f64,
+        p2.ns_particle_step,
+        p1.ns_particle_step / p2.ns_particle_step,
+        p1.checksum
+    );
     let v = program_version();
     let row = |metric: &str, value: f64, unit: &str, threads: usize| Row {
         metric: metric.into(),
@@ -250,6 +281,8 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
         row("bond_evaluation", t1.ns_bond, "ns", 1),
         row("bond_evaluation", t2.ns_bond, "ns", 2),
         row("speedup", speedup, "x", 2),
+        row("particle_step_post_peak", p1.ns_particle_step, "ns", 1),
+        row("particle_step_post_peak", p2.ns_particle_step, "ns", 2),
         row(
             "identical_across_threads",
             identical as u8 as f64,

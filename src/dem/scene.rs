@@ -359,7 +359,6 @@ pub fn final_state(
             .collect(),
         bonds: s
             .bonds()
-            .iter()
             .enumerate()
             .map(|(k, b)| FinalBond {
                 index: k,

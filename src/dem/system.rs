@@ -75,7 +75,7 @@ pub struct FailureEvent {
     pub step: u64,
     /// Time, s.
     pub time: f64,
-    /// Index in the bond list.
+    /// The bond's id (its index in [`System::bonds`]).
     pub bond: usize,
     /// First particle.
     pub i: usize,
@@ -393,6 +393,11 @@ impl SystemBuilder {
             contact_law: contact,
             bond_law: bond,
             bonds,
+            bond_id: (0..pairs.len() as u32).collect(),
+            bond_slot: (0..pairs.len() as u32).collect(),
+            bond_scratch: Vec::with_capacity(pairs.len()),
+            force_scratch: Vec::with_capacity(pairs.len()),
+            id_scratch: Vec::with_capacity(pairs.len()),
             bond_out: vec![PairForce::default(); pairs.len()],
             bond_failure_point: vec![Vector3::zeros(); pairs.len()],
             bond_csr,
@@ -453,7 +458,20 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     solver: SolverParams,
     contact_law: C,
     bond_law: B,
+    /// The bonds in evaluation order: sorted by (i, j) when built; after
+    /// failures, per particle chunk the intact bonds first (still sorted) and
+    /// the broken ones after, so groups of four stay intact (SIMD lanes).
+    /// The per-bond arrays below follow this order; the public accessors use
+    /// the bond's id (its index when built) through `bond_slot`.
     bonds: Vec<Bond<B::State>>,
+    /// Per slot: the bond's id.
+    bond_id: Vec<u32>,
+    /// Per id: the bond's slot.
+    bond_slot: Vec<u32>,
+    /// Room for reordering the bonds without allocating inside a step.
+    bond_scratch: Vec<Bond<B::State>>,
+    force_scratch: Vec<PairForce>,
+    id_scratch: Vec<u32>,
     bond_out: Vec<PairForce>,
     bond_failure_point: Vec<Vector3<f64>>,
     bond_csr: Csr,
@@ -521,6 +539,11 @@ impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
             contact_law: self.contact_law.clone(),
             bond_law: self.bond_law.clone(),
             bonds: self.bonds.clone(),
+            bond_id: self.bond_id.clone(),
+            bond_slot: self.bond_slot.clone(),
+            bond_scratch: Vec::with_capacity(self.bond_scratch.capacity()),
+            force_scratch: Vec::with_capacity(self.force_scratch.capacity()),
+            id_scratch: Vec::with_capacity(self.id_scratch.capacity()),
             bond_out: self.bond_out.clone(),
             bond_failure_point: self.bond_failure_point.clone(),
             bond_csr: self.bond_csr.clone(),
@@ -1897,26 +1920,63 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.free_pairs.reserve(np - free);
     }
 
+    /// Move the broken bonds of each particle chunk behind its intact ones
+    /// (stable: the intact bonds stay sorted by (i, j)), with their outputs
+    /// and ids, and rebuild the cross-chunk index. Serial, after failures
+    /// only; no allocation (room reserved when built).
+    fn compact_bonds(&mut self) {
+        let chunks = self.state.len().div_ceil(CHUNK);
+        let (bs, fs, is) = (
+            &mut self.bond_scratch,
+            &mut self.force_scratch,
+            &mut self.id_scratch,
+        );
+        bs.clear();
+        fs.clear();
+        is.clear();
+        for c in 0..chunks {
+            let range = self.bond_cut[c] as usize..self.bond_cut[c + 1] as usize;
+            for intact in [true, false] {
+                for k in range.clone() {
+                    if self.bonds[k].intact == intact {
+                        bs.push(self.bonds[k].clone());
+                        fs.push(self.bond_out[k]);
+                        is.push(self.bond_id[k]);
+                    }
+                }
+            }
+        }
+        std::mem::swap(&mut self.bonds, bs);
+        std::mem::swap(&mut self.bond_out, fs);
+        std::mem::swap(&mut self.bond_id, is);
+        for (slot, &id) in self.bond_id.iter().enumerate() {
+            self.bond_slot[id as usize] = slot as u32;
+        }
+        let n = self.state.len();
+        self.bond_csr
+            .build(n, CHUNK, self.bonds.iter().map(|b| (b.i, b.j)));
+    }
+
     /// `bond_pair` and `free_pairs` from the listed pairs and the intact
-    /// bonds (both sorted by (i, j)).
+    /// bonds (both sorted by (i, j); see `bonds`).
     fn map_bonded_pairs(&mut self) {
         let pairs = self.neighbors.pairs();
         self.bond_pair.clear();
         self.free_pairs.clear();
         let mut k = 0;
         for b in &self.bonds {
+            if !b.intact {
+                // (its listed pair, if any, is passed over below: free)
+                self.bond_pair.push(NO_PAIR);
+                continue;
+            }
             let key = (b.i, b.j);
             while k < pairs.len() && pairs[k] < key {
                 self.free_pairs.push(k as u32);
                 k += 1;
             }
             if k < pairs.len() && pairs[k] == key {
-                if b.intact {
-                    self.bond_pair.push(k as u32);
-                } else {
-                    self.bond_pair.push(NO_PAIR);
-                    self.free_pairs.push(k as u32);
-                }
+                self.bond_pair.push(k as u32);
                 k += 1;
             } else {
                 self.bond_pair.push(NO_PAIR);
@@ -1939,6 +1999,19 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .extend((0..=chunks).map(|c| {
                 free.partition_point(|&f| (pairs[f as usize].0 as usize) < cut(c)) as u32
             }));
+    }
+
+    /// Benchmark hook: break the bonds `ids` now, without failure events, as
+    /// if they had failed earlier.
+    #[doc(hidden)]
+    pub fn bench_break_bonds(&mut self, ids: &[usize]) {
+        for &b in ids {
+            let k = self.bond_slot[b] as usize;
+            self.bonds[k].intact = false;
+            self.bond_out[k] = PairForce::default();
+        }
+        self.compact_bonds();
+        self.map_bonded_pairs();
     }
 
     /// Benchmark hook: run only the bond pass of a step (parallel, as in
@@ -2269,7 +2342,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 self.events.push(FailureEvent {
                     step: self.step,
                     time: self.time,
-                    bond: idx,
+                    bond: self.bond_id[idx] as usize,
                     i: b.i as usize,
                     j: b.j as usize,
                     mode: f.mode,
@@ -2280,7 +2353,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             }
         }
         if failed {
-            // the contacts of the failed bonds go to the contact pass
+            // the broken bonds leave the groups of four; the contacts of the
+            // failed bonds go to the contact pass
+            self.compact_bonds();
             self.map_bonded_pairs();
         }
         // (the second half kick ran in the force pass)
@@ -2450,9 +2525,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     pub fn wall_forces(&self) -> &[Vector3<f64>] {
         &self.wall_forces
     }
-    /// All bonds.
-    pub fn bonds(&self) -> &[Bond<B::State>] {
-        &self.bonds
+    /// All bonds, by id (the order in which they were built: sorted by
+    /// (i, j)); the id is what [`System::bond_report`], [`System::bond_force`]
+    /// and [`FailureEvent::bond`] take.
+    pub fn bonds(&self) -> impl ExactSizeIterator<Item = &Bond<B::State>> + '_ {
+        self.bond_slot.iter().map(|&s| &self.bonds[s as usize])
     }
     /// Intact bonds.
     pub fn intact_bonds(&self) -> usize {
@@ -2470,18 +2547,20 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     pub fn drain_failure_events(&mut self) -> Vec<FailureEvent> {
         std::mem::take(&mut self.events)
     }
-    /// Report of bond `b` (loads after the last evaluation; zero after failure).
+    /// Report of bond `b` (its id; loads after the last evaluation; zero
+    /// after failure).
     pub fn bond_report(&self, b: usize) -> BondReport {
-        let bond = &self.bonds[b];
+        let bond = &self.bonds[self.bond_slot[b] as usize];
         if bond.intact {
             self.bond_law.report(&bond.state)
         } else {
             BondReport::default()
         }
     }
-    /// Force/torques of bond `b` at the last evaluation (force on particle j).
+    /// Force/torques of bond `b` (its id) at the last evaluation (force on
+    /// particle j).
     pub fn bond_force(&self, b: usize) -> PairForce {
-        self.bond_out[b]
+        self.bond_out[self.bond_slot[b] as usize]
     }
     /// Contact pairs currently in the neighbour list and their forces (force on j).
     pub fn contact_forces(&self) -> impl Iterator<Item = ((usize, usize), PairForce)> + '_ {

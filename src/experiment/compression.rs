@@ -215,7 +215,6 @@ fn snapshot<B: BondLaw>(
     let m = &params.material;
     let rows = sim
         .bonds()
-        .iter()
         .enumerate()
         .filter(|(_, b)| b.intact)
         .map(|(k, b)| {

@@ -210,11 +210,8 @@ pub fn prepare_with<B: BondLaw>(
         .wall(Wall::bottom(wall_bottom, 0.0))
         .wall(Wall::top(wall_top, -v))
         .build_with(LinearContact::new(&params.material), bond)?;
-    let bond_pairs: Vec<(usize, usize)> = sim
-        .bonds()
-        .iter()
-        .map(|b| (b.i as usize, b.j as usize))
-        .collect();
+    let bond_pairs: Vec<(usize, usize)> =
+        sim.bonds().map(|b| (b.i as usize, b.j as usize)).collect();
     let (spanning, largest) = clusters(n, &bond_pairs, &bottom_layer, &top_layer);
     let area = lx * ly;
     let v_sphere = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);

@@ -116,7 +116,6 @@ impl PeerScene {
         let beta = m.damping_ratio();
         let bonds = sim
             .bonds()
-            .iter()
             .map(|b| {
                 let (i, j) = (b.i as usize, b.j as usize);
                 let d = sim
