@@ -473,6 +473,8 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     force_scratch: Vec<PairForce>,
     id_scratch: Vec<u32>,
     bond_out: Vec<PairForce>,
+    /// Contact point of a bond that failed in this step's pass, read by the
+    /// failure scan of the same step (before `compact_bonds`; not reordered).
     bond_failure_point: Vec<Vector3<f64>>,
     bond_csr: Csr,
     neighbors: NeighborList,
