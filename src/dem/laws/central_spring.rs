@@ -12,7 +12,11 @@
 //! Energy k (d - d0)^2 / 2. LAMMPS and LIGGGHTS write E = K (r - r0)^2, so
 //! their K is k / 2.
 
-use super::{BondLaw, BondOutcome, BondReport, PairForce, PairKinematics, Stiffness};
+use super::simd::F4;
+use super::{
+    BondLaw, BondOutcome, BondReport, Failure, PairForce, PairKinematics, PairKinematics4,
+    Stiffness,
+};
 use crate::dem::params::MaterialParams;
 use std::f64::consts::PI;
 
@@ -87,6 +91,33 @@ impl BondLaw for CentralSpring {
         }
     }
 
+    /// The four springs in SIMD lanes from the lane kinematics (the
+    /// operations of [`BondLaw::evaluate`], bit-identical; without this the
+    /// default rebuilds the full kinematics of every lane). Never fails.
+    #[inline(always)]
+    fn evaluate4(
+        &self,
+        s: [&mut CentralSpringState; 4],
+        k: &PairKinematics4,
+        _kin: impl Fn(usize) -> PairKinematics,
+        forces: [&mut PairForce; 4],
+        _failures: [&mut Option<Failure>; 4],
+    ) -> bool {
+        let stiffness = F4::from_fn(|l| s[l].stiffness);
+        let rest = F4::from_fn(|l| s[l].rest_length);
+        let tension = stiffness * (k.distance - rest);
+        let f = k.normal.scale(-tension);
+        for (l, (st, out)) in s.into_iter().zip(forces).enumerate() {
+            st.tension = tension.0[l];
+            *out = PairForce {
+                force: f.lane(l),
+                torque1: nalgebra::Vector3::zeros(),
+                torque2: nalgebra::Vector3::zeros(),
+            };
+        }
+        false
+    }
+
     fn report(&self, s: &CentralSpringState) -> BondReport {
         BondReport {
             normal_force: -s.tension,
@@ -155,5 +186,47 @@ mod tests {
         let o = law.evaluate(&mut s, &kin(d0 - stretch));
         assert!(o.force.force.x > 0.0);
         assert_eq!(o.force.torque1, Vector3::zeros());
+    }
+
+    /// Four springs, stretched and compressed along different normals: the
+    /// lanes give the scalar law's bits (forces and carried tension).
+    #[test]
+    fn lanes_are_the_scalar_law_bit_for_bit() {
+        let law = CentralSpring::new(&MaterialParams::default());
+        let d0 = 1.01e-3;
+        let lane = |l: usize| {
+            let mut k = kin(d0 * (1.0 + 0.013 * (l as f64 - 1.7)));
+            k.normal = Vector3::new(1.0, 0.1 * l as f64, -0.3).normalize();
+            k
+        };
+        let ks: [PairKinematics; 4] = std::array::from_fn(lane);
+        let created = law.create(&kin(d0));
+        let mut scalar = [created; 4];
+        let expected: Vec<PairForce> = (0..4)
+            .map(|l| law.evaluate(&mut scalar[l], &ks[l]).force)
+            .collect();
+        let mut lanes = [created; 4];
+        let mut out = [PairForce::default(); 4];
+        let mut fail = [None; 4];
+        let [a, b, c, d] = &mut lanes;
+        let [o0, o1, o2, o3] = &mut out;
+        let [f0, f1, f2, f3] = &mut fail;
+        let k4 = PairKinematics4::from_lanes(&ks);
+        let failed = law.evaluate4(
+            [a, b, c, d],
+            &k4,
+            |l| ks[l],
+            [o0, o1, o2, o3],
+            [f0, f1, f2, f3],
+        );
+        assert!(!failed);
+        let bits = |v: &Vector3<f64>| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        for l in 0..4 {
+            assert_eq!(bits(&out[l].force), bits(&expected[l].force), "lane {l}");
+            assert_eq!(out[l].torque1, Vector3::zeros());
+            assert_eq!(out[l].torque2, Vector3::zeros());
+            assert_eq!(lanes[l].tension.to_bits(), scalar[l].tension.to_bits());
+            assert_ne!(lanes[l].tension, 0.0);
+        }
     }
 }

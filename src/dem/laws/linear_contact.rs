@@ -202,14 +202,7 @@ impl ContactLaw for LinearContact {
         let twist = F4::splat(0.5) * (k.w1 + k.w2).dot(&n) * dt;
         let n_old = V4::gather([&s[0].normal, &s[1].normal, &s[2].normal, &s[3].normal]);
         let c = n_old.dot(&n);
-        // the lanes only have the elastic Coulomb bound; the peers' bound
-        // (validation runs) makes every lane take the scalar law
-        let lanes = match self.coulomb_normal {
-            CoulombNormal::Elastic => 0xF,
-            CoulombNormal::Total => 0,
-        };
-        let regular = lanes
-            & active
+        let regular = active
             & k.gap.lt_mask(zero)
             & c.gt_mask(F4::splat(-0.999_999))
             & twist.abs().lt_mask(F4::splat(1e-2));
@@ -236,7 +229,15 @@ impl ContactLaw for LinearContact {
             let dus = du - n.scale(du.dot(&n));
             fs = fs - dus.scale(ks);
             let fn_el = kn * overlap;
-            let cap = F4::splat(self.friction) * fn_el;
+            let cn = if self.beta > 0.0 {
+                F4::splat(2.0 * self.beta) * (k.m_eff * kn).sqrt()
+            } else {
+                zero
+            };
+            let cap = match self.coulomb_normal {
+                CoulombNormal::Elastic => F4::splat(self.friction) * fn_el,
+                CoulombNormal::Total => F4::splat(self.friction) * (fn_el - cn * vn).abs(),
+            };
             let fs2 = fs.dot(&fs);
             let slip = fs2.gt_mask(cap * cap);
             if slip != 0 {
@@ -245,11 +246,6 @@ impl ContactLaw for LinearContact {
                 dissipated = dissipated.select(slip, dissipated + cap * (root - cap) / ks);
                 fs = fs.select(slip, &fc);
             }
-            let cn = if self.beta > 0.0 {
-                F4::splat(2.0 * self.beta) * (k.m_eff * kn).sqrt()
-            } else {
-                zero
-            };
             let damping_force = cn * vn;
             let fnorm = fn_el - cn * vn;
             let f = n.scale(fnorm) + fs;
@@ -354,6 +350,114 @@ mod tests {
                 0.2 * bound
             );
             assert!((f.dot(&k.normal).abs() - fn_total).abs() <= 1e-12 * fn_total);
+        }
+    }
+
+    /// Four continuing sphere-sphere contacts (stick and slip, approaching
+    /// and separating, damped): the SIMD lanes give the scalar law's bits for
+    /// both Coulomb rules (outcomes and states).
+    #[test]
+    fn lanes_are_the_scalar_law_bit_for_bit() {
+        let r = 0.03;
+        let m = 4.0 / 3.0 * PI * r * r * r * 100.0;
+        let lane = |l: usize| {
+            let t = l as f64;
+            let normal = Vector3::new(0.3 + 0.1 * t, -0.2 * t, 1.0).normalize();
+            let u = 1e-5 * (1.0 + t);
+            PairKinematics {
+                kind: PairKind::SphereSphere,
+                normal,
+                distance: 2.0 * r - u,
+                gap: -u,
+                r1: r,
+                r2: r * (1.0 + 0.05 * t),
+                lever1: r - u / 2.0,
+                lever2: r * (1.0 + 0.05 * t) - u / 2.0,
+                rel_velocity: Vector3::new(0.01 * (1.0 + 3.0 * t), -0.02, 0.05 - 0.04 * t),
+                w1: Vector3::new(0.1, -0.2 * t, 0.3),
+                w2: Vector3::new(-0.1 * t, 0.05, 0.2),
+                q1: UnitQuaternion::identity(),
+                q2: UnitQuaternion::identity(),
+                x1: Vector3::zeros(),
+                x2: normal * (2.0 * r - u),
+                m_eff: m / 2.0,
+                dt: 1e-4,
+            }
+        };
+        let ks: [PairKinematics; 4] = std::array::from_fn(lane);
+        let k4 = PairKinematics4::from_lanes(&ks);
+        // carried states: the old normal a little off, shear forces from
+        // small (stick) to large (slip)
+        let state = |l: usize| {
+            let t = l as f64;
+            let n_old = (ks[l].normal + Vector3::new(1e-3, -2e-3 * t, 0.0)).normalize();
+            let shear = n_old.cross(&Vector3::new(0.0, 1.0, 0.5)) * (1e-3 * 30f64.powf(t));
+            LinearContactState {
+                shear_force: shear,
+                normal: n_old,
+                active: true,
+                damping_force: 0.1 * (t - 1.5),
+                vn: 0.02 * (1.0 - t),
+            }
+        };
+        let bits = |v: &Vector3<f64>| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        for rule in [CoulombNormal::Elastic, CoulombNormal::Total] {
+            let law = LinearContact::new(&MaterialParams {
+                coulomb_normal: rule,
+                ..Default::default()
+            });
+            let mut scalar: Vec<LinearContactState> = (0..4).map(state).collect();
+            let expected: Vec<ContactOutcome> = scalar
+                .iter_mut()
+                .zip(&ks)
+                .map(|(s, k)| law.evaluate(s, k))
+                .collect();
+            let mut lanes: Vec<LinearContactState> = (0..4).map(state).collect();
+            let [a, b, c, d] = &mut lanes[..] else {
+                unreachable!()
+            };
+            let o4 = law.evaluate4([a, b, c, d], &k4, |l| ks[l]);
+            let mut slipping = 0;
+            for l in 0..4 {
+                let e = &expected[l];
+                assert_eq!(
+                    bits(&o4.force.lane(l)),
+                    bits(&e.force.force),
+                    "{rule:?} lane {l}"
+                );
+                assert_eq!(
+                    bits(&o4.torque1.lane(l)),
+                    bits(&e.force.torque1),
+                    "{rule:?} {l}"
+                );
+                assert_eq!(
+                    bits(&o4.torque2.lane(l)),
+                    bits(&e.force.torque2),
+                    "{rule:?} {l}"
+                );
+                assert_eq!(o4.energy.0[l].to_bits(), e.energy.to_bits(), "{rule:?} {l}");
+                assert_eq!(
+                    o4.dissipated.0[l].to_bits(),
+                    e.dissipated.to_bits(),
+                    "{rule:?} {l}"
+                );
+                assert_eq!(bits(&lanes[l].shear_force), bits(&scalar[l].shear_force));
+                assert_eq!(bits(&lanes[l].normal), bits(&scalar[l].normal));
+                assert_eq!(
+                    lanes[l].damping_force.to_bits(),
+                    scalar[l].damping_force.to_bits()
+                );
+                assert_eq!(lanes[l].vn.to_bits(), scalar[l].vn.to_bits());
+                // (slip shows as friction work beyond the dashpot's)
+                let s0 = state(l);
+                let dashpot =
+                    s0.damping_force * 0.5 * (s0.vn + ks[l].rel_velocity.dot(&ks[l].normal)) * 1e-4;
+                slipping += (e.dissipated != dashpot) as usize;
+            }
+            assert!(
+                (1..4).contains(&slipping),
+                "{rule:?}: {slipping} lanes slip"
+            );
         }
     }
 }

@@ -141,6 +141,31 @@ pub struct PairKinematics4 {
     pub dt: F4,
 }
 
+impl PairKinematics4 {
+    /// The lanes of four sphere-sphere [`PairKinematics`] (tests; the
+    /// solver fills the lanes straight from the particle arrays).
+    pub fn from_lanes(k: &[PairKinematics; 4]) -> Self {
+        let f = |g: fn(&PairKinematics) -> f64| F4::from_fn(|l| g(&k[l]));
+        let v = |g: fn(&PairKinematics) -> Vector3<f64>| {
+            V4::gather([&g(&k[0]), &g(&k[1]), &g(&k[2]), &g(&k[3])])
+        };
+        Self {
+            normal: v(|k| k.normal),
+            distance: f(|k| k.distance),
+            gap: f(|k| k.gap),
+            r1: f(|k| k.r1),
+            r2: f(|k| k.r2),
+            lever1: f(|k| k.lever1),
+            lever2: f(|k| k.lever2),
+            rel_velocity: v(|k| k.rel_velocity),
+            w1: v(|k| k.w1),
+            w2: v(|k| k.w2),
+            m_eff: f(|k| k.m_eff),
+            dt: f(|k| k.dt),
+        }
+    }
+}
+
 /// Four [`ContactOutcome`]s in lanes.
 #[derive(Debug, Clone, Copy)]
 pub struct ContactOutcome4 {
