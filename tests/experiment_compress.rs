@@ -42,6 +42,25 @@ fn quasi_static_when_wall_speed_is_halved() {
         assert!(spec.info.spanning);
         let run = compress(&mut spec, &pr, &AtomicBool::new(false), &mut Silent);
         assert_eq!(run.status, RunStatus::Completed);
+        // failure events name the packing's spheres: each failed pair was
+        // within the bond gap rule in the packing (the specimen's own order
+        // is spatial; a sphere named by that order would be a random one)
+        assert!(!run.events.is_empty());
+        let d_bond = 2.0 * p.radius * (1.0 + pr.compression.bond_gap_ratio);
+        for e in &run.events {
+            let (a, b) = (p.positions[e.i], p.positions[e.j]);
+            let d: f64 = (0..3)
+                .map(|k| {
+                    let x = (b[k] - a[k]).rem_euclid(1.0);
+                    x.min(1.0 - x).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                d <= d_bond * (1.0 + 1e-9),
+                "event {e:?}: packing distance {d}"
+            );
+        }
         let a = analyse(&run, &spec.info, &pr);
         let e = a.modulus.expect("E").modulus;
         let s = a.strength.expect("sigma_c");
@@ -114,15 +133,31 @@ fn grip_seating_has_no_toe_and_touch_seating_reports_one() {
         .count();
     let crossing = p.contacts.len() - inside;
     assert!(crossing > 0, "some contacts cross the z face");
+    // (the specimen orders the spheres spatially: packing indices through
+    // `packing_index`)
+    let pk = &spec.packing_index;
+    // a permutation, and sphere k of the specimen is packing sphere pk[k]
+    let mut seen = vec![false; p.n];
+    for (k, &i) in pk.iter().enumerate() {
+        assert!(!seen[i]);
+        seen[i] = true;
+        let x = spec.sim.state().position[k];
+        for a in 0..3 {
+            assert_eq!(x[a], p.positions[i][a].rem_euclid(1.0));
+        }
+    }
     let bonded: std::collections::HashSet<(usize, usize)> = spec
         .sim
         .bonds()
-        .map(|b| (b.i as usize, b.j as usize))
+        .map(|b| {
+            let (i, j) = (pk[b.i as usize], pk[b.j as usize]);
+            (i.min(j), i.max(j))
+        })
         .collect();
     for c in &p.contacts {
         let dz = p.positions[c[0]][2].rem_euclid(1.0) - p.positions[c[1]][2].rem_euclid(1.0);
         assert_eq!(
-            bonded.contains(&(c[0], c[1])),
+            bonded.contains(&(c[0].min(c[1]), c[0].max(c[1]))),
             dz.abs() < 0.5,
             "contact {c:?}"
         );

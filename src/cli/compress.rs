@@ -176,9 +176,14 @@ impl<B: BondLaw> Observer<B> for CliObserver {
             self.last_checkpoint = Instant::now();
         }
     }
-    fn frame(&mut self, sim: &System<LinearContact, B>, member: &[Member]) {
+    fn frame(
+        &mut self,
+        sim: &System<LinearContact, B>,
+        member: &[Member],
+        packing_index: &[usize],
+    ) {
         if let Some(d) = &mut self.dump {
-            d.frame(sim, member);
+            d.frame(sim, member, packing_index);
         }
     }
 }

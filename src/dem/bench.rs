@@ -66,14 +66,11 @@ pub fn bench_system(positions: &[Vector3<f64>], radius: f64) -> Result<Simulatio
 /// (A packing in sampler order is random; this is the bench's choice, the
 /// solver keeps whatever order it is given.)
 pub fn sort_spatially(pos: &mut [Vector3<f64>], cell: f64) {
-    let key = |p: &Vector3<f64>| {
-        (
-            (p.z / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.x / cell).floor() as i64,
-        )
-    };
-    pos.sort_by_key(key);
+    let sorted: Vec<Vector3<f64>> = crate::space::spatial_order(pos, cell)
+        .into_iter()
+        .map(|k| pos[k])
+        .collect();
+    pos.copy_from_slice(&sorted);
 }
 
 #[derive(Serialize)]

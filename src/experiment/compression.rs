@@ -62,9 +62,9 @@ pub struct EventRow {
     pub strain: f64,
     /// Bond index.
     pub bond: usize,
-    /// First particle.
+    /// First particle (its index in the packing).
     pub i: usize,
-    /// Second particle.
+    /// Second particle (its index in the packing).
     pub j: usize,
     /// "tension" or "shear".
     pub mode: String,
@@ -83,9 +83,9 @@ pub struct EventRow {
 pub struct BondStressRow {
     /// Bond index.
     pub bond: usize,
-    /// First particle.
+    /// First particle (its index in the packing).
     pub i: usize,
-    /// Second particle.
+    /// Second particle (its index in the packing).
     pub j: usize,
     /// sigma_t,max / sigma_t (Eq. 4 over the tensile strength; >= 1 fails).
     pub tension_ratio: f64,
@@ -156,8 +156,15 @@ impl CompressionRun {
 pub trait Observer<B: BondLaw = ParallelBond> {
     /// A new row (the last of `rows`); `sim` is the state it was measured on.
     fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>, steps_total: u64);
-    /// A dump step (every `dump_interval` steps when that is not 0).
-    fn frame(&mut self, _sim: &System<LinearContact, B>, _member: &[Member]) {}
+    /// A dump step (every `dump_interval` steps when that is not 0);
+    /// `packing_index` maps the spheres of `sim` to the packing's indices.
+    fn frame(
+        &mut self,
+        _sim: &System<LinearContact, B>,
+        _member: &[Member],
+        _packing_index: &[usize],
+    ) {
+    }
 }
 
 /// An observer that does nothing.
@@ -208,6 +215,7 @@ fn measure<B: BondLaw>(spec: &Specimen<B>, v: f64, broken: (usize, usize)) -> Cu
 
 fn snapshot<B: BondLaw>(
     sim: &System<LinearContact, B>,
+    packing_index: &[usize],
     target: f64,
     strain: f64,
     params: &ExperimentParams,
@@ -221,8 +229,8 @@ fn snapshot<B: BondLaw>(
             let r = sim.bond_report(k);
             BondStressRow {
                 bond: k,
-                i: b.i as usize,
-                j: b.j as usize,
+                i: packing_index[b.i as usize],
+                j: packing_index[b.j as usize],
                 tension_ratio: r.sigma_t_max / m.tensile_strength,
                 shear_ratio: r.sigma_s_max / m.shear_strength,
                 normal_force: r.normal_force,
@@ -237,14 +245,14 @@ fn snapshot<B: BondLaw>(
     }
 }
 
-fn event_row(e: &FailureEvent, v: f64, height: f64) -> EventRow {
+fn event_row(e: &FailureEvent, packing_index: &[usize], v: f64, height: f64) -> EventRow {
     EventRow {
         step: e.step,
         time: e.time,
         strain: v * e.time / height,
         bond: e.bond,
-        i: e.i,
-        j: e.j,
+        i: packing_index[e.i],
+        j: packing_index[e.j],
         mode: match e.mode {
             FailureMode::Tension => "tension".into(),
             FailureMode::Shear => "shear".into(),
@@ -286,7 +294,7 @@ pub fn compress<B: BondLaw>(
     let mut rows = vec![measure(spec, v, broken)];
     let mut status = RunStatus::Completed;
     if c.dump_interval > 0 {
-        observer.frame(&spec.sim, &spec.member);
+        observer.frame(&spec.sim, &spec.member, &spec.packing_index);
     }
     let mut wall_seconds = 0.0;
     while spec.sim.step_count() < steps_total {
@@ -311,7 +319,7 @@ pub fn compress<B: BondLaw>(
                 FailureMode::Tension => broken.0 += 1,
                 FailureMode::Shear => broken.1 += 1,
             }
-            events.push(event_row(&e, v, h0));
+            events.push(event_row(&e, &spec.packing_index, v, h0));
         }
         if let Err(e) = result {
             let reason = match e {
@@ -323,7 +331,7 @@ pub fn compress<B: BondLaw>(
         }
         let now = spec.sim.step_count();
         if c.dump_interval > 0 && now % c.dump_interval == 0 {
-            observer.frame(&spec.sim, &spec.member);
+            observer.frame(&spec.sim, &spec.member, &spec.packing_index);
         }
         if now % steps_per_row != 0 && now != steps_total {
             continue;
@@ -332,6 +340,7 @@ pub fn compress<B: BondLaw>(
         while next_target < targets.len() && row.strain >= targets[next_target] - 1e-12 {
             snapshots.push(snapshot(
                 &spec.sim,
+                &spec.packing_index,
                 targets[next_target],
                 row.strain,
                 params,

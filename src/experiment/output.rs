@@ -55,7 +55,8 @@ fn write_snapshot(dir: &Path, s: &BondStressSnapshot) -> Result<PathBuf> {
 }
 
 /// Appends LAMMPS text-dump frames (`ITEM: ATOMS id type radius x y z vx vy
-/// vz fx fy fz`; type 1 free, 2 bottom platen, 3 top platen).
+/// vz fx fy fz`; id = the sphere's index in the packing + 1; type 1 free, 2
+/// bottom platen, 3 top platen).
 pub struct DumpWriter {
     path: PathBuf,
     partial: PathBuf,
@@ -79,11 +80,16 @@ impl DumpWriter {
     }
 
     /// Append one frame.
-    pub fn frame<B: BondLaw>(&mut self, sim: &System<LinearContact, B>, member: &[Member]) {
+    pub fn frame<B: BondLaw>(
+        &mut self,
+        sim: &System<LinearContact, B>,
+        member: &[Member],
+        packing_index: &[usize],
+    ) {
         if self.error.is_some() {
             return;
         }
-        if let Err(e) = self.write_frame(sim, member) {
+        if let Err(e) = self.write_frame(sim, member, packing_index) {
             self.error = Some(e);
         }
     }
@@ -92,6 +98,7 @@ impl DumpWriter {
         &mut self,
         sim: &System<LinearContact, B>,
         member: &[Member],
+        packing_index: &[usize],
     ) -> std::io::Result<()> {
         let st = sim.state();
         let l = sim.periodic_box().lengths;
@@ -112,7 +119,7 @@ impl DumpWriter {
             writeln!(
                 f,
                 "{} {t} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
-                i + 1,
+                packing_index[i] + 1,
                 st.radius[i],
                 p.x,
                 p.y,

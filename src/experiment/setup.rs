@@ -66,6 +66,12 @@ pub struct Specimen<B: BondLaw = ParallelBond> {
     pub sim: System<LinearContact, B>,
     /// Platen membership per sphere.
     pub member: Vec<Member>,
+    /// Per sphere of `sim`: its index in the packing. The specimen orders
+    /// the spheres by cells of 4 R ([`crate::space::spatial_order`]) so
+    /// that neighbours have nearby indices (memory locality, and fewer loads
+    /// crossing the solver's thread ranges); outputs that name spheres use
+    /// the packing's indices.
+    pub packing_index: Vec<usize>,
     /// Descriptors.
     pub info: SpecimenInfo,
 }
@@ -150,6 +156,8 @@ pub fn prepare_with<B: BondLaw>(
             )
         })
         .collect();
+    let packing_index = crate::space::spatial_order(&pos, 4.0 * r);
+    let pos: Vec<Vector3<f64>> = packing_index.iter().map(|&k| pos[k]).collect();
     let (zmin, zmax) = pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
         (a.0.min(p.z), a.1.max(p.z))
     });
@@ -233,7 +241,12 @@ pub fn prepare_with<B: BondLaw>(
         spanning,
         largest_cluster_fraction: largest as f64 / n as f64,
     };
-    Ok(Specimen { sim, member, info })
+    Ok(Specimen {
+        sim,
+        member,
+        packing_index,
+        info,
+    })
 }
 
 #[cfg(test)]

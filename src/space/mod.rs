@@ -4,6 +4,23 @@
 mod cells;
 pub use cells::CellList;
 
+/// An order of `positions` by cubic cells of side `cell` (m): by z cell, then
+/// y, then x, stable within a cell. Spheres close in space get close
+/// indices, so a solver that works through contiguous index ranges reads
+/// their data from the same cache lines and the same thread's range.
+pub fn spatial_order(positions: &[Vector3<f64>], cell: f64) -> Vec<usize> {
+    let key = |p: &Vector3<f64>| {
+        (
+            (p.z / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.x / cell).floor() as i64,
+        )
+    };
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by_key(|&k| key(&positions[k]));
+    order
+}
+
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
