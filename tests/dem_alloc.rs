@@ -4,9 +4,9 @@
 //! the solver's own allocations are counted (rayon's pool bookkeeping is not
 //! the solver's); the parallel path writes into the same preallocated slots.
 
-use shsdem::dem::testpack::{radius_for, random_aggregate};
-use shsdem::dem::{SolverParams, SystemBuilder, Wall};
-use shsdem::space::PeriodicBox;
+mod common;
+
+use shsdem::dem::SolverParams;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -37,28 +37,15 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn steps_do_not_allocate_once_warm() {
-    let bx = PeriodicBox {
-        lengths: [1.0; 3],
-        periodic: [true, true, false],
-    };
-    let n = 400;
-    let r = radius_for(n, 0.3, 1.0);
-    let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 3);
-    let zmin = pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - r;
-    let zmax = pos.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + r;
     // a fast wall so that contacts form, bonds break and the neighbour list
     // is rebuilt during the counted steps
-    let mut sim = SystemBuilder::new(bx)
-        .solver(SolverParams {
+    let (mut sim, r) = common::pressed_aggregate(
+        400,
+        SolverParams {
             threads: 1,
             ..Default::default()
-        })
-        .spheres(&pos, r)
-        .bonds_by_gap(0.015)
-        .wall(Wall::bottom(zmin, 0.0))
-        .wall(Wall::top(zmax, -0.3))
-        .build()
-        .unwrap();
+        },
+    );
     sim.run(1000).unwrap();
     let broken_before = sim.broken_bonds();
     let top_before = sim.walls()[1].z;

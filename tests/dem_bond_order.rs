@@ -5,10 +5,10 @@
 //! same bonds as when they were built, and the run is the same for any
 //! thread count.
 
+mod common;
+
 use nalgebra::Vector3;
-use shsdem::dem::testpack::{radius_for, random_aggregate};
-use shsdem::dem::{FailureEvent, SolverParams, SystemBuilder, Wall};
-use shsdem::space::PeriodicBox;
+use shsdem::dem::{FailureEvent, SolverParams};
 
 struct Outcome {
     positions: Vec<Vector3<f64>>,
@@ -16,31 +16,16 @@ struct Outcome {
     forces: Vec<Vector3<f64>>,
 }
 
-/// A bonded aggregate (N = 400, phi = 0.3) pressed by a fast wall, so that
-/// bonds fail in many chunks; checks the id view and returns the end state.
+/// A bonded aggregate (N = 400, phi = 0.3) pressed by a fast wall
+/// ([`common::pressed_aggregate`]), so that bonds fail in many chunks;
+/// checks the id view and returns the end state.
 fn pressed(threads: usize) -> Outcome {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let bx = PeriodicBox {
-            lengths: [1.0; 3],
-            periodic: [true, true, false],
-        };
-        let n = 400;
-        let r = radius_for(n, 0.3, 1.0);
-        let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 3);
-        let zmin = pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - r;
-        let zmax = pos.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + r;
-        let mut sim = SystemBuilder::new(bx)
-            .solver(SolverParams::default())
-            .spheres(&pos, r)
-            .bonds_by_gap(0.015)
-            .wall(Wall::bottom(zmin, 0.0))
-            .wall(Wall::top(zmax, -0.3))
-            .build()
-            .unwrap();
+        let (mut sim, _) = common::pressed_aggregate(400, SolverParams::default());
         let built: Vec<(u32, u32)> = sim.bonds().map(|b| (b.i, b.j)).collect();
         let mut events = Vec::new();
         for _ in 0..6 {

@@ -22,6 +22,30 @@ pub fn shsdem_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     c.output().expect("run shsdem")
 }
 
+/// A bonded aggregate of `n` spheres (phi = 0.3, seed 3) in [`unit_box`],
+/// bonds from the 1.5 % gap rule, a fixed bottom wall under the lowest sphere
+/// and a top wall on the highest moving down at 0.3 m/s (fast: contacts
+/// form, bonds fail and the neighbour list is rebuilt within a few thousand
+/// steps). Returns the system and the sphere radius, m.
+pub fn pressed_aggregate(n: usize, solver: SolverParams) -> (shsdem::dem::Simulation, f64) {
+    use shsdem::dem::Wall;
+    use shsdem::dem::testpack::{radius_for, random_aggregate};
+    let bx = unit_box();
+    let r = radius_for(n, 0.3, 1.0);
+    let pos = random_aggregate(n, r, &bx, 0.0, 1.0, 3);
+    let zmin = pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - r;
+    let zmax = pos.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + r;
+    let sim = SystemBuilder::new(bx)
+        .solver(solver)
+        .spheres(&pos, r)
+        .bonds_by_gap(0.015)
+        .wall(Wall::bottom(zmin, 0.0))
+        .wall(Wall::top(zmax, -0.3))
+        .build()
+        .unwrap();
+    (sim, r)
+}
+
 /// Sphere radius of the two-sphere tests, m.
 pub const R: f64 = 0.01;
 
