@@ -63,8 +63,9 @@ pub fn bench_system(positions: &[Vector3<f64>], radius: f64) -> Result<Simulatio
 /// Order centres by cells of side `cell` (z, then y, then x) so that
 /// neighbours have nearby indices: bonds and contacts then read particle
 /// data mostly from the cache lines the same thread wrote in the drift pass.
-/// (A packing in sampler order is random; this is the bench's choice, the
-/// solver keeps whatever order it is given.)
+/// (A packing in sampler order is random; the bench and the compression
+/// specimen order it with [`crate::space::spatial_order`], the solver keeps
+/// whatever order it is given.)
 pub fn sort_spatially(pos: &mut [Vector3<f64>], cell: f64) {
     let sorted: Vec<Vector3<f64>> = crate::space::spatial_order(pos, cell)
         .into_iter()
