@@ -34,6 +34,8 @@ enum Command {
     Validate(cli::validate::ValidateArgs),
     /// Speed benchmarks, written as CSV.
     Bench(cli::bench::BenchArgs),
+    /// Run a sweep file's cases (packing + compression each) in parallel, resumable; or emit a Slurm array.
+    Sweep(cli::sweep::SweepArgs),
 }
 
 fn main() {
@@ -47,6 +49,7 @@ fn main() {
         Command::Export(a) => cli::export::run(a),
         Command::Validate(a) => cli::validate::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Sweep(a) => cli::sweep::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -26,11 +26,17 @@
 pub mod consolidation;
 pub mod fit;
 pub mod modulus;
+pub mod readings;
+pub mod scaling;
 pub mod strength;
 
 pub use consolidation::{Consolidation, ConsolidationOptions, plasticity_index};
 pub use fit::{LinearFit, PowerLaw, linear_fit, power_law_fit};
-pub use modulus::{Modulus, ModulusOptions, elastic_modulus};
+pub use modulus::{
+    Modulus, ModulusOptions, SlopeModulus, elastic_modulus, initial_modulus, secant_modulus,
+};
+pub use readings::{Peak, ReadingOptions, Readings, readings};
+pub use scaling::{Interval, ScalingFit, ScalingOptions, ScalingPoint, scaling_fit, spread};
 pub use strength::{
     Strength, StrengthOptions, compressive_strength, compressive_strength_at_failure,
 };

@@ -131,6 +131,133 @@ pub fn elastic_modulus(
     })
 }
 
+/// A modulus from two or a few rows, with the rows it used.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SlopeModulus {
+    /// Slope d sigma / d eps (Pa).
+    pub modulus: f64,
+    /// Rows used.
+    pub n: usize,
+    /// Strain range of the rows used.
+    pub strain_min: f64,
+    pub strain_max: f64,
+    /// Stress at the end of the range (Pa).
+    pub stress_end: f64,
+}
+
+/// Rows before the first row whose broken count exceeds the first row's
+/// (the paper's z_c = z_c0 window).
+fn intact_window(broken: &[usize]) -> usize {
+    let b0 = broken.first().copied().unwrap_or(0);
+    broken.iter().position(|&b| b > b0).unwrap_or(broken.len())
+}
+
+/// The secant modulus over the whole intact window: (sigma_k - sigma_0) /
+/// (eps_k - eps_0), k the last row before the first broken bond. This is
+/// the paper's "average slope for which z_c = z_c0" read literally; a toe
+/// (walls picking up load one sphere at a time) lowers it, unlike the
+/// 10-90 % tangent of [`elastic_modulus`].
+///
+/// Errors: malformed input; a window of fewer than 2 rows; no load.
+pub fn secant_modulus(
+    strain: &[f64],
+    stress: &[f64],
+    broken: &[usize],
+) -> Result<SlopeModulus, AnalysisError> {
+    const WHAT: &str = "secant modulus";
+    check_rows_with_broken(WHAT, &[("strain", strain), ("stress", stress)], broken)?;
+    let w = intact_window(broken);
+    if w < 2 {
+        return Err(AnalysisError::TooFewPoints {
+            what: "secant modulus: rows before the first broken bond",
+            found: w,
+            needed: 2,
+            advice: "write output rows more often (smaller output interval)",
+        });
+    }
+    let k = w - 1;
+    if stress[k] <= 0.0 {
+        return Err(AnalysisError::NoLoad {
+            what: WHAT,
+            max_stress: stress[k],
+        });
+    }
+    let de = strain[k] - strain[0];
+    if de <= 0.0 {
+        return Err(AnalysisError::Degenerate(format!(
+            "{WHAT}: the window's rows share one strain"
+        )));
+    }
+    Ok(SlopeModulus {
+        modulus: (stress[k] - stress[0]) / de,
+        n: w,
+        strain_min: strain[0],
+        strain_max: strain[k],
+        stress_end: stress[k],
+    })
+}
+
+/// The initial slope: least squares over the intact rows whose stress lies
+/// between `low` and `high` times the last intact stress (the stress at
+/// the first broken bond), at least `min_points` rows. It is the tangent of
+/// the lower part of the elastic curve: with grip seating (no toe) the
+/// tangent at the origin that a static solve computes, with a convex toe a
+/// low value. The lower bound keeps out the start-up transient of a platen
+/// set moving at full speed at step 0 (its stress wave settles within
+/// ~0.002 of strain at 0.01 m/s, a few hundred Pa at N = 2048: more than
+/// 2 % of the first-break stress, so "to 2 % of it" would fit the wave).
+///
+/// Errors: malformed input; not 0 <= low < high <= 1; fewer than
+/// `min_points` qualifying rows; no load.
+pub fn initial_modulus(
+    strain: &[f64],
+    stress: &[f64],
+    broken: &[usize],
+    low: f64,
+    high: f64,
+    min_points: usize,
+) -> Result<SlopeModulus, AnalysisError> {
+    const WHAT: &str = "initial modulus";
+    check_rows_with_broken(WHAT, &[("strain", strain), ("stress", stress)], broken)?;
+    if !(0.0..1.0).contains(&low) || !(high > low && high <= 1.0) {
+        return Err(AnalysisError::Input(format!(
+            "{WHAT}: need 0 <= low < high <= 1, got {low}, {high}"
+        )));
+    }
+    let needed = min_points.max(2);
+    let w = intact_window(broken);
+    let end_stress = if w > 0 { stress[w - 1] } else { 0.0 };
+    if w > 0 && end_stress <= 0.0 {
+        return Err(AnalysisError::NoLoad {
+            what: WHAT,
+            max_stress: end_stress,
+        });
+    }
+    let rows: Vec<usize> = (0..w)
+        .filter(|&i| stress[i] >= low * end_stress && stress[i] <= high * end_stress)
+        .collect();
+    if rows.len() < needed {
+        return Err(AnalysisError::TooFewPoints {
+            what: "initial modulus: intact rows within the stress fractions",
+            found: rows.len(),
+            needed,
+            advice: "write output rows more often (smaller output interval)",
+        });
+    }
+    let x: Vec<f64> = rows.iter().map(|&i| strain[i]).collect();
+    let y: Vec<f64> = rows.iter().map(|&i| stress[i]).collect();
+    let line = linear_fit(&x, &y).ok_or_else(|| {
+        AnalysisError::Degenerate(format!("{WHAT}: the kept rows share one strain"))
+    })?;
+    Ok(SlopeModulus {
+        modulus: line.slope,
+        n: rows.len(),
+        strain_min: x[0],
+        strain_max: x[x.len() - 1],
+        stress_end: y[y.len() - 1],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -309,5 +436,70 @@ mod tests {
         let partial: ModulusOptions = serde_json::from_str(r#"{"min_points": 7}"#).unwrap();
         assert_eq!(partial.min_points, 7);
         assert_eq!(partial.low_fraction, 0.1);
+    }
+    #[test]
+    fn secant_and_initial_slope_of_a_toe_curve() {
+        // toe: sigma = E eps^2 / (2 e0) below e0, then E (eps - e0/2): the
+        // secant to eps1 is E (eps1 - e0/2) / eps1, the initial slope ~0
+        let (e0, eps1) = (0.01, 0.05);
+        let eps = strains(101, eps1);
+        let sig: Vec<f64> = eps
+            .iter()
+            .map(|&e| {
+                if e < e0 {
+                    E * e * e / (2.0 * e0)
+                } else {
+                    E * (e - 0.5 * e0)
+                }
+            })
+            .collect();
+        let mut broken = vec![0usize; 101];
+        broken[100] = 1; // the last row has a broken bond: window = rows 0..=99
+        let s = secant_modulus(&eps, &sig, &broken).unwrap();
+        let want = E * (eps[99] - 0.5 * e0) / eps[99];
+        assert!(rel(s.modulus, want) < 1e-12, "{} vs {want}", s.modulus);
+        assert_eq!(s.n, 100);
+        let i = initial_modulus(&eps, &sig, &broken, 0.0, 0.02, 3).unwrap();
+        assert!(
+            i.modulus < 0.3 * E,
+            "initial slope in the toe: {}",
+            i.modulus
+        );
+        // a straight line: all three agree
+        let lin: Vec<f64> = eps.iter().map(|e| E * e).collect();
+        let s = secant_modulus(&eps, &lin, &broken).unwrap();
+        let i = initial_modulus(&eps, &lin, &broken, 0.05, 0.25, 3).unwrap();
+        assert!(rel(s.modulus, E) < 1e-12 && rel(i.modulus, E) < 1e-12);
+        // rows with 0.05 <= k / 99 <= 0.25: k = 5..=24
+        assert_eq!(i.n, 20);
+        // a start-up spike below the lower bound is left out
+        let mut spiky = lin.clone();
+        spiky[1] = 0.04 * lin[99];
+        let j = initial_modulus(&eps, &spiky, &broken, 0.05, 0.25, 3).unwrap();
+        assert_eq!(j.modulus, i.modulus);
+    }
+
+    #[test]
+    fn secant_and_initial_errors() {
+        let eps = strains(10, 0.01);
+        let sig: Vec<f64> = eps.iter().map(|e| E * e).collect();
+        let mut broken = vec![1usize; 10];
+        broken[0] = 0; // breaks at row 1
+        assert!(matches!(
+            secant_modulus(&eps, &sig, &broken),
+            Err(AnalysisError::TooFewPoints { found: 1, .. })
+        ));
+        assert!(matches!(
+            initial_modulus(&eps, &sig, &[0; 10], 0.3, 0.2, 3),
+            Err(AnalysisError::Input(_))
+        ));
+        assert!(matches!(
+            initial_modulus(&eps, &sig, &[0; 10], 0.0, 0.2, 3),
+            Err(AnalysisError::TooFewPoints { found: 2, .. })
+        ));
+        assert!(matches!(
+            secant_modulus(&eps, &[0.0; 10], &[0; 10]),
+            Err(AnalysisError::NoLoad { .. })
+        ));
     }
 }

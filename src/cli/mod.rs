@@ -5,4 +5,5 @@ pub mod compress;
 pub mod export;
 pub mod pack;
 pub mod scene;
+pub mod sweep;
 pub mod validate;

@@ -1,0 +1,561 @@
+//! The sweep file (TOML) and its expansion into cases.
+//!
+//! ```toml
+//! [sweep]
+//! name = "paper"                  # used in the report and the Slurm job name
+//! description = "..."
+//!
+//! [defaults]                      # every case, unless a group says otherwise
+//! n = 2048                        # spheres (a list in a group: one case each)
+//! passes = 3000                   # sampler passes
+//! seeds = [1, 2, 3]               # realizations
+//! seating = "grip"                # or ["grip", "touch"]
+//! [defaults.params]               # any [material] [solver] [compression]
+//! compression.strain_max = 0.5    # [analysis] [bond] keys of `compress --params`
+//!
+//! [[group]]
+//! name = "named points"
+//! points = [[0.2, 0.14], [0.3, 0.13]]   # (phi, tau) pairs, and/or
+//! phi = [0.25, 0.3]                      # phi x tau products
+//! tau = [0.11]
+//! [[group.variant]]                      # optional: parameter variants
+//! label = "Eb5MPa"
+//! params = { material = { bond_modulus = 5e6, contact_modulus = 5e6 } }
+//! ```
+//!
+//! A group expands to state points x n x seating x variants x seeds, in
+//! that order; the cases of all groups are numbered from 0 in file order
+//! (the `--case k` and Slurm array index). Each case's identity is a hash of
+//! what determines its result (state point, seed, n, passes and the merged
+//! parameters, without the thread count, which does not change a bit), so a
+//! changed file reruns only the cases it changed.
+
+use crate::error::{Error, Result};
+use crate::experiment::ExperimentParams;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One value or a list of them.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    One(T),
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    fn to_vec(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(v) => vec![v.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+/// `[sweep]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepHeader {
+    /// Name of the sweep (report title, Slurm job name).
+    #[serde(default)]
+    pub name: String,
+    /// Free text for the report.
+    #[serde(default)]
+    pub description: String,
+}
+
+/// Fields a group may set (`[defaults]` has the same, without points).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFields {
+    pub n: Option<OneOrMany<usize>>,
+    pub passes: Option<u64>,
+    pub seeds: Option<OneOrMany<u64>>,
+    pub seating: Option<OneOrMany<String>>,
+    /// Parameter overrides (the `compress --params` TOML as a table).
+    pub params: Option<toml::Table>,
+}
+
+/// A parameter variant of a group.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// Short label (file names, report tables).
+    pub label: String,
+    /// Parameter overrides on top of the group's.
+    #[serde(default)]
+    pub params: toml::Table,
+}
+
+/// `[[group]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Group {
+    /// Name (report sections).
+    pub name: String,
+    /// Explicit (phi, tau) state points.
+    #[serde(default)]
+    pub points: Vec<[f64; 2]>,
+    /// phi values of a phi x tau product.
+    #[serde(default)]
+    pub phi: Vec<f64>,
+    /// tau values of a phi x tau product.
+    #[serde(default)]
+    pub tau: Vec<f64>,
+    #[serde(flatten)]
+    pub fields: CaseFields,
+    /// Parameter variants (default: one, without overrides).
+    #[serde(default)]
+    pub variant: Vec<Variant>,
+    /// How `shsdem report` presents the group.
+    #[serde(default)]
+    pub report: GroupReport,
+}
+
+/// What a group is for, in the report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReportKind {
+    /// Power laws across state points (Eqs. 6-7, Fig. 8).
+    #[default]
+    Scaling,
+    /// E and sigma_c against N (Fig. 9).
+    FiniteSize,
+    /// E and sigma_c against the sampler's passes.
+    Protocol,
+    /// E and sigma_c against a parameter (Figs. 11-13).
+    Sensitivity,
+}
+
+/// `[group.report]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GroupReport {
+    pub kind: ReportKind,
+    /// Sensitivity: the parameter path (e.g. "material.bond_modulus") whose
+    /// value in each variant is the abscissa.
+    pub x: Option<String>,
+    /// Axis label of `x` (with units).
+    pub x_label: Option<String>,
+}
+
+/// The whole file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    #[serde(default)]
+    pub sweep: SweepHeader,
+    #[serde(default)]
+    pub defaults: CaseFields,
+    #[serde(default)]
+    pub group: Vec<Group>,
+}
+
+/// A sweep-file entry out of range (the entry's path is built at run time,
+/// so it cannot be an [`Error::InvalidParameter`]).
+fn bad(what: String, value: impl std::fmt::Display, range: &str) -> Error {
+    Error::Other(format!(
+        "invalid sweep entry {what} = {value}: must be {range}"
+    ))
+}
+
+/// Defaults of a case where neither `[defaults]` nor the group says.
+pub const DEFAULT_N: usize = 2048;
+pub const DEFAULT_PASSES: u64 = 3000;
+
+/// One packing + compression.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Case {
+    /// Position in the expanded list (the `--case` index).
+    pub index: usize,
+    /// Group name.
+    pub group: String,
+    /// Variant label ("base" without variants).
+    pub variant: String,
+    pub phi: f64,
+    pub tau: f64,
+    pub seed: u64,
+    pub n: usize,
+    pub passes: u64,
+    /// "grip" or "touch".
+    pub seating: String,
+    /// The merged parameter table (defaults, group, variant, seating).
+    pub params: toml::Table,
+    /// Hash of everything that determines the result (hex).
+    pub hash: String,
+}
+
+impl Case {
+    /// The experiment parameters of the case (validated), one solver thread
+    /// unless the parameters ask for more.
+    pub fn experiment_params(&self) -> Result<ExperimentParams> {
+        let mut t = self.params.clone();
+        let solver = t
+            .entry("solver")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(s) = solver {
+            s.entry("threads").or_insert(toml::Value::Integer(1));
+        }
+        let text = toml::to_string(&t).map_err(|e| Error::Other(e.to_string()))?;
+        let p = ExperimentParams::from_toml_str(&text).map_err(|e| {
+            Error::Other(format!(
+                "case {} ({}): invalid parameters: {e}",
+                self.index,
+                self.label()
+            ))
+        })?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// A readable label: state point, N, seating, variant, seed.
+    pub fn label(&self) -> String {
+        format!(
+            "phi{}-tau{}-N{}-{}-{}-s{}",
+            self.phi, self.tau, self.n, self.seating, self.variant, self.seed
+        )
+    }
+
+    /// The directory name of the case: index, label and hash (a changed
+    /// case gets a new directory, so nothing of the old one is mixed in).
+    pub fn dir_name(&self) -> String {
+        let safe: String = self
+            .label()
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || ".-_".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        format!("c{:04}-{safe}-{}", self.index, &self.hash[..8])
+    }
+
+    /// Key of the packing this case needs (cases sharing it share the file).
+    pub fn packing_key(&self) -> String {
+        format!(
+            "N{}-phi{}-tau{}-s{}-p{}",
+            self.n, self.phi, self.tau, self.seed, self.passes
+        )
+    }
+}
+
+/// Merge `over` into `base`, tables recursively, other values replaced.
+pub fn merge_tables(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// FNV-1a of bytes, 64 bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The hash of a case's result-determining content: a canonical JSON
+/// (keys sorted) of the state point, seed, n, passes and the parameters
+/// without `solver.threads`.
+fn case_hash(phi: f64, tau: f64, seed: u64, n: usize, passes: u64, params: &toml::Table) -> String {
+    let mut p = params.clone();
+    if let Some(toml::Value::Table(s)) = p.get_mut("solver") {
+        s.remove("threads");
+        if s.is_empty() {
+            p.remove("solver");
+        }
+    }
+    // serde_json's map is ordered by key: canonical
+    let v = serde_json::json!({
+        "phi": phi, "tau": tau, "seed": seed, "n": n, "passes": passes,
+        "params": serde_json::to_value(&p).unwrap_or(serde_json::Value::Null),
+    });
+    let text = serde_json::to_string(&v).unwrap_or_default();
+    let a = fnv1a(text.as_bytes());
+    let b = fnv1a(format!("{a:016x}{text}").as_bytes());
+    format!("{a:016x}{b:016x}")
+}
+
+impl SweepConfig {
+    /// Parse TOML text; unknown keys are refused by name.
+    pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    /// Read a sweep file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_toml_str(&text).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            reason: format!("invalid sweep file: {e}"),
+        })
+    }
+
+    /// All cases, numbered in file order; every case's parameters are
+    /// validated (an error names the group and the case).
+    pub fn cases(&self) -> Result<Vec<Case>> {
+        if self.group.is_empty() {
+            return Err(Error::invalid(
+                "group",
+                "none",
+                "at least one [[group]] with state points",
+            ));
+        }
+        let mut out = Vec::new();
+        for g in &self.group {
+            let pick = |a: &Option<OneOrMany<usize>>, b: &Option<OneOrMany<usize>>| {
+                a.as_ref().or(b.as_ref()).map(|v| v.to_vec())
+            };
+            let ns = pick(&g.fields.n, &self.defaults.n).unwrap_or(vec![DEFAULT_N]);
+            let seeds = g
+                .fields
+                .seeds
+                .as_ref()
+                .or(self.defaults.seeds.as_ref())
+                .map(|v| v.to_vec())
+                .unwrap_or(vec![1]);
+            let seatings = g
+                .fields
+                .seating
+                .as_ref()
+                .or(self.defaults.seating.as_ref())
+                .map(|v| v.to_vec())
+                .unwrap_or(vec!["grip".to_string()]);
+            let passes = g
+                .fields
+                .passes
+                .or(self.defaults.passes)
+                .unwrap_or(DEFAULT_PASSES);
+            let mut points: Vec<(f64, f64)> = g.points.iter().map(|p| (p[0], p[1])).collect();
+            if g.phi.is_empty() != g.tau.is_empty() {
+                return Err(bad(
+                    format!("group '{}': phi/tau", g.name),
+                    format!("{} phi, {} tau values", g.phi.len(), g.tau.len()),
+                    "both lists or neither (their product is taken)",
+                ));
+            }
+            for &phi in &g.phi {
+                for &tau in &g.tau {
+                    points.push((phi, tau));
+                }
+            }
+            if points.is_empty() {
+                return Err(bad(
+                    format!("group '{}'", g.name),
+                    "no state points",
+                    "`points = [[phi, tau], ...]` or `phi = [...]` with `tau = [...]`",
+                ));
+            }
+            if ns.is_empty() || seeds.is_empty() || seatings.is_empty() {
+                return Err(bad(
+                    format!("group '{}': n/seeds/seating", g.name),
+                    "an empty list",
+                    "at least one value each",
+                ));
+            }
+            for s in &seatings {
+                if s != "grip" && s != "touch" {
+                    return Err(bad(
+                        format!("group '{}': seating", g.name),
+                        s,
+                        "\"grip\" or \"touch\"",
+                    ));
+                }
+            }
+            let base_variant = [Variant {
+                label: "base".into(),
+                params: toml::Table::new(),
+            }];
+            let variants: &[Variant] = if g.variant.is_empty() {
+                &base_variant
+            } else {
+                &g.variant
+            };
+            let mut labels = std::collections::HashSet::new();
+            for v in variants {
+                if !labels.insert(&v.label) {
+                    return Err(bad(
+                        format!("group '{}': variant label", g.name),
+                        &v.label,
+                        "unique within the group",
+                    ));
+                }
+            }
+            for &(phi, tau) in &points {
+                for &n in &ns {
+                    for seating in &seatings {
+                        for v in variants {
+                            for &seed in &seeds {
+                                let mut params = self.defaults.params.clone().unwrap_or_default();
+                                if let Some(p) = &g.fields.params {
+                                    merge_tables(&mut params, p);
+                                }
+                                merge_tables(&mut params, &v.params);
+                                let mut seat = toml::Table::new();
+                                let mut comp = toml::Table::new();
+                                comp.insert("seating".into(), toml::Value::String(seating.clone()));
+                                seat.insert("compression".into(), toml::Value::Table(comp));
+                                merge_tables(&mut params, &seat);
+                                let hash = case_hash(phi, tau, seed, n, passes, &params);
+                                let case = Case {
+                                    index: out.len(),
+                                    group: g.name.clone(),
+                                    variant: v.label.clone(),
+                                    phi,
+                                    tau,
+                                    seed,
+                                    n,
+                                    passes,
+                                    seating: seating.clone(),
+                                    params,
+                                    hash,
+                                };
+                                case.experiment_params().map_err(|e| {
+                                    Error::Other(format!(
+                                        "group '{}', case {} ({}): {e}",
+                                        g.name,
+                                        case.index,
+                                        case.label()
+                                    ))
+                                })?;
+                                out.push(case);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+[sweep]
+name = "t"
+[defaults]
+n = 512
+seeds = [1, 2]
+[defaults.params]
+compression.strain_max = 0.2
+[[group]]
+name = "a"
+points = [[0.3, 0.13]]
+phi = [0.2, 0.25]
+tau = [0.14]
+seating = ["grip", "touch"]
+[[group]]
+name = "b"
+points = [[0.3, 0.13]]
+n = [256, 1024]
+seeds = 5
+[[group.variant]]
+label = "soft"
+params = { material = { bond_modulus = 5e6 } }
+[[group.variant]]
+label = "stiff"
+params = { material = { bond_modulus = 2e7 }, compression = { strain_max = 0.3 } }
+"#;
+
+    #[test]
+    fn expands_in_file_order_with_merged_params() {
+        let c = SweepConfig::from_toml_str(TEXT).unwrap();
+        let cases = c.cases().unwrap();
+        // a: 3 points x 2 seatings x 2 seeds; b: 2 n x 2 variants x 1 seed
+        assert_eq!(cases.len(), 12 + 4);
+        assert!(cases.iter().enumerate().all(|(k, c)| c.index == k));
+        assert_eq!((cases[0].phi, cases[0].tau, cases[0].seed), (0.3, 0.13, 1));
+        assert_eq!(cases[1].seed, 2);
+        assert_eq!(cases[2].seating, "touch");
+        assert_eq!((cases[4].phi, cases[4].tau), (0.2, 0.14));
+        let b0 = &cases[12];
+        assert_eq!((b0.n, b0.variant.as_str(), b0.seed), (256, "soft", 5));
+        let p = b0.experiment_params().unwrap();
+        assert_eq!(p.material.bond_modulus, 5e6);
+        assert_eq!(p.compression.strain_max, 0.2);
+        assert_eq!(p.solver.threads, 1);
+        let p = cases[13].experiment_params().unwrap();
+        assert_eq!(
+            (p.material.bond_modulus, p.compression.strain_max),
+            (2e7, 0.3)
+        );
+        let p = cases[2].experiment_params().unwrap();
+        assert_eq!(p.compression.seating, crate::experiment::Seating::Touch);
+        // the experiment's solver defaults are kept
+        assert_eq!(
+            p.solver.dt_factor,
+            ExperimentParams::default().solver.dt_factor
+        );
+    }
+
+    #[test]
+    fn hash_changes_only_with_the_case() {
+        let a = SweepConfig::from_toml_str(TEXT).unwrap().cases().unwrap();
+        let changed = TEXT.replace("bond_modulus = 2e7", "bond_modulus = 3e7");
+        let b = SweepConfig::from_toml_str(&changed)
+            .unwrap()
+            .cases()
+            .unwrap();
+        let differ: Vec<usize> = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| x.hash != y.hash)
+            .map(|(x, _)| x.index)
+            .collect();
+        assert_eq!(differ, vec![13, 15], "only the 'stiff' cases changed");
+        // threads do not change a bit, so not the hash either
+        let threads = TEXT.replace(
+            "compression.strain_max = 0.2",
+            "compression.strain_max = 0.2\nsolver.threads = 2",
+        );
+        let c = SweepConfig::from_toml_str(&threads)
+            .unwrap()
+            .cases()
+            .unwrap();
+        assert!(a.iter().zip(&c).all(|(x, y)| x.hash == y.hash));
+        // distinct cases, distinct hashes and directories
+        let mut dirs: Vec<String> = a.iter().map(|c| c.dir_name()).collect();
+        dirs.sort();
+        dirs.dedup();
+        assert_eq!(dirs.len(), a.len());
+    }
+
+    #[test]
+    fn bad_files_are_refused_by_name() {
+        let e = SweepConfig::from_toml_str("[[group]]\nname = \"x\"\npoint = [[0.3, 0.1]]\n")
+            .unwrap_err();
+        assert!(e.contains("point"), "{e}");
+        let c = SweepConfig::from_toml_str("[[group]]\nname = \"x\"\n").unwrap();
+        assert!(
+            c.cases()
+                .unwrap_err()
+                .to_string()
+                .contains("no state points")
+        );
+        let c = SweepConfig::from_toml_str(
+            "[[group]]\nname = \"x\"\npoints = [[0.3, 0.13]]\nseating = \"tight\"\n",
+        )
+        .unwrap();
+        assert!(c.cases().unwrap_err().to_string().contains("seating"));
+        let c = SweepConfig::from_toml_str(
+            "[[group]]\nname = \"x\"\npoints = [[0.3, 0.13]]\n[group.params]\nmaterial.friction = -1.0\n",
+        )
+        .unwrap();
+        let e = c.cases().unwrap_err().to_string();
+        assert!(e.contains("friction") && e.contains("case 0"), "{e}");
+        assert!(SweepConfig::from_toml_str("").unwrap().cases().is_err());
+    }
+}

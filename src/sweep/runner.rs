@@ -1,0 +1,383 @@
+//! Running the cases: in parallel across cases (one solver thread each by
+//! default, which beats one case on all threads), packings sampled once and
+//! shared, complete cases skipped, failures recorded without stopping the
+//! others.
+
+use super::config::Case;
+use super::record::{CaseId, CaseRecord, Measured};
+use super::store::{CaseState, Store};
+use crate::analysis::{ReadingOptions, readings};
+use crate::error::{Error, Result};
+use crate::experiment::{self, CompressionRun, RunStatus};
+use crate::shs::{self, Packing, SamplerConfig};
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Instant;
+
+/// Relative cost of a case, for the progress estimate: steps scale as
+/// strain_max / dt with dt ~ R ~ N^(-1/3) at fixed phi, work per step as N.
+pub fn cost(c: &Case) -> f64 {
+    let strain = c
+        .experiment_params()
+        .map(|p| p.compression.strain_max)
+        .unwrap_or(0.5);
+    (c.n as f64).powf(4.0 / 3.0) * strain
+}
+
+/// What the caller sees while a sweep runs (called from worker threads).
+pub trait Progress: Sync {
+    /// Case `c` started.
+    fn started(&self, _c: &Case) {}
+    /// Case `c` ended (`ok` false: failed, recorded with its error).
+    fn finished(&self, _c: &Case, _ok: bool, _message: &str) {}
+    /// Case `c` is `fraction` (0..1) through its compression.
+    fn advanced(&self, _c: &Case, _fraction: f64) {}
+}
+
+/// No progress output.
+pub struct Quiet;
+impl Progress for Quiet {}
+
+/// Outcome counts of a sweep run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SweepOutcome {
+    /// Complete before this run (skipped).
+    pub skipped: usize,
+    /// Run now and complete.
+    pub completed: usize,
+    /// Run now and failed (recorded).
+    pub failed: usize,
+    /// Not started because `stop` was set.
+    pub not_started: usize,
+}
+
+/// Packings shared between the workers: the first case that needs one
+/// samples it (or reads the store's copy), the others wait for it.
+#[derive(Default)]
+struct Packings {
+    map: Mutex<HashMap<String, Arc<OnceLock<std::result::Result<(Packing, f64), String>>>>>,
+}
+
+impl Packings {
+    fn get(&self, store: &Store, c: &Case) -> Result<(Packing, f64)> {
+        let cell = self
+            .map
+            .lock()
+            .expect("packing map")
+            .entry(c.packing_key())
+            .or_default()
+            .clone();
+        let r = cell.get_or_init(|| {
+            if let Some(p) = store.cached_packing(c) {
+                return Ok((p, 0.0));
+            }
+            let t = Instant::now();
+            let cfg = SamplerConfig {
+                n: c.n,
+                phi: c.phi,
+                tau: c.tau,
+                seed: c.seed,
+                passes: c.passes,
+                ..Default::default()
+            };
+            let sample = shs::sample(&cfg, |_| {}).map_err(|e| e.to_string())?;
+            let p = Packing::from_sample(&cfg, &sample).map_err(|e| e.to_string())?;
+            store.save_packing(c, &p).map_err(|e| e.to_string())?;
+            Ok((p, t.elapsed().as_secs_f64()))
+        });
+        r.clone().map_err(Error::Other)
+    }
+}
+
+/// Observer reporting the compression's progress.
+struct CaseObserver<'a> {
+    case: &'a Case,
+    progress: &'a dyn Progress,
+}
+
+impl<B: crate::dem::laws::BondLaw> experiment::Observer<B> for CaseObserver<'_> {
+    fn row(
+        &mut self,
+        _rows: &[experiment::CurveRow],
+        sim: &crate::dem::System<crate::dem::laws::LinearContact, B>,
+        steps_total: u64,
+    ) {
+        let f = sim.step_count() as f64 / steps_total.max(1) as f64;
+        self.progress.advanced(self.case, f.min(1.0));
+    }
+}
+
+/// The compression of one case into `dir`: tables, summary.json and the
+/// measured record (without figures: a sweep's figures are the report's).
+fn run_compression(
+    c: &Case,
+    packing: &Packing,
+    dir: &Path,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<(Measured, CompressionRun)> {
+    let params = c.experiment_params()?;
+    struct Go<'a> {
+        c: &'a Case,
+        packing: &'a Packing,
+        params: &'a experiment::ExperimentParams,
+        dir: &'a Path,
+        stop: &'a AtomicBool,
+        progress: &'a dyn Progress,
+    }
+    impl experiment::WithBondLaw for Go<'_> {
+        type Output = Result<(experiment::SpecimenInfo, CompressionRun)>;
+        fn run<B: crate::dem::laws::BondLaw + 'static>(self, bond: B) -> Self::Output {
+            let mut spec = experiment::prepare_with(self.packing, self.params, bond)?;
+            let mut obs = CaseObserver {
+                case: self.c,
+                progress: self.progress,
+            };
+            let run = experiment::compress(&mut spec, self.params, self.stop, &mut obs);
+            let mut files = experiment::output::write_tables(self.dir, &run)?;
+            let analysis = experiment::summary::analyse(&run, &spec.info, self.params);
+            files.push(self.dir.join("summary.json"));
+            let names = files
+                .iter()
+                .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+                .collect();
+            let s = experiment::summarize(
+                &run,
+                &spec.info,
+                analysis,
+                experiment::summary::PackingInfo::of(self.packing, "sweep packing cache"),
+                self.params,
+                names,
+            );
+            crate::io::write_json(&self.dir.join("summary.json"), &s)?;
+            Ok((spec.info, run))
+        }
+    }
+    let (info, run) = experiment::dispatch(
+        &params,
+        Go {
+            c,
+            packing,
+            params: &params,
+            dir,
+            stop,
+            progress,
+        },
+    )?;
+    let strain: Vec<f64> = run.rows.iter().map(|r| r.strain).collect();
+    let stress: Vec<f64> = run.rows.iter().map(|r| r.stress).collect();
+    let phi: Vec<f64> = run.rows.iter().map(|r| r.phi).collect();
+    let broken: Vec<usize> = run
+        .rows
+        .iter()
+        .map(|r| r.broken_tension + r.broken_shear)
+        .collect();
+    let opts = ReadingOptions {
+        strength: params.analysis.strength_options(),
+        consolidation: crate::analysis::ConsolidationOptions {
+            strain_max: params.analysis.lambda_strain_max,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let r = readings(&strain, &stress, &phi, &broken, info.phi0, &opts);
+    let (status, reason) = match &run.status {
+        RunStatus::Completed => ("completed", None),
+        RunStatus::Interrupted { reason } => ("interrupted", Some(reason.clone())),
+        RunStatus::Unstable { reason } => ("unstable", Some(reason.clone())),
+    };
+    let v_sphere = 4.0 / 3.0 * std::f64::consts::PI * info.radius.powi(3);
+    let phi0_nominal = packing.phi;
+    let mut m = Measured {
+        status: status.into(),
+        reason,
+        radius: info.radius,
+        bonds: info.bonds,
+        height: info.height,
+        area: info.area,
+        phi0_nominal,
+        phi0_wall: info.n as f64 * v_sphere / (info.area * info.height),
+        z_c0: info.z_c0,
+        z_c_shs: info.z_c_shs,
+        z_py: packing.z_py,
+        nu_c0: info.nu_c0,
+        nu_c0_nominal: info.z_c0 * phi0_nominal,
+        nu_c0_shs: info.z_c_shs * phi0_nominal,
+        spanning: info.spanning,
+        bond_modulus: params.material.bond_modulus,
+        tensile_strength: params.material.tensile_strength,
+        e_tangent: None,
+        e_secant: None,
+        e_initial: None,
+        sigma_c_sustained: None,
+        sigma_c_first_drop: None,
+        first_failure: None,
+        lambda: None,
+        lambda_r2: None,
+        convexity: None,
+        elastic_regime: false,
+        collapse_before_densification: false,
+        notes: Vec::new(),
+        strain_reached: run.rows.last().map_or(0.0, |r| r.strain),
+        steps: run.steps,
+        dt: run.dt,
+        sampling_seconds: 0.0,
+        compression_seconds: run.wall_seconds,
+    };
+    if info.spanning {
+        m.set_readings(&r);
+    } else {
+        m.notes
+            .push("no bonded cluster spans the platens: E, sigma_c and lambda undefined".into());
+    }
+    Ok((m, run))
+}
+
+/// Run one case into the store; returns whether it completed (false: a
+/// failure, recorded). An interrupted compression is not recorded at all
+/// (it reruns next time).
+fn run_case(
+    store: &Store,
+    packings: &Packings,
+    c: &Case,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<bool> {
+    let staging = store.staging(c)?;
+    crate::io::write_json(&staging.join("case.json"), c)?;
+    let result = packings.get(store, c).and_then(|(p, secs)| {
+        let (mut m, _run) = run_compression(c, &p, &staging, stop, progress)?;
+        m.sampling_seconds = secs;
+        Ok(m)
+    });
+    let program = crate::io::program_version();
+    let record = match result {
+        Ok(m) if m.status == "interrupted" => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(Error::Other("interrupted".into()));
+        }
+        Ok(m) => CaseRecord {
+            program,
+            case: CaseId::from(c),
+            measured: Some(m),
+            error: None,
+        },
+        Err(e) => CaseRecord {
+            program,
+            case: CaseId::from(c),
+            measured: None,
+            error: Some(e.to_string()),
+        },
+    };
+    let ok = record.error.is_none();
+    store.commit(c, &staging, &record)?;
+    Ok(ok)
+}
+
+/// Run the cases that are not complete, `jobs` at a time (0: one per
+/// core). Stops starting new cases when `stop` is set (running cases stop
+/// at their next output row and are not recorded).
+pub fn run(
+    store: &Store,
+    cases: &[Case],
+    jobs: usize,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<SweepOutcome> {
+    let mut out = SweepOutcome::default();
+    let mut pending: Vec<&Case> = cases
+        .iter()
+        .filter(|c| match store.state(c) {
+            CaseState::Done(_) => {
+                out.skipped += 1;
+                false
+            }
+            _ => true,
+        })
+        .collect();
+    // a case whose twin (same hash) is complete is copied, not rerun; of
+    // twins still to run, only the first runs
+    let mut first_of: HashMap<&str, &Case> = HashMap::new();
+    for c in cases {
+        if matches!(store.state(c), CaseState::Done(_)) {
+            first_of.entry(c.hash.as_str()).or_insert(c);
+        }
+    }
+    let mut todo: Vec<&Case> = Vec::new();
+    let mut twins: Vec<&Case> = Vec::new();
+    for c in pending.drain(..) {
+        if first_of.contains_key(c.hash.as_str()) {
+            twins.push(c);
+        } else {
+            first_of.insert(&c.hash, c);
+            todo.push(c);
+        }
+    }
+    let jobs = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    }
+    .min(todo.len().max(1));
+    let next = AtomicUsize::new(0);
+    let (done, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let fatal: Mutex<Option<Error>> = Mutex::new(None);
+    let packings = Packings::default();
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                loop {
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(c) = todo.get(k) else { break };
+                    progress.started(c);
+                    match run_case(store, &packings, c, stop, progress) {
+                        Ok(true) => {
+                            done.fetch_add(1, Ordering::Relaxed);
+                            progress.finished(c, true, "");
+                        }
+                        Ok(false) => {
+                            failed.fetch_add(1, Ordering::Relaxed);
+                            let msg = match store.state(c) {
+                                CaseState::Failed(e) => e,
+                                _ => String::new(),
+                            };
+                            progress.finished(c, false, &msg);
+                        }
+                        Err(e) => {
+                            if !stop.load(Ordering::Relaxed) {
+                                *fatal.lock().expect("fatal") = Some(e);
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = fatal.into_inner().expect("fatal") {
+        return Err(e);
+    }
+    out.completed = done.into_inner();
+    out.failed = failed.into_inner();
+    out.not_started = todo.len() - out.completed - out.failed;
+    for dup in twins {
+        let src = first_of[dup.hash.as_str()];
+        match store.state(src) {
+            CaseState::Done(r) => {
+                let mut r = *r;
+                r.case = CaseId::from(dup);
+                store.copy_case(src, dup, &r)?;
+                progress.finished(dup, true, "");
+                out.completed += 1;
+            }
+            _ => out.not_started += 1,
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,179 @@
+//! The sweep's directory: what is done, what is not, and writing a case so
+//! that a kill never leaves a half case under its final name.
+//!
+//! ```text
+//! DIR/sweep.json              manifest: the config, its cases (index, dir, hash)
+//! DIR/packings/KEY.json       packings, shared by the cases that need them
+//! DIR/cases/DIRNAME/          one case: case.json, record.json, curve.csv, ...
+//! DIR/cases/.staging-*        a case being written (removed at the next start)
+//! ```
+//!
+//! A case is complete when `cases/DIRNAME/record.json` exists and holds
+//! its hash. A case is written into a staging directory and renamed into
+//! place as a whole after its record; a failed case is recorded the same
+//! way with its error (and tried again at the next start).
+
+use super::config::Case;
+use super::record::CaseRecord;
+use crate::error::{Error, Result};
+use crate::shs::Packing;
+use std::path::{Path, PathBuf};
+
+/// The sweep directory.
+#[derive(Debug, Clone)]
+pub struct Store {
+    root: PathBuf,
+}
+
+/// Where a case stands on disk.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CaseState {
+    /// Not run (or run with other inputs: a different hash).
+    Todo,
+    /// Complete; the record.
+    Done(Box<CaseRecord>),
+    /// Recorded as failed (retried by a new run).
+    Failed(String),
+}
+
+impl Store {
+    /// Open (create) the directory and remove staging left by a killed run.
+    pub fn open(root: &Path) -> Result<Self> {
+        for d in [
+            root.to_path_buf(),
+            root.join("cases"),
+            root.join("packings"),
+        ] {
+            std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+        }
+        let s = Store {
+            root: root.to_path_buf(),
+        };
+        s.clean_staging()?;
+        Ok(s)
+    }
+
+    /// The root directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The final directory of a case.
+    pub fn case_dir(&self, c: &Case) -> PathBuf {
+        self.root.join("cases").join(c.dir_name())
+    }
+
+    /// The packing file of a case.
+    pub fn packing_path(&self, c: &Case) -> PathBuf {
+        self.root
+            .join("packings")
+            .join(format!("{}.json", c.packing_key()))
+    }
+
+    fn clean_staging(&self) -> Result<()> {
+        let cases = self.root.join("cases");
+        let rd = std::fs::read_dir(&cases).map_err(|e| Error::io(&cases, e))?;
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with(".staging-") {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+        let packs = self.root.join("packings");
+        if let Ok(rd) = std::fs::read_dir(&packs) {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().contains(".tmp") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Where case `c` stands.
+    pub fn state(&self, c: &Case) -> CaseState {
+        let p = self.case_dir(c).join("record.json");
+        let Ok(text) = std::fs::read_to_string(&p) else {
+            return CaseState::Todo;
+        };
+        match serde_json::from_str::<CaseRecord>(&text) {
+            Ok(r) if r.case.hash == c.hash => match &r.error {
+                Some(e) => CaseState::Failed(e.clone()),
+                None => CaseState::Done(Box::new(r)),
+            },
+            _ => CaseState::Todo,
+        }
+    }
+
+    /// A fresh staging directory for case `c` (unique per process and case).
+    pub fn staging(&self, c: &Case) -> Result<PathBuf> {
+        let d = self.root.join("cases").join(format!(
+            ".staging-{}-{}",
+            c.dir_name(),
+            std::process::id()
+        ));
+        if d.exists() {
+            std::fs::remove_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+        }
+        std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+        Ok(d)
+    }
+
+    /// Write the record into `staging` and move it into place as the case's
+    /// directory (replacing an incomplete or failed one).
+    pub fn commit(&self, c: &Case, staging: &Path, record: &CaseRecord) -> Result<()> {
+        crate::io::write_json(&staging.join("record.json"), record)?;
+        let dst = self.case_dir(c);
+        if dst.exists() {
+            // an earlier failed or stale attempt: out of the way first
+            let old = self.root.join("cases").join(format!(
+                ".staging-old-{}-{}",
+                c.dir_name(),
+                std::process::id()
+            ));
+            std::fs::rename(&dst, &old).map_err(|e| Error::io(&dst, e))?;
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        std::fs::rename(staging, &dst).map_err(|e| Error::io(&dst, e))
+    }
+
+    /// Complete `dup` (a case with the same hash as the complete `done`) by
+    /// copying `done`'s files under `dup`'s name, with `dup`'s own record:
+    /// identical cases of different groups run once.
+    pub fn copy_case(&self, done: &Case, dup: &Case, record: &CaseRecord) -> Result<()> {
+        let src = self.case_dir(done);
+        let staging = self.staging(dup)?;
+        let rd = std::fs::read_dir(&src).map_err(|e| Error::io(&src, e))?;
+        for e in rd.flatten() {
+            let name = e.file_name();
+            if name == "record.json" || name == "case.json" || !e.path().is_file() {
+                continue;
+            }
+            let dst = staging.join(&name);
+            std::fs::copy(e.path(), &dst).map_err(|err| Error::io(&dst, err))?;
+        }
+        crate::io::write_json(&staging.join("case.json"), dup)?;
+        self.commit(dup, &staging, record)
+    }
+
+    /// The packing of `c` if the store has it and it matches the case.
+    pub fn cached_packing(&self, c: &Case) -> Option<Packing> {
+        let p = self.packing_path(c);
+        if !p.exists() {
+            return None;
+        }
+        let pk = Packing::load(&p).ok()?;
+        let same = pk.n == c.n
+            && pk.phi == c.phi
+            && pk.tau == c.tau
+            && pk.seed == c.seed
+            && pk.generator.passes == c.passes;
+        same.then_some(pk)
+    }
+
+    /// Save a packing for `c` (atomically; two processes writing the same
+    /// packing write the same bytes).
+    pub fn save_packing(&self, c: &Case, p: &Packing) -> Result<()> {
+        p.save(&self.packing_path(c))
+    }
+}

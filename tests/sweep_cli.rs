@@ -1,0 +1,292 @@
+//! `shsdem sweep`: cases run and recorded, resumable after a kill, a
+//! changed file reruns only what changed, a failing case does not stop the
+//! others, identical cases run once, `--case` and `--emit slurm`.
+
+mod common;
+use common::shsdem;
+use std::path::Path;
+
+/// Tiny cases (N = 128, 100 passes, to strain 0.04): ~1 s each.
+const SWEEP: &str = r#"
+[sweep]
+name = "t"
+[defaults]
+n = 128
+passes = 100
+seeds = [1, 2]
+[defaults.params]
+compression.strain_max = 0.04
+compression.wall_speed = 0.02
+[[group]]
+name = "points"
+points = [[0.3, 0.13], [0.25, 0.13]]
+[[group]]
+name = "soft"
+points = [[0.3, 0.13]]
+seeds = [1]
+[[group.variant]]
+label = "soft"
+params = { material = { bond_modulus = 5e6 } }
+[[group.variant]]
+label = "table1"
+params = { material = { bond_modulus = 1e7 } }
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(args: &[&str]) -> (bool, String) {
+    let o = shsdem(args);
+    let text = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_ne!(o.status.code(), Some(101), "panic: {text}");
+    (o.status.success(), text)
+}
+
+fn records(out: &Path) -> Vec<serde_json::Value> {
+    let mut v: Vec<serde_json::Value> = std::fs::read_dir(out.join("cases"))
+        .unwrap()
+        .flatten()
+        .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+        .map(|e| {
+            serde_json::from_str(&std::fs::read_to_string(e.path().join("record.json")).unwrap())
+                .unwrap()
+        })
+        .collect();
+    v.sort_by_key(|r| r["case"]["index"].as_u64());
+    v
+}
+
+fn mtime(p: &Path) -> std::time::SystemTime {
+    std::fs::metadata(p).unwrap().modified().unwrap()
+}
+
+#[test]
+fn sweep_runs_resumes_and_reruns_only_changes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write(dir.path(), "s.toml", SWEEP);
+    let out = dir.path().join("out");
+    let (ok, text) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(ok, "{text}");
+    let recs = records(&out);
+    assert_eq!(recs.len(), 6, "2 points x 2 seeds + 2 variants");
+    for r in &recs {
+        assert!(r["error"].is_null(), "{r}");
+        let m = &r["measured"];
+        assert!(m["e_tangent"].as_f64().unwrap() > 0.0, "{m}");
+        assert!(m["nu_c0"].as_f64().unwrap() > 0.0);
+    }
+    // the soft variant is softer (E linear in E_b)
+    let e = |k: usize| recs[k]["measured"]["e_tangent"].as_f64().unwrap();
+    assert!(e(4) < 0.7 * e(5), "soft {} vs table1 {}", e(4), e(5));
+    // packings shared by the cases that need them: 4 distinct for 6 cases
+    let packs = std::fs::read_dir(out.join("packings")).unwrap().count();
+    assert_eq!(packs, 4);
+
+    // a killed run: one case directory gone, a staging directory left
+    let case_dirs: Vec<_> = std::fs::read_dir(out.join("cases"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    let victim = case_dirs
+        .iter()
+        .find(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("c0001")
+        })
+        .unwrap()
+        .clone();
+    std::fs::remove_dir_all(&victim).unwrap();
+    std::fs::create_dir_all(out.join("cases/.staging-c0001-x-123")).unwrap();
+    let keep = out.join("cases").join(
+        case_dirs
+            .iter()
+            .find(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with("c0000")
+            })
+            .unwrap()
+            .file_name()
+            .unwrap(),
+    );
+    let t0 = mtime(&keep.join("record.json"));
+    let (ok, text) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("1 run now") && text.contains("5 skipped"),
+        "{text}"
+    );
+    assert!(victim.join("record.json").exists());
+    assert!(!out.join("cases/.staging-c0001-x-123").exists());
+    assert_eq!(
+        mtime(&keep.join("record.json")),
+        t0,
+        "complete case untouched"
+    );
+
+    // a changed variant reruns only its case
+    let changed = SWEEP.replace("bond_modulus = 5e6", "bond_modulus = 6e6");
+    let cfg2 = write(dir.path(), "s2.toml", &changed);
+    let (ok, text) = run(&[
+        "sweep",
+        cfg2.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("1 run now") && text.contains("5 skipped"),
+        "{text}"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(m["cases"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn failing_case_is_recorded_and_others_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    // tau <= 0 is refused by the sampler: that case fails, the other runs
+    let text = r#"
+[defaults]
+n = 128
+passes = 50
+[defaults.params]
+compression.strain_max = 0.02
+compression.wall_speed = 0.02
+[[group]]
+name = "g"
+points = [[0.3, 0.13], [0.3, -1.0]]
+"#;
+    let cfg = write(dir.path(), "f.toml", text);
+    let out = dir.path().join("out");
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(!ok, "a failed case makes the exit non-zero: {msg}");
+    assert!(msg.contains("1 of 2 cases failed"), "{msg}");
+    let recs = records(&out);
+    assert!(recs[0]["error"].is_null());
+    let err = recs[1]["error"].as_str().unwrap();
+    assert!(err.contains("tau"), "{err}");
+}
+
+#[test]
+fn identical_cases_run_once_and_case_k_runs_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+[defaults]
+n = 128
+passes = 50
+[defaults.params]
+compression.strain_max = 0.02
+compression.wall_speed = 0.02
+[[group]]
+name = "a"
+points = [[0.3, 0.13]]
+[[group]]
+name = "b"
+points = [[0.3, 0.13], [0.25, 0.13]]
+"#;
+    let cfg = write(dir.path(), "d.toml", text);
+    let out = dir.path().join("out");
+    // case 2 alone
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--case",
+        "2",
+    ]);
+    assert!(ok, "{msg}");
+    assert_eq!(records(&out).len(), 1);
+    assert_eq!(records(&out)[0]["case"]["index"], 2);
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--case",
+        "3",
+    ]);
+    assert!(!ok && msg.contains("valid: 0 to 2"), "{msg}");
+    // the rest: case 1 is case 0's twin (same hash), copied, not rerun
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{msg}");
+    let recs = records(&out);
+    assert_eq!(recs.len(), 3);
+    assert_eq!(recs[0]["case"]["hash"], recs[1]["case"]["hash"]);
+    assert_eq!(recs[0]["measured"], recs[1]["measured"]);
+    assert_eq!(recs[1]["case"]["group"], "b");
+}
+
+#[test]
+fn emit_slurm_writes_an_array_of_case_tasks() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write(dir.path(), "s.toml", SWEEP);
+    let out = dir.path().join("out");
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--emit",
+        "slurm",
+    ]);
+    assert!(ok, "{msg}");
+    let script = std::fs::read_to_string(out.join("sweep.slurm")).unwrap();
+    assert!(script.starts_with("#!/bin/bash\n"), "{script}");
+    let directive = |key: &str| {
+        script
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("#SBATCH --{key}=")))
+            .unwrap_or_else(|| panic!("no --{key} in\n{script}"))
+            .to_string()
+    };
+    assert_eq!(directive("array"), "0-5");
+    assert_eq!(directive("cpus-per-task"), "1");
+    let exec = script.lines().find(|l| l.starts_with("exec ")).unwrap();
+    assert!(exec.contains(" sweep ") && exec.contains("--case \"$SLURM_ARRAY_TASK_ID\""));
+    let cfg_abs = std::path::absolute(&cfg).unwrap();
+    assert!(exec.contains(cfg_abs.to_str().unwrap()), "{exec}");
+    assert!(
+        out.join("slurm").is_dir(),
+        "the output folder of the tasks exists"
+    );
+    assert!(
+        !out.join("cases").read_dir().unwrap().any(|_| true),
+        "nothing run"
+    );
+}
