@@ -19,7 +19,7 @@ compression.strain_max = 0.04
 compression.wall_speed = 0.02
 [[group]]
 name = "points"
-points = [[0.3, 0.13], [0.25, 0.13]]
+points = [[0.3, 0.13], [0.35, 0.13]]
 [[group]]
 name = "soft"
 points = [[0.3, 0.13]]
@@ -212,7 +212,7 @@ name = "a"
 points = [[0.3, 0.13]]
 [[group]]
 name = "b"
-points = [[0.3, 0.13], [0.25, 0.13]]
+points = [[0.3, 0.13], [0.35, 0.13]]
 "#;
     let cfg = write(dir.path(), "d.toml", text);
     let out = dir.path().join("out");
