@@ -57,7 +57,19 @@ pub fn write_csv<R: serde::Serialize>(path: &Path, rows: &[R]) -> Result<()> {
     write_atomic(path, &bytes)
 }
 
-/// Program name and version, recorded in every output.
+/// Program name, version and the git commit it was built from, recorded in
+/// every output (e.g. "shsdem 0.1.0 (a1b2c3d4e5f6)"; "+dirty" when built
+/// with uncommitted changes).
 pub fn program_version() -> String {
-    format!("{} {}", env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+    format!(
+        "{} {} ({})",
+        env!("CARGO_PKG_NAME"),
+        env!("CARGO_PKG_VERSION"),
+        env!("SHSDEM_GIT_COMMIT")
+    )
+}
+
+/// The git commit the program was built from ("unknown" outside a checkout).
+pub fn git_commit() -> &'static str {
+    env!("SHSDEM_GIT_COMMIT")
 }

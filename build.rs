@@ -1,0 +1,34 @@
+//! Records the git commit of the source in the binary (`SHSDEM_GIT_COMMIT`),
+//! so every output names the code that made it. Outside a git checkout (a
+//! source tarball) it is "unknown".
+
+use std::process::Command;
+
+fn main() {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let commit = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    // uncommitted changes to tracked files make the commit an approximation
+    let dirty =
+        git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    let value = if dirty && commit != "unknown" {
+        format!("{commit}+dirty")
+    } else {
+        commit
+    };
+    println!("cargo:rustc-env=SHSDEM_GIT_COMMIT={value}");
+    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/index");
+        if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
+            println!("cargo:rerun-if-changed={dir}/{r}");
+        }
+    }
+    println!("cargo:rerun-if-changed=build.rs");
+}
