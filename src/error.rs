@@ -16,12 +16,20 @@ pub enum Error {
     /// A file that exists but is not what it claims to be.
     #[error("{path}: {reason}")]
     Format { path: PathBuf, reason: String },
-    /// I/O with the path it concerned.
-    #[error("{path}: {source}")]
+    /// A packing that breaks a rule of the format; `origin` is its file (or
+    /// "the sampled packing").
+    #[error("{origin}: invalid packing: {defect}")]
+    InvalidPacking {
+        origin: String,
+        defect: crate::shs::PackingDefect,
+    },
+    /// I/O with the path it concerned. The OS error is part of the message,
+    /// not a separate `source`, so a report that prints the whole chain
+    /// (anyhow's `{:#}`) gives it once.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A simulation that stopped because a stability check fired.
     #[error("simulation unstable at step {step}: {check}. {advice}")]
@@ -49,10 +57,10 @@ impl Error {
     }
 
     /// Shorthand for [`Error::Io`].
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            error,
         }
     }
 }

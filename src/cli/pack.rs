@@ -2,38 +2,38 @@
 
 use anyhow::Context;
 use clap::Args;
-use shsdem::shs::{self, Packing, SamplerConfig, py};
+use shsdem::shs::{self, Packing, PassDiagnostics, SamplerConfig, py};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Args)]
 pub struct PackArgs {
     /// Number of spheres.
-    #[arg(long, default_value_t = SamplerConfig::default().n)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().n)]
     pub n: usize,
-    /// Volume fraction, in (0, 0.5].
-    #[arg(long, default_value_t = SamplerConfig::default().phi)]
+    /// Volume fraction, in [1e-6, 0.5] and at most n pi / 384.
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().phi)]
     pub phi: f64,
     /// Baxter stickiness tau, > 0 (small = sticky).
-    #[arg(long, default_value_t = SamplerConfig::default().tau)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().tau)]
     pub tau: f64,
     /// Seed of every random choice; the same seed gives the same file.
-    #[arg(long, default_value_t = SamplerConfig::default().seed)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().seed)]
     pub seed: u64,
-    /// Bond-state passes (one trial move per sphere each).
-    #[arg(long, default_value_t = SamplerConfig::default().passes)]
+    /// Bond-state passes (one trial move per sphere each), at most 10^7.
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().passes)]
     pub passes: u64,
-    /// Side of the cubic periodic box (m).
-    #[arg(long, default_value_t = SamplerConfig::default().box_side)]
+    /// Side of the cubic periodic box (m), in [1e-9, 1e9].
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().box_side)]
     pub box_side: f64,
     /// Sweeps of local (contact-preserving) moves after each pass; 0 = off.
-    #[arg(long, default_value_t = SamplerConfig::default().local_sweeps)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().local_sweeps)]
     pub local_sweeps: u32,
     /// Local-move step in units of the diameter, in (0, 1].
-    #[arg(long, default_value_t = SamplerConfig::default().local_step)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().local_step)]
     pub local_step: f64,
     /// Hard-sphere Metropolis shuffle sweeps of the lattice start.
-    #[arg(long, default_value_t = SamplerConfig::default().init_sweeps)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = SamplerConfig::default().init_sweeps)]
     pub init_sweeps: u32,
     /// Packing file to write (JSON). The per-pass diagnostics go beside it as `<stem>.passes.csv`.
     #[arg(long, default_value = "packing.json")]
@@ -41,6 +41,34 @@ pub struct PackArgs {
     /// Print one JSON line instead of the human summary.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Refuse an output path that cannot become a file (a directory, a name
+/// under a file) before any work starts; `flag` names the option.
+fn check_output_file(flag: &str, path: &Path) -> anyhow::Result<()> {
+    let text = path.as_os_str().to_string_lossy();
+    if text.ends_with('/') || path.is_dir() || path.file_name().is_none() {
+        anyhow::bail!(
+            "`--{flag}` = {}: is a directory, not a file name (give a file, e.g. {})",
+            path.display(),
+            Path::new(text.trim_end_matches('/'))
+                .join("packing.json")
+                .display()
+        );
+    }
+    // the nearest existing folder above it must be a folder
+    let existing = path
+        .ancestors()
+        .skip(1)
+        .find(|d| !d.as_os_str().is_empty() && d.exists());
+    if let Some(dir) = existing.filter(|d| !d.is_dir()) {
+        anyhow::bail!(
+            "`--{flag}` = {}: {} is not a directory",
+            path.display(),
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 /// `packing.json` -> `packing.passes.csv`.
@@ -65,6 +93,9 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
         init_sweeps: a.init_sweeps,
     };
     cfg.validate()?;
+    let diag = diagnostics_path(&a.out);
+    check_output_file("out", &a.out)?;
+    check_output_file("out (its diagnostics file)", &diag)?;
     let state = py::check_state_point(cfg.phi, cfg.tau)?;
     if !a.json {
         for w in &state.warnings {
@@ -91,13 +122,15 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
+    if !a.json {
+        for w in &sample.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     let packing = Packing::from_sample(&cfg, &sample)?;
-    packing
-        .save(&a.out)
-        .with_context(|| format!("writing the packing to {}", a.out.display()))?;
-    let diag = diagnostics_path(&a.out);
-    shsdem::io::write_csv(&diag, &sample.diagnostics)
-        .with_context(|| format!("writing diagnostics to {}", diag.display()))?;
+    packing.save(&a.out).context("writing the packing")?;
+    PassDiagnostics::write_csv(&diag, &sample.diagnostics)
+        .context("writing the per-pass diagnostics")?;
 
     if a.json {
         let line = serde_json::json!({
@@ -141,11 +174,11 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
 
 #[derive(Args)]
 pub struct PyArgs {
-    /// Volume fraction, in (0, 1).
-    #[arg(long)]
+    /// Volume fraction, in (0, 0.7405) (close packing); above 0.5 a warning.
+    #[arg(long, allow_negative_numbers = true)]
     pub phi: f64,
     /// Baxter stickiness tau, > 0.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub tau: f64,
 }
 

@@ -1,7 +1,8 @@
 //! Material and solver parameters: plain data with serde, defaults equal to
 //! the paper's Table I (Gaume et al. 2017), validated before use.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::validate::{Range, check, check_opt};
 use serde::{Deserialize, Serialize};
 
 /// Which normal force bounds the Coulomb friction of a contact.
@@ -75,14 +76,6 @@ impl Default for MaterialParams {
     }
 }
 
-fn check(name: &'static str, v: f64, ok: bool, range: &str) -> Result<()> {
-    if ok && !v.is_nan() {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, v, range))
-    }
-}
-
 impl MaterialParams {
     /// kn/ks of the contact.
     pub fn contact_kappa(&self) -> f64 {
@@ -100,53 +93,35 @@ impl MaterialParams {
         -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
     }
 
-    /// Check every field; the error names the first one out of range.
+    /// Check every field (finite and in range, [`crate::validate`]); the
+    /// error names the first one out of range.
     pub fn validate(&self) -> Result<()> {
-        let pos = |name, v: f64| check(name, v, v > 0.0, "(0, inf)");
-        pos("contact_modulus", self.contact_modulus)?;
-        pos("bond_modulus", self.bond_modulus)?;
-        pos("tensile_strength", self.tensile_strength)?;
-        pos("shear_strength", self.shear_strength)?;
-        pos("density", self.density)?;
-        check(
-            "contact_poisson",
-            self.contact_poisson,
-            self.contact_poisson > -1.0 && self.contact_poisson <= 0.5,
-            "(-1, 0.5]",
-        )?;
-        check(
-            "bond_poisson",
-            self.bond_poisson,
-            self.bond_poisson > -1.0 && self.bond_poisson <= 0.5,
-            "(-1, 0.5]",
-        )?;
-        if let Some(k) = self.contact_kappa {
-            check("contact_kappa", k, k > 0.0 && k.is_finite(), "(0, inf)")?;
-        }
-        if let Some(k) = self.bond_kappa {
-            check("bond_kappa", k, k > 0.0 && k.is_finite(), "(0, inf)")?;
-        }
-        check(
-            "friction",
-            self.friction,
-            self.friction >= 0.0 && self.friction.is_finite(),
-            "[0, inf)",
-        )?;
+        check("contact_modulus", self.contact_modulus, Range::POSITIVE)?;
+        check("bond_modulus", self.bond_modulus, Range::POSITIVE)?;
+        check("tensile_strength", self.tensile_strength, Range::POSITIVE)?;
+        check("shear_strength", self.shear_strength, Range::POSITIVE)?;
+        check("density", self.density, Range::POSITIVE)?;
+        check("contact_poisson", self.contact_poisson, POISSON)?;
+        check("bond_poisson", self.bond_poisson, POISSON)?;
+        check_opt("contact_kappa", self.contact_kappa, Range::POSITIVE)?;
+        check_opt("bond_kappa", self.bond_kappa, Range::POSITIVE)?;
+        check("friction", self.friction, Range::NON_NEGATIVE)?;
         check(
             "restitution",
             self.restitution,
-            self.restitution > 0.0 && self.restitution <= 1.0,
-            "(0, 1]",
+            Range::open_closed(0.0, 1.0),
         )?;
         check(
             "bond_radius_ratio",
             self.bond_radius_ratio,
-            self.bond_radius_ratio > 0.0 && self.bond_radius_ratio <= 1.0,
-            "(0, 1]",
+            Range::open_closed(0.0, 1.0),
         )?;
         Ok(())
     }
 }
+
+/// Poisson ratio of an isotropic elastic solid.
+const POISSON: Range = Range::open_closed(-1.0, 0.5);
 
 /// Default time-step factor f in dt = f min(sqrt(m / sum k), sqrt(I / sum k_rot)).
 ///
@@ -206,40 +181,26 @@ impl Default for SolverParams {
 }
 
 impl SolverParams {
-    /// Check every field; the error names the first one out of range.
+    /// Check every field (finite and in range, [`crate::validate`]); the
+    /// error names the first one out of range.
     pub fn validate(&self) -> Result<()> {
-        check(
-            "dt_factor",
-            self.dt_factor,
-            self.dt_factor > 0.0 && self.dt_factor.is_finite(),
-            "(0, inf)",
-        )?;
-        if let Some(dt) = self.dt {
-            check("dt", dt, dt > 0.0 && dt.is_finite(), "(0, inf)")?;
-        }
+        check("dt_factor", self.dt_factor, Range::POSITIVE)?;
+        check_opt("dt", self.dt, Range::POSITIVE)?;
         check(
             "local_damping",
             self.local_damping,
-            (0.0..1.0).contains(&self.local_damping),
-            "[0, 1)",
+            Range::closed_open(0.0, 1.0),
         )?;
-        check(
-            "skin_ratio",
-            self.skin_ratio,
-            self.skin_ratio > 0.0 && self.skin_ratio <= 2.0,
-            "(0, 2]",
-        )?;
+        check("skin_ratio", self.skin_ratio, Range::open_closed(0.0, 2.0))?;
         check(
             "max_overlap_ratio",
             self.max_overlap_ratio,
-            self.max_overlap_ratio > 0.0 && self.max_overlap_ratio <= 2.0,
-            "(0, 2]",
+            Range::open_closed(0.0, 2.0),
         )?;
         check(
             "energy_growth_factor",
             self.energy_growth_factor,
-            self.energy_growth_factor >= 1.0,
-            "[1, inf)",
+            Range::at_least(1.0),
         )?;
         Ok(())
     }

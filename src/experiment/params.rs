@@ -20,6 +20,7 @@
 
 use crate::dem::{DEFAULT_BOND_GAP_RATIO, MaterialParams, SolverParams};
 use crate::error::{Error, Result};
+use crate::validate::{Range, check, check_each, check_noted};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -121,45 +122,34 @@ impl Default for CompressionParams {
     }
 }
 
-fn check(name: &'static str, v: f64, ok: bool, range: &str) -> Result<()> {
-    if ok && v.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, v, range))
-    }
-}
-
 impl CompressionParams {
-    /// Check every field; the error names the first one out of range.
+    /// Check every field (finite and in range, [`crate::validate`]); the
+    /// error names the first one out of range.
     pub fn validate(&self) -> Result<()> {
-        check(
+        check_noted(
             "wall_speed",
             self.wall_speed,
-            self.wall_speed > 0.0,
-            "(0, inf) m/s (a speed: the top wall always moves down)",
+            Range::POSITIVE,
+            "m/s (a speed: the top wall always moves down)",
         )?;
-        check(
-            "strain_max",
-            self.strain_max,
-            self.strain_max > 0.0 && self.strain_max <= 0.95,
-            "(0, 0.95]",
-        )?;
-        check(
+        check("strain_max", self.strain_max, Range::open_closed(0.0, 0.95))?;
+        check_noted(
             "output_strain_interval",
             self.output_strain_interval,
-            self.output_strain_interval > 0.0 && self.output_strain_interval <= self.strain_max,
-            "(0, strain_max]",
+            Range::open_closed(0.0, self.strain_max),
+            "(at most strain_max)",
         )?;
         check(
             "bond_gap_ratio",
             self.bond_gap_ratio,
-            (0.0..0.5).contains(&self.bond_gap_ratio),
-            "[0, 0.5)",
+            Range::closed_open(0.0, 0.5),
         )?;
-        for &s in &self.bond_stress_strains {
-            check("bond_stress_strains", s, s >= 0.0, "[0, strain_max]")?;
-        }
-        Ok(())
+        check_each(
+            "bond_stress_strains",
+            &self.bond_stress_strains,
+            Range::NON_NEGATIVE,
+            "(values above strain_max are skipped)",
+        )
     }
 }
 
@@ -200,26 +190,15 @@ impl AnalysisParams {
         }
     }
 
-    /// Check every field.
+    /// Check every field (finite and in range, [`crate::validate`]).
     pub fn validate(&self) -> Result<()> {
-        check(
-            "drop_fraction",
-            self.drop_fraction,
-            self.drop_fraction > 0.0 && self.drop_fraction < 1.0,
-            "(0, 1)",
-        )?;
+        check("drop_fraction", self.drop_fraction, Range::open(0.0, 1.0))?;
         check(
             "drop_sustain_strain",
             self.drop_sustain_strain,
-            self.drop_sustain_strain >= 0.0,
-            "[0, inf)",
+            Range::NON_NEGATIVE,
         )?;
-        check(
-            "lambda_strain_max",
-            self.lambda_strain_max,
-            self.lambda_strain_max > 0.0,
-            "(0, inf)",
-        )
+        check("lambda_strain_max", self.lambda_strain_max, Range::POSITIVE)
     }
 }
 

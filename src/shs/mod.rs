@@ -5,7 +5,9 @@ pub mod bench;
 pub(crate) mod mc;
 pub mod monte_carlo;
 pub mod packing;
+pub mod packing_rules;
 pub mod py;
+pub mod run_checks;
 
 pub use monte_carlo::{PassDiagnostics, Sample, SamplerConfig, sample};
-pub use packing::Packing;
+pub use packing::{Packing, PackingDefect};

@@ -132,6 +132,7 @@
 
 use super::mc::state::{CONTACT_TOL, State};
 use crate::error::{Error, Result};
+use crate::validate::{Range, check, check_noted};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -153,16 +154,16 @@ fn default_init_sweeps() -> u32 {
 pub struct SamplerConfig {
     /// Number of spheres, 2..=65536.
     pub n: usize,
-    /// Volume fraction `N pi d^3 / (6 L^3)`, in (0, 0.5] and at most
+    /// Volume fraction `N pi d^3 / (6 L^3)`, in [1e-6, 0.5] and at most
     /// `n pi / 384` (box side at least 4 diameters).
     pub phi: f64,
     /// Baxter stickiness, > 0.
     pub tau: f64,
     /// Seed of every random choice.
     pub seed: u64,
-    /// Bond-state passes (one pass = one trial move per particle).
+    /// Bond-state passes (one pass = one trial move per particle), at most 10^7.
     pub passes: u64,
-    /// Side of the cubic periodic box (m).
+    /// Side of the cubic periodic box (m), in [1e-9, 1e9].
     pub box_side: f64,
     /// Sweeps of local (contact-preserving) moves after each pass; 0 = off.
     #[serde(default = "default_local_sweeps")]
@@ -200,41 +201,68 @@ impl SamplerConfig {
 
     /// Largest `phi` for `n` spheres with a box of at least 4 diameters.
     pub fn max_phi(n: usize) -> f64 {
-        (n as f64 * std::f64::consts::PI / 384.0).min(0.5)
+        (n as f64 * std::f64::consts::PI / 384.0).min(MAX_PHI)
     }
 
     /// Refuse what the sampler cannot do, naming the parameter and its range.
     pub fn validate(&self) -> Result<()> {
-        if !(2..=65536).contains(&self.n) {
-            return Err(Error::invalid("n", self.n, "[2, 65536]"));
+        if !(MIN_N..=MAX_N).contains(&self.n) {
+            return Err(Error::invalid("n", self.n, format!("[{MIN_N}, {MAX_N}]")));
         }
-        if !(self.phi > 0.0 && self.phi <= 0.5) {
-            return Err(Error::invalid("phi", self.phi, "(0, 0.5]"));
-        }
+        check("phi", self.phi, Range::closed(MIN_PHI, MAX_PHI))?;
         let pmax = Self::max_phi(self.n);
         if self.phi > pmax {
             return Err(Error::invalid(
                 "phi",
                 self.phi,
                 format!(
-                    "(0, {pmax:.6}] for n = {}: the box side must be at least 4 diameters \
+                    "[{}, {pmax:.6}] for n = {}: the box side must be at least 4 diameters \
                      (phi <= n pi / 384); use more spheres or a lower phi",
+                    crate::validate::number(MIN_PHI),
                     self.n
                 ),
             ));
         }
-        if !(self.tau > 0.0 && self.tau.is_finite()) {
-            return Err(Error::invalid("tau", self.tau, "(0, inf)"));
-        }
-        if !(self.box_side > 0.0 && self.box_side.is_finite()) {
-            return Err(Error::invalid("box_side", self.box_side, "(0, inf) m"));
-        }
-        if !(self.local_step > 0.0 && self.local_step <= 1.0) {
-            return Err(Error::invalid("local_step", self.local_step, "(0, 1]"));
+        check("tau", self.tau, Range::POSITIVE)?;
+        check_noted(
+            "box_side",
+            self.box_side,
+            Range::closed(MIN_BOX_SIDE, MAX_BOX_SIDE),
+            "m",
+        )?;
+        check("local_step", self.local_step, Range::open_closed(0.0, 1.0))?;
+        if self.passes > MAX_PASSES {
+            return Err(Error::invalid(
+                "passes",
+                self.passes,
+                format!(
+                    "[0, {MAX_PASSES}] (the per-pass diagnostics hold one row per pass in memory)"
+                ),
+            ));
         }
         Ok(())
     }
 }
+
+/// Fewest spheres the sampler takes (a bond needs two).
+pub const MIN_N: usize = 2;
+/// Most spheres the sampler takes.
+pub const MAX_N: usize = 65536;
+/// Largest volume fraction: the bond-state move's acceptance (no overlap)
+/// vanishes in the dense hard-sphere fluid.
+pub const MAX_PHI: f64 = 0.5;
+/// Smallest volume fraction: below it the diameter approaches the
+/// resolution of the positions (d / L = 3e-4 at phi = 1e-6 and n = 65536,
+/// while contacts are exact to 1e-9 d).
+pub const MIN_PHI: f64 = 1e-6;
+/// Box sides (m) from a nanometre to a million kilometres: any physical
+/// specimen, and far from where `L^3` and the effective volumes of the
+/// move (m^3) under- or overflow.
+pub const MIN_BOX_SIDE: f64 = 1e-9;
+/// See [`MIN_BOX_SIDE`].
+pub const MAX_BOX_SIDE: f64 = 1e9;
+/// Most passes: [`Sample::diagnostics`] keeps ~90 bytes per pass (0.9 GB here).
+pub const MAX_PASSES: u64 = 10_000_000;
 
 /// Diagnostics of one pass, written to the CSV beside the packing.
 #[derive(Debug, Clone, Serialize)]
@@ -258,6 +286,41 @@ pub struct PassDiagnostics {
     pub frac_4plus: f64,
 }
 
+impl PassDiagnostics {
+    /// The CSV header: the field names in order.
+    pub const COLUMNS: [&'static str; 11] = [
+        "pass",
+        "z_c",
+        "acceptance",
+        "local_acceptance",
+        "local_attempts",
+        "skipped",
+        "frac_0",
+        "frac_1",
+        "frac_2",
+        "frac_3",
+        "frac_4plus",
+    ];
+
+    /// Write `rows` as CSV atomically, the header always (also for a run of
+    /// zero passes).
+    pub fn write_csv(path: &std::path::Path, rows: &[PassDiagnostics]) -> Result<()> {
+        let fail = |e: csv::Error| Error::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        w.write_record(Self::COLUMNS).map_err(fail)?;
+        for r in rows {
+            w.serialize(r).map_err(fail)?;
+        }
+        let bytes = w.into_inner().map_err(|e| Error::Other(e.to_string()))?;
+        crate::io::write_atomic(path, &bytes)
+    }
+}
+
 /// A sampled configuration.
 #[derive(Debug, Clone)]
 pub struct Sample {
@@ -269,6 +332,8 @@ pub struct Sample {
     pub contacts: Vec<[usize; 2]>,
     /// One row per pass.
     pub diagnostics: Vec<PassDiagnostics>,
+    /// What the diagnostics say about the run (see [`super::run_checks`]).
+    pub warnings: Vec<String>,
     /// The settings the sampler actually used (serialised into the packing).
     pub settings: serde_json::Value,
 }
@@ -384,7 +449,7 @@ pub(crate) fn settings_json(cfg: &SamplerConfig, st: &State) -> serde_json::Valu
 /// Run the sampler. `on_pass` is called after every pass (progress output).
 pub fn sample(cfg: &SamplerConfig, mut on_pass: impl FnMut(&PassDiagnostics)) -> Result<Sample> {
     let mut st = initial_state(cfg)?;
-    let mut diagnostics = Vec::with_capacity(cfg.passes as usize);
+    let mut diagnostics = Vec::with_capacity(cfg.passes.min(1 << 16) as usize);
     for pass in 0..cfg.passes {
         let dg = run_pass(&mut st, cfg, pass);
         on_pass(&dg);
@@ -394,6 +459,7 @@ pub fn sample(cfg: &SamplerConfig, mut on_pass: impl FnMut(&PassDiagnostics)) ->
         positions: st.pos.clone(),
         diameter: st.d,
         contacts: st.contact_list(),
+        warnings: super::run_checks::warnings(&diagnostics, cfg.n),
         diagnostics,
         settings: settings_json(cfg, &st),
     })

@@ -2,8 +2,11 @@
 //!
 //! JSON with `format: "shs-packing"`, `version: 1`; lengths in metres.
 //! Written through [`crate::io::write_json`], so the same seed gives the same bytes.
+//! Read with [`Packing::load`], which refuses unknown keys and checks every
+//! rule of [`super::packing_rules`] before anything else runs.
 
 use super::monte_carlo::{Sample, SamplerConfig};
+pub use super::packing_rules::PackingDefect;
 use super::py;
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
@@ -17,6 +20,7 @@ pub const VERSION: u32 = 1;
 
 /// How the packing was generated (the protocol matters in the two-phase region).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub struct Generator {
     /// Program and version that wrote the file.
     pub program: String,
@@ -24,12 +28,14 @@ pub struct Generator {
     pub passes: u64,
     /// The sampler's own settings, verbatim.
     pub settings: serde_json::Value,
-    /// Warnings about the state point (PY lines, true two-phase region).
+    /// Warnings about the state point (PY lines, true two-phase region) and
+    /// the run (no move accepted, `z_c` not equilibrated).
     pub warnings: Vec<String>,
 }
 
 /// A monodisperse sphere packing in a periodic box.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub struct Packing {
     pub format: String,
     pub version: u32,
@@ -54,10 +60,14 @@ pub struct Packing {
 }
 
 impl Packing {
-    /// Wrap a sample with its metadata.
+    /// Wrap a sample with its metadata; refuses a sample that breaks a rule
+    /// of the format (which would be a sampler bug, or a box side at which
+    /// the arithmetic failed) rather than write it.
     pub fn from_sample(cfg: &SamplerConfig, sample: &Sample) -> Result<Self> {
         let state = py::check_state_point(cfg.phi, cfg.tau)?;
-        Ok(Self {
+        let mut warnings = state.warnings;
+        warnings.extend(sample.warnings.iter().cloned());
+        let p = Self {
             format: FORMAT.into(),
             version: VERSION,
             n: cfg.n,
@@ -74,9 +84,14 @@ impl Packing {
                 program: crate::io::program_version(),
                 passes: cfg.passes,
                 settings: sample.settings.clone(),
-                warnings: state.warnings,
+                warnings,
             },
-        })
+        };
+        p.validate().map_err(|defect| Error::InvalidPacking {
+            origin: "the sampled packing".into(),
+            defect,
+        })?;
+        Ok(p)
     }
 
     /// Centres as vectors.
@@ -87,53 +102,71 @@ impl Packing {
             .collect()
     }
 
+    /// Check every rule of the format (see [`super::packing_rules`]); the
+    /// defect names the key, sphere, pair or contact and the rule.
+    pub fn validate(&self) -> std::result::Result<(), PackingDefect> {
+        super::packing_rules::check(self)
+    }
+
     /// Write atomically as JSON.
     pub fn save(&self, path: &Path) -> Result<()> {
         crate::io::write_json(path, self)
     }
 
-    /// Read and check a packing file.
+    /// Read a packing file and check it in full ([`Packing::from_json`]).
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_json(&text, path)
+    }
+
+    /// Parse packing JSON and check every rule; `path` names the file in
+    /// errors. Malformed content is reported with its place in the file
+    /// (`positions[3][1]`, `generator.passes`) and the line and column.
+    pub fn from_json(text: &str, path: &Path) -> Result<Self> {
         let fmt = |reason: String| Error::Format {
             path: path.to_path_buf(),
             reason,
         };
         let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| fmt(format!("not JSON: {e}")))?;
+            serde_json::from_str(text).map_err(|e| fmt(format!("not JSON: {e}")))?;
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
-            other => {
+            Some(other) => {
                 return Err(fmt(format!(
                     "not a packing file: `format` is {other:?}, expected \"{FORMAT}\""
                 )));
             }
+            None => {
+                return Err(fmt(format!(
+                    "not a packing file: no string `format` (expected \"{FORMAT}\")"
+                )));
+            }
         }
-        let p: Packing =
-            serde_json::from_value(value).map_err(|e| fmt(format!("malformed packing: {e}")))?;
-        if p.version != VERSION {
-            return Err(fmt(format!(
-                "packing version {} is not supported (this program reads {VERSION})",
-                p.version
-            )));
+        match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == u64::from(VERSION) => {}
+            _ => {
+                return Err(fmt(format!(
+                    "packing `version` {} is not supported (this program reads {VERSION})",
+                    value.get("version").unwrap_or(&serde_json::Value::Null)
+                )));
+            }
         }
-        if p.positions.len() != p.n {
-            return Err(fmt(format!(
-                "`n` = {} but {} positions",
-                p.n,
-                p.positions.len()
-            )));
-        }
-        if let Some(c) = p.contacts.iter().find(|c| c[0] >= p.n || c[1] >= p.n) {
-            return Err(fmt(format!(
-                "contact {c:?} names a sphere beyond n = {}",
-                p.n
-            )));
-        }
-        let positive = |x: f64| x > 0.0;
-        if !positive(p.radius) || !p.box_lengths.iter().all(|&l| positive(l)) {
-            return Err(fmt("radius and box sides must be positive".into()));
-        }
+        // from the text, not the value: duplicate keys are refused, and
+        // errors carry line and column
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let p: Packing = serde_path_to_error::deserialize(de).map_err(|e| {
+            let at = e.path().to_string();
+            let place = if at == "." {
+                "the top level".into()
+            } else {
+                format!("`{at}`")
+            };
+            fmt(format!("malformed packing at {place}: {}", e.inner()))
+        })?;
+        p.validate().map_err(|defect| Error::InvalidPacking {
+            origin: path.display().to_string(),
+            defect,
+        })?;
         Ok(p)
     }
 }

@@ -14,8 +14,15 @@
 //! PY is known to misplace the phase boundaries: Miller & Frenkel (PRL 90,
 //! 135702, 2003) find the true critical point at `tau_c = 0.1133`, `phi_c ~ 0.266`.
 //! [`check_state_point`] warns about both.
+//!
+//! Every function takes `phi` in `(0, 0.7405)`: at and above the close
+//! packing of equal spheres no state exists (the closed forms would still
+//! give numbers, e.g. z = 350 at phi = 0.99). Above `phi = 0.5`, which the
+//! sampler cannot reach, [`check_state_point`] warns that PY is unreliable.
 
-use crate::error::{Error, Result};
+use super::monte_carlo::MAX_PHI;
+use crate::error::Result;
+use crate::validate::{Range, check, check_noted};
 use serde::Serialize;
 
 /// Critical stickiness of the true SHS fluid (Miller & Frenkel 2003, +-0.0005).
@@ -29,18 +36,21 @@ pub fn critical_point() -> (f64, f64) {
     ((3.0 * s2 - 4.0) / 2.0, (2.0 - s2) / 6.0)
 }
 
+/// Densest packing of equal spheres, `pi / (3 sqrt 2)` (Kepler; Hales): no
+/// state of monodisperse spheres lies at or above it.
+pub const PHI_CLOSE_PACKED: f64 = 0.740_480_489_693_061;
+
 fn check_phi(phi: f64) -> Result<()> {
-    if !(phi > 0.0 && phi < 1.0) {
-        return Err(Error::invalid("phi", phi, "(0, 1)"));
-    }
-    Ok(())
+    check_noted(
+        "phi",
+        phi,
+        Range::open(0.0, PHI_CLOSE_PACKED),
+        "(equal spheres cannot be packed denser than pi / (3 sqrt 2) = 0.7405)",
+    )
 }
 
 fn check_tau(tau: f64) -> Result<()> {
-    if !(tau > 0.0 && tau.is_finite()) {
-        return Err(Error::invalid("tau", tau, "(0, inf)"));
-    }
-    Ok(())
+    check("tau", tau, Range::POSITIVE)
 }
 
 /// Baxter's `lambda(phi, tau)`: the smallest root of the PY quadratic (Eq. 3).
@@ -100,6 +110,13 @@ pub fn check_state_point(phi: f64, tau: f64) -> Result<StatePoint> {
     let tau_perc = tau_percolation(phi)?;
     let tau_sp = tau_spinodal(phi)?;
     let mut warnings = Vec::new();
+    if phi > MAX_PHI {
+        warnings.push(format!(
+            "phi = {phi} is above {MAX_PHI}, the densest fluid the sampler reaches (it refuses \
+             such points), and towards close packing ({PHI_CLOSE_PACKED:.4}) PY is not reliable: \
+             it knows neither freezing (hard spheres freeze at phi = 0.494) nor jamming"
+        ));
+    }
     if z_py.is_none() {
         warnings.push(format!(
             "PY has no solution at tau = {tau} < {:.4} (phi = {phi}): no z_PY",

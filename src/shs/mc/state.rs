@@ -177,9 +177,13 @@ impl State {
         let pos: Vec<Vector3<f64>> = sites.into_iter().map(|p| bx.wrap(p)).collect();
 
         // cells a little wider than d: every sphere within the contact
-        // tolerance of a point is in the adjacent cells
-        let mut near = CellList::new(&bx, d * (1.0 + 4.0 * CONTACT_TOL), [0.0; 3], [l; 3]);
-        let mut far = CellList::new(&bx, 2.0 * d, [0.0; 3], [l; 3]);
+        // tolerance of a point is in the adjacent cells; never more than
+        // 4 n^(1/3) cells a side, so a dilute box (phi < pi / 384) gets at
+        // most 64 n cells, not (L / d)^3 (denser boxes are not affected)
+        let coarsest = l / (4.0 * (n as f64).cbrt());
+        let near_side = (d * (1.0 + 4.0 * CONTACT_TOL)).max(coarsest);
+        let mut near = CellList::new(&bx, near_side, [0.0; 3], [l; 3]);
+        let mut far = CellList::new(&bx, (2.0 * d).max(coarsest), [0.0; 3], [l; 3]);
         near.rebuild(&pos);
         far.rebuild(&pos);
         let mut st = Self {
