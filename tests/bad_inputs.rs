@@ -768,3 +768,35 @@ fn bad_parameters_are_refused_before_any_output() {
         ),
     ]);
 }
+
+/// An OS error is printed once (it was printed twice: in the message and
+/// again as its source).
+#[test]
+fn os_errors_are_printed_once() {
+    let dir = tempfile::tempdir().unwrap();
+    for a in [
+        args(&[
+            "pack",
+            "--n",
+            "64",
+            "--phi",
+            "0.1",
+            "--passes",
+            "10",
+            "--out",
+            "/proc/p.json",
+        ]),
+        vec![
+            "compress".into(),
+            s(dir.path(), "nothere.json"),
+            "--out".into(),
+            s(dir.path(), "run"),
+        ],
+    ] {
+        let o = Command::new(binary()).args(&a).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{a:?}: {err}");
+        assert_eq!(err.matches("(os error").count(), 1, "{a:?}: {err}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}

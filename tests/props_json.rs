@@ -174,6 +174,43 @@ fn scene_json() -> &'static Value {
     })
 }
 
+/// The main rules, checked here independently of the library (all pairs,
+/// no cell list): centres in the box, no overlap beyond 1e-6 d, contacts
+/// i < j < n at contact, every touching pair listed, phi and z_c consistent.
+fn keeps_the_rules(p: &Packing) -> Result<(), TestCaseError> {
+    let d = 2.0 * p.radius;
+    let bx = shsdem::space::PeriodicBox {
+        lengths: p.box_lengths,
+        periodic: [true; 3],
+    };
+    let c = p.centres();
+    prop_assert!(p.n >= 2 && p.n == c.len());
+    for x in &p.positions {
+        for a in 0..3 {
+            let l = p.box_lengths[a];
+            prop_assert!(x[a] >= -1e-9 * l && x[a] < l * (1.0 + 1e-9), "{x:?}");
+        }
+    }
+    let phi = p.n as f64 * std::f64::consts::PI * d.powi(3) / (6.0 * bx.volume());
+    prop_assert!((p.phi / phi - 1.0).abs() <= 1e-9);
+    prop_assert!((p.z_c - 2.0 * p.contacts.len() as f64 / p.n as f64).abs() <= 1e-9 * p.z_c);
+    let mut listed = std::collections::HashSet::new();
+    for &[i, j] in &p.contacts {
+        prop_assert!(i < j && j < p.n && listed.insert((i, j)));
+        prop_assert!((bx.delta(&c[i], &c[j]).norm() / d - 1.0).abs() <= 1e-9);
+    }
+    for i in 0..p.n {
+        for j in i + 1..p.n {
+            let r = bx.delta(&c[i], &c[j]).norm() / d;
+            prop_assert!(r >= 1.0 - 1e-6, "spheres {i}, {j} at {r} d");
+            if (r - 1.0).abs() < 0.5e-9 {
+                prop_assert!(listed.contains(&(i, j)), "{i}, {j} touch, not listed");
+            }
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
 
@@ -182,7 +219,7 @@ proptest! {
     fn mutated_packings_load_or_are_refused(ms in prop::collection::vec(mutation(), 1..4)) {
         let text = apply(packing_json(), &ms);
         if let Ok(p) = Packing::from_json(&text, Path::new("m.json")) {
-            prop_assert!(p.validate().is_ok());
+            keeps_the_rules(&p)?;
             // what loads writes back to what loads the same
             let again = serde_json::to_string(&p).unwrap();
             prop_assert_eq!(Packing::from_json(&again, Path::new("m.json")).unwrap(), p);
@@ -245,7 +282,9 @@ proptest! {
         if let Ok(s) = sample(&cfg, |_| {}) {
             let p = Packing::from_sample(&cfg, &s);
             prop_assert!(p.is_ok(), "{cfg:?}: {}", p.unwrap_err());
-            let text = serde_json::to_string(&p.unwrap()).unwrap();
+            let p = p.unwrap();
+            keeps_the_rules(&p)?;
+            let text = serde_json::to_string(&p).unwrap();
             prop_assert!(Packing::from_json(&text, Path::new("s.json")).is_ok());
         } else {
             prop_assert!(cfg.validate().is_err());
