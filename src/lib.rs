@@ -26,5 +26,6 @@ pub mod report;
 pub mod shs;
 pub mod space;
 pub mod sweep;
+pub mod validate;
 
 pub use error::{Error, Result};
