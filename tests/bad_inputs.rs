@@ -41,11 +41,14 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
     out
 }
 
+/// Writes a case's inputs into the folder and returns the arguments.
+type Setup = Box<dyn Fn(&Path) -> Vec<String>>;
+
 /// One row of the table: `setup` writes the inputs into the folder and
 /// returns the arguments.
 struct Case {
     name: &'static str,
-    setup: Box<dyn Fn(&Path) -> Vec<String>>,
+    setup: Setup,
     code: i32,
     mentions: Vec<String>,
 }

@@ -219,14 +219,13 @@ pub(super) fn check(p: &Packing) -> Result<(), PackingDefect> {
         return Err(D::ZPy { value: v });
     }
     for (sphere, x) in p.positions.iter().enumerate() {
-        for axis in 0..3 {
-            let side = p.box_lengths[axis];
+        for (axis, (&value, &side)) in x.iter().zip(&p.box_lengths).enumerate() {
             let tol = POSITION_TOL * side;
-            if !(x[axis] >= -tol && x[axis] < side + tol) {
+            if !(value >= -tol && value < side + tol) {
                 return Err(D::Position {
                     sphere,
                     axis,
-                    value: x[axis],
+                    value,
                     side,
                 });
             }
@@ -241,7 +240,7 @@ pub(super) fn check(p: &Packing) -> Result<(), PackingDefect> {
     let distance = |i: usize, j: usize| bx.delta(&centres[i], &centres[j]).norm() / d;
     for (index, &[i, j]) in p.contacts.iter().enumerate() {
         let r = distance(i, j);
-        if !((r - 1.0).abs() <= CONTACT_TOL) {
+        if (r - 1.0).abs().is_nan() || (r - 1.0).abs() > CONTACT_TOL {
             return Err(D::ContactDistance {
                 index,
                 i,
