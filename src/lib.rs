@@ -17,6 +17,8 @@
 //! SI units throughout (m, kg, s, N, Pa); state in `f64`.
 
 pub mod analysis;
+#[cfg(feature = "bench")]
+pub mod bench;
 pub mod dem;
 pub mod error;
 pub mod experiment;

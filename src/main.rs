@@ -33,6 +33,7 @@ enum Command {
     /// Run the native solver and a peer code on the same scene and compare the curves.
     Validate(cli::validate::ValidateArgs),
     /// Speed benchmarks, written as CSV.
+    #[cfg(feature = "bench")]
     Bench(cli::bench::BenchArgs),
 }
 
@@ -46,6 +47,7 @@ fn main() {
         Command::Scene(a) => cli::scene::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Validate(a) => cli::validate::run(a),
+        #[cfg(feature = "bench")]
         Command::Bench(a) => cli::bench::run(a),
     };
     if let Err(e) = result {

@@ -28,8 +28,8 @@ pub struct BenchArgs {
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.target {
-        Target::Shs => shsdem::shs::bench::run(&a.out, a.quick)?,
-        Target::Dem => shsdem::dem::bench::run(&a.out, a.quick, a.packing.as_deref())?,
+        Target::Shs => shsdem::bench::shs::run(&a.out, a.quick)?,
+        Target::Dem => shsdem::bench::dem::run(&a.out, a.quick, a.packing.as_deref())?,
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Subcommands of the `shsdem` binary.
 
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod compress;
 pub mod export;

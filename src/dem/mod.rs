@@ -32,7 +32,6 @@
 //! # Ok::<(), shsdem::Error>(())
 //! ```
 
-pub mod bench;
 pub mod laws;
 pub mod neighbor;
 pub mod params;
@@ -40,6 +39,7 @@ pub mod scene;
 pub mod stability;
 pub mod state;
 pub mod system;
+#[cfg(feature = "test-support")]
 pub mod testpack;
 pub mod walls;
 

@@ -1,6 +1,6 @@
-//! Test utility: a loose bonded "random aggregate" packing, standing in for
-//! an SHS packing in tests and the benchmark (it is **not** an equilibrium
-//! sticky-hard-sphere state).
+//! Test utility (feature `test-support`): a loose bonded "random aggregate"
+//! packing, standing in for an SHS packing in the solver's tests (it is
+//! **not** an equilibrium sticky-hard-sphere state).
 //!
 //! Spheres of one radius are added one at a time; each new sphere is first
 //! tried touching a randomly chosen existing sphere (centre distance 2R times

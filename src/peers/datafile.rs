@@ -1,6 +1,7 @@
 //! LAMMPS-format data files of a [`PeerScene`] (atoms with diameters and
-//! densities, every bond) and a parser that reads them back, so a round trip
-//! can prove the export loses nothing. Numbers are written in Rust's
+//! densities, every bond) and, for the tests (feature `test-support`), a
+//! parser that reads them back, so a round trip can prove the export loses
+//! nothing. Numbers are written in Rust's
 //! shortest round-trip form, so reading them back gives the same f64 bits.
 //!
 //! Two layouts:
@@ -13,10 +14,10 @@
 //!   density mol`, one harmonic bond type per bond (`Bond Coeffs`: K r0 with
 //!   K = k / 2), because each bond has its own rest length.
 
-use super::scene::{PeerScene, SceneBond};
-use crate::error::{Error, Result};
+use super::scene::PeerScene;
+#[cfg(feature = "test-support")]
+pub use read_back::{DataContents, read_data_file};
 use std::fmt::Write as _;
-use std::path::Path;
 
 /// Which column layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,175 +106,183 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
     s
 }
 
-/// What a data file holds, read back.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DataContents {
-    /// Box bounds [lo, hi] per axis, m.
-    pub bounds: [[f64; 2]; 3],
-    /// Centres by atom id order, m.
-    pub positions: Vec<[f64; 3]>,
-    /// Diameters, m.
-    pub diameters: Vec<f64>,
-    /// Densities, kg/m^3.
-    pub densities: Vec<f64>,
-    /// Atom types.
-    pub types: Vec<u8>,
-    /// Bonds (0-based i, j, rest length from `Bond Coeffs` or NaN when the
-    /// file has none).
-    pub bonds: Vec<SceneBond>,
-}
+/// Reading a data file back (the export round-trip test).
+#[cfg(feature = "test-support")]
+mod read_back {
+    use crate::error::{Error, Result};
+    use crate::peers::scene::SceneBond;
+    use std::path::Path;
 
-fn bad(path: &Path, reason: impl Into<String>) -> Error {
-    Error::Format {
-        path: path.to_path_buf(),
-        reason: reason.into(),
+    /// What a data file holds, read back.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct DataContents {
+        /// Box bounds [lo, hi] per axis, m.
+        pub bounds: [[f64; 2]; 3],
+        /// Centres by atom id order, m.
+        pub positions: Vec<[f64; 3]>,
+        /// Diameters, m.
+        pub diameters: Vec<f64>,
+        /// Densities, kg/m^3.
+        pub densities: Vec<f64>,
+        /// Atom types.
+        pub types: Vec<u8>,
+        /// Bonds (0-based i, j, rest length from `Bond Coeffs` or NaN when the
+        /// file has none).
+        pub bonds: Vec<SceneBond>,
     }
-}
 
-/// Parse a data file written by [`data_file`] (either layout; the
-/// `Velocities` section is skipped).
-pub fn read_data_file(path: &Path) -> Result<DataContents> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut lines = text.lines().skip(1).peekable();
-    let mut n_atoms = 0usize;
-    let mut n_bonds = 0usize;
-    let mut bounds = [[0.0; 2]; 3];
-    let num = |t: &str| -> Result<f64> {
-        t.parse::<f64>()
-            .map_err(|_| bad(path, format!("not a number: {t:?}")))
-    };
-    let int = |t: &str| -> Result<usize> {
-        t.parse::<usize>()
-            .map_err(|_| bad(path, format!("not an integer: {t:?}")))
-    };
-    // header
-    while let Some(l) = lines.peek() {
-        let l = l.trim();
-        let w: Vec<&str> = l.split_whitespace().collect();
-        if l.is_empty() {
-            lines.next();
-            continue;
+    fn bad(path: &Path, reason: impl Into<String>) -> Error {
+        Error::Format {
+            path: path.to_path_buf(),
+            reason: reason.into(),
         }
-        if w[0].chars().next().is_some_and(|c| c.is_alphabetic()) {
-            break; // a section
-        }
-        match &w[1..] {
-            ["atoms"] => n_atoms = int(w[0])?,
-            ["bonds"] => n_bonds = int(w[0])?,
-            [_, "xlo", "xhi"] => bounds[0] = [num(w[0])?, num(w[1])?],
-            [_, "ylo", "yhi"] => bounds[1] = [num(w[0])?, num(w[1])?],
-            [_, "zlo", "zhi"] => bounds[2] = [num(w[0])?, num(w[1])?],
-            _ => {}
-        }
-        lines.next();
     }
-    let mut out = DataContents {
-        bounds,
-        positions: vec![[0.0; 3]; n_atoms],
-        diameters: vec![0.0; n_atoms],
-        densities: vec![0.0; n_atoms],
-        types: vec![0; n_atoms],
-        bonds: Vec::with_capacity(n_bonds),
-    };
-    let mut rest: Vec<f64> = Vec::new();
-    let mut seen = vec![false; n_atoms];
-    while let Some(l) = lines.next() {
-        let l = l.trim();
-        if l.is_empty() {
-            continue;
-        }
-        let section = l.split('#').next().unwrap_or("").trim().to_string();
-        let bpm = l.contains("bpm/sphere");
-        // the body: rows until the next blank line after data rows
-        let mut rows: Vec<Vec<&str>> = Vec::new();
-        while let Some(r) = lines.peek() {
-            let r = r.trim();
-            if r.is_empty() {
+
+    /// Parse a data file written by [`data_file`](super::data_file) (either layout; the
+    /// `Velocities` section is skipped).
+    pub fn read_data_file(path: &Path) -> Result<DataContents> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let mut lines = text.lines().skip(1).peekable();
+        let mut n_atoms = 0usize;
+        let mut n_bonds = 0usize;
+        let mut bounds = [[0.0; 2]; 3];
+        let num = |t: &str| -> Result<f64> {
+            t.parse::<f64>()
+                .map_err(|_| bad(path, format!("not a number: {t:?}")))
+        };
+        let int = |t: &str| -> Result<usize> {
+            t.parse::<usize>()
+                .map_err(|_| bad(path, format!("not an integer: {t:?}")))
+        };
+        // header
+        while let Some(l) = lines.peek() {
+            let l = l.trim();
+            let w: Vec<&str> = l.split_whitespace().collect();
+            if l.is_empty() {
                 lines.next();
-                if !rows.is_empty() {
-                    break;
-                }
                 continue;
             }
-            if r.chars().next().is_some_and(|c| c.is_alphabetic()) {
-                break;
+            if w[0].chars().next().is_some_and(|c| c.is_alphabetic()) {
+                break; // a section
             }
-            rows.push(r.split_whitespace().collect());
+            match &w[1..] {
+                ["atoms"] => n_atoms = int(w[0])?,
+                ["bonds"] => n_bonds = int(w[0])?,
+                [_, "xlo", "xhi"] => bounds[0] = [num(w[0])?, num(w[1])?],
+                [_, "ylo", "yhi"] => bounds[1] = [num(w[0])?, num(w[1])?],
+                [_, "zlo", "zhi"] => bounds[2] = [num(w[0])?, num(w[1])?],
+                _ => {}
+            }
             lines.next();
         }
-        match section.as_str() {
-            "Atoms" => {
-                for w in rows {
-                    let (id, t, d, rho, x) = if bpm {
-                        if w.len() < 8 {
-                            return Err(bad(path, "bpm/sphere Atoms row needs 8 columns"));
-                        }
-                        (
-                            int(w[0])?,
-                            int(w[2])?,
-                            num(w[3])?,
-                            num(w[4])?,
-                            [num(w[5])?, num(w[6])?, num(w[7])?],
-                        )
-                    } else {
-                        if w.len() < 8 {
-                            return Err(bad(path, "hybrid Atoms row needs 8 columns"));
-                        }
-                        (
-                            int(w[0])?,
-                            int(w[1])?,
-                            num(w[5])?,
-                            num(w[6])?,
-                            [num(w[2])?, num(w[3])?, num(w[4])?],
-                        )
-                    };
-                    if id == 0 || id > n_atoms {
-                        return Err(bad(path, format!("atom id {id} outside 1..={n_atoms}")));
-                    }
-                    let k = id - 1;
-                    out.positions[k] = x;
-                    out.diameters[k] = d;
-                    out.densities[k] = rho;
-                    out.types[k] = t as u8;
-                    seen[k] = true;
-                }
+        let mut out = DataContents {
+            bounds,
+            positions: vec![[0.0; 3]; n_atoms],
+            diameters: vec![0.0; n_atoms],
+            densities: vec![0.0; n_atoms],
+            types: vec![0; n_atoms],
+            bonds: Vec::with_capacity(n_bonds),
+        };
+        let mut rest: Vec<f64> = Vec::new();
+        let mut seen = vec![false; n_atoms];
+        while let Some(l) = lines.next() {
+            let l = l.trim();
+            if l.is_empty() {
+                continue;
             }
-            "Bond Coeffs" => {
-                for w in rows {
-                    if w.len() >= 3 {
-                        let t = int(w[0])?;
-                        if rest.len() < t {
-                            rest.resize(t, f64::NAN);
+            let section = l.split('#').next().unwrap_or("").trim().to_string();
+            let bpm = l.contains("bpm/sphere");
+            // the body: rows until the next blank line after data rows
+            let mut rows: Vec<Vec<&str>> = Vec::new();
+            while let Some(r) = lines.peek() {
+                let r = r.trim();
+                if r.is_empty() {
+                    lines.next();
+                    if !rows.is_empty() {
+                        break;
+                    }
+                    continue;
+                }
+                if r.chars().next().is_some_and(|c| c.is_alphabetic()) {
+                    break;
+                }
+                rows.push(r.split_whitespace().collect());
+                lines.next();
+            }
+            match section.as_str() {
+                "Atoms" => {
+                    for w in rows {
+                        let (id, t, d, rho, x) = if bpm {
+                            if w.len() < 8 {
+                                return Err(bad(path, "bpm/sphere Atoms row needs 8 columns"));
+                            }
+                            (
+                                int(w[0])?,
+                                int(w[2])?,
+                                num(w[3])?,
+                                num(w[4])?,
+                                [num(w[5])?, num(w[6])?, num(w[7])?],
+                            )
+                        } else {
+                            if w.len() < 8 {
+                                return Err(bad(path, "hybrid Atoms row needs 8 columns"));
+                            }
+                            (
+                                int(w[0])?,
+                                int(w[1])?,
+                                num(w[5])?,
+                                num(w[6])?,
+                                [num(w[2])?, num(w[3])?, num(w[4])?],
+                            )
+                        };
+                        if id == 0 || id > n_atoms {
+                            return Err(bad(path, format!("atom id {id} outside 1..={n_atoms}")));
                         }
-                        rest[t - 1] = num(w[2])?;
+                        let k = id - 1;
+                        out.positions[k] = x;
+                        out.diameters[k] = d;
+                        out.densities[k] = rho;
+                        out.types[k] = t as u8;
+                        seen[k] = true;
                     }
                 }
-            }
-            "Bonds" => {
-                for w in rows {
-                    if w.len() < 4 {
-                        return Err(bad(path, "Bonds row needs 4 columns"));
+                "Bond Coeffs" => {
+                    for w in rows {
+                        if w.len() >= 3 {
+                            let t = int(w[0])?;
+                            if rest.len() < t {
+                                rest.resize(t, f64::NAN);
+                            }
+                            rest[t - 1] = num(w[2])?;
+                        }
                     }
-                    let t = int(w[1])?;
-                    let (i, j) = (int(w[2])? - 1, int(w[3])? - 1);
-                    out.bonds.push(SceneBond {
-                        i,
-                        j,
-                        rest_length: rest.get(t - 1).copied().unwrap_or(f64::NAN),
-                    });
                 }
+                "Bonds" => {
+                    for w in rows {
+                        if w.len() < 4 {
+                            return Err(bad(path, "Bonds row needs 4 columns"));
+                        }
+                        let t = int(w[1])?;
+                        let (i, j) = (int(w[2])? - 1, int(w[3])? - 1);
+                        out.bonds.push(SceneBond {
+                            i,
+                            j,
+                            rest_length: rest.get(t - 1).copied().unwrap_or(f64::NAN),
+                        });
+                    }
+                }
+                _ => {}
             }
-            _ => {}
         }
+        if seen.iter().any(|s| !s) {
+            return Err(bad(path, "some atoms are missing from the Atoms section"));
+        }
+        if out.bonds.len() != n_bonds {
+            return Err(bad(
+                path,
+                format!("header says {n_bonds} bonds, Bonds has {}", out.bonds.len()),
+            ));
+        }
+        Ok(out)
     }
-    if seen.iter().any(|s| !s) {
-        return Err(bad(path, "some atoms are missing from the Atoms section"));
-    }
-    if out.bonds.len() != n_bonds {
-        return Err(bad(
-            path,
-            format!("header says {n_bonds} bonds, Bonds has {}", out.bonds.len()),
-        ));
-    }
-    Ok(out)
 }

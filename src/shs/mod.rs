@@ -1,7 +1,6 @@
 //! Baxter's sticky hard spheres: closed forms ([`py`]), the Monte Carlo
 //! sampler ([`monte_carlo`]) and the packing file ([`packing`]).
 
-pub mod bench;
 pub(crate) mod mc;
 pub mod monte_carlo;
 pub mod packing;

@@ -10,8 +10,8 @@
 //! passes), the first entry into the band and the drift between the second
 //! and the last quarter of the run are reported too.
 
-use super::monte_carlo::{SamplerConfig, initial_state, run_pass};
 use crate::error::Result;
+use crate::shs::monte_carlo::{SamplerConfig, initial_state, run_pass};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -179,7 +179,7 @@ pub fn run(out: &Path, quick: bool) -> Result<()> {
         "s",
     );
     push("drift_last_vs_second_quarter", drift, "1");
-    if let Ok(Some(z_py)) = super::py::coordination_number(base.phi, base.tau) {
+    if let Ok(Some(z_py)) = crate::shs::py::coordination_number(base.phi, base.tau) {
         push("z_py", z_py, "1");
     }
 
