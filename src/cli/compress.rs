@@ -8,8 +8,8 @@ use shsdem::dem::laws::{BondLaw, LinearContact};
 use shsdem::experiment::output::DumpWriter;
 use shsdem::experiment::setup::Member;
 use shsdem::experiment::{
-    BondLawKind, CompressionRun, CurveRow, ExperimentParams, Observer, RunStatus, Seating,
-    Specimen, Summary, WithBondLaw, compress, dispatch, output, prepare_with, summary,
+    BondLawKind, CompressionRun, CurveRow, ExperimentParams, Observer, RunStatus, Schedule,
+    Seating, Specimen, Summary, WithBondLaw, compress, dispatch, output, prepare_with, summary,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
@@ -154,10 +154,9 @@ struct CliObserver {
 }
 
 impl<B: BondLaw> Observer<B> for CliObserver {
-    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>, steps_total: u64) {
+    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>) {
         let r = rows.last().expect("a row was just pushed");
         if let Some(b) = &self.bar {
-            b.set_length(steps_total);
             b.set_position(sim.step_count());
             let el = self.started.elapsed().as_secs_f64();
             let ns = el * 1e9 / (sim.step_count().max(1) as f64 * self.n as f64);
@@ -285,8 +284,9 @@ pub fn run_specimen<B: BondLaw>(
     } else {
         None
     };
+    let steps_total = Schedule::of(&spec, &params.compression).steps_total;
     let bar = (!quiet).then(|| {
-        let b = ProgressBar::new(1);
+        let b = ProgressBar::new(steps_total);
         b.set_style(
             ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {percent:>3}% {msg}")
                 .expect("valid template"),

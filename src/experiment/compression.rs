@@ -1,7 +1,8 @@
 //! The uniaxial compression run: the top platen moves down at the wall
-//! speed, the bottom one is fixed; every output interval the probes record a
-//! row of the curve, failures are collected as events, and the stresses of
-//! all intact bonds are kept at requested strains.
+//! speed, the bottom one is fixed; every output interval the probes
+//! ([`super::probes`]) record a row of the curve, failures are collected as
+//! events, and the stresses of all intact bonds are kept at requested
+//! strains.
 //!
 //! Stress is the platen reaction over the cross-section: the force the
 //! particles exert on the top wall plus the force on the spheres gripped by
@@ -10,7 +11,11 @@
 //! displacement over the initial height H0, phi = N V_sphere / (A H), with
 //! H = H0 - displacement.
 
-use super::params::ExperimentParams;
+use super::params::{CompressionParams, ExperimentParams};
+use super::probes::{
+    AxialGauge, BondStressRow, Coordination, FailureCount, MechanicalEnergy, PlatenReactions,
+    bond_stresses,
+};
 use super::setup::{Member, Specimen};
 use crate::dem::laws::FailureMode;
 use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
@@ -19,6 +24,39 @@ use crate::error::Error;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+/// The step and row schedule of a compression, computed once from the
+/// protocol, the initial height and the time step: the native loop and the
+/// peers' exported scenes run the same steps and write rows at the same
+/// steps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Schedule {
+    /// Time step, s.
+    pub dt: f64,
+    /// Steps to `strain_max` (rounded up).
+    pub steps_total: u64,
+    /// Steps between rows (`output_strain_interval`, rounded, at least 1).
+    pub steps_per_row: u64,
+}
+
+impl Schedule {
+    /// The schedule of `protocol` on a specimen of initial height `height`
+    /// (m) stepped with `dt` (s).
+    pub fn new(protocol: &CompressionParams, height: f64, dt: f64) -> Self {
+        let v = protocol.wall_speed;
+        Self {
+            dt,
+            steps_total: (protocol.strain_max * height / (v * dt)).ceil() as u64,
+            steps_per_row: ((protocol.output_strain_interval * height / (v * dt)).round() as u64)
+                .max(1),
+        }
+    }
+
+    /// The schedule of `protocol` on a prepared specimen.
+    pub fn of<B: BondLaw>(spec: &Specimen<B>, protocol: &CompressionParams) -> Self {
+        Self::new(protocol, spec.info.height, spec.sim.dt())
+    }
+}
 
 /// One row of `curve.csv`.
 #[derive(Debug, Clone, Serialize)]
@@ -52,7 +90,7 @@ pub struct CurveRow {
 }
 
 /// One row of `events.csv`: a bond failure.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct EventRow {
     /// Step.
     pub step: u64,
@@ -76,23 +114,6 @@ pub struct EventRow {
     pub sigma_t_max: f64,
     /// Eq. 5 at failure, Pa.
     pub sigma_s_max: f64,
-}
-
-/// One row of `bond_stress_<strain>.csv` (the paper's Fig. 7).
-#[derive(Debug, Clone, Serialize)]
-pub struct BondStressRow {
-    /// Bond index.
-    pub bond: usize,
-    /// First particle (its index in the packing).
-    pub i: usize,
-    /// Second particle (its index in the packing).
-    pub j: usize,
-    /// sigma_t,max / sigma_t (Eq. 4 over the tensile strength; >= 1 fails).
-    pub tension_ratio: f64,
-    /// sigma_s,max / sigma_s (Eq. 5 over the shear strength).
-    pub shear_ratio: f64,
-    /// Normal force, N, compression positive.
-    pub normal_force: f64,
 }
 
 /// The bond stresses at one requested strain.
@@ -151,11 +172,11 @@ impl CompressionRun {
     }
 }
 
-/// Called after every row (progress display, checkpoints) and at every
-/// dump step.
+/// Called after every row and at every dump step of [`compress`]: the
+/// loop's hook for what needs the solver state (dump frames, checkpoints).
 pub trait Observer<B: BondLaw = ParallelBond> {
     /// A new row (the last of `rows`); `sim` is the state it was measured on.
-    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>, steps_total: u64);
+    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>);
     /// A dump step (every `dump_interval` steps when that is not 0);
     /// `packing_index` maps the spheres of `sim` to the packing's indices.
     fn frame(
@@ -171,85 +192,39 @@ pub trait Observer<B: BondLaw = ParallelBond> {
 pub struct Silent;
 
 impl<B: BondLaw> Observer<B> for Silent {
-    fn row(&mut self, _: &[CurveRow], _: &System<LinearContact, B>, _: u64) {}
+    fn row(&mut self, _: &[CurveRow], _: &System<LinearContact, B>) {}
 }
 
-/// Platen reactions (top, bottom), N, compression positive.
-fn platen_forces<B: BondLaw>(sim: &System<LinearContact, B>, member: &[Member]) -> (f64, f64) {
-    let wf = sim.wall_forces();
-    let force = &sim.state().force;
-    let (mut top, mut bottom) = (wf[1].z, -wf[0].z);
-    for (f, m) in force.iter().zip(member) {
-        match m {
-            Member::Top => top += f.z,
-            Member::Bottom => bottom -= f.z,
-            Member::Free => {}
-        }
-    }
-    (top, bottom)
-}
-
-fn measure<B: BondLaw>(spec: &Specimen<B>, v: f64, broken: (usize, usize)) -> CurveRow {
+/// One row of the curve from the probes.
+fn measure<B: BondLaw>(spec: &Specimen<B>, gauge: &AxialGauge, broken: FailureCount) -> CurveRow {
     let sim = &spec.sim;
-    let info = &spec.info;
-    let disp = v * sim.time();
-    let (top, bottom) = platen_forces(sim, &spec.member);
-    let e = sim.energies();
-    let intact = sim.intact_bonds();
+    let area = spec.info.area;
+    let disp = gauge.displacement(sim);
+    let platens = PlatenReactions::measure(sim, &spec.member);
+    let network = Coordination::measure(sim);
+    let energy = MechanicalEnergy::measure(sim);
     CurveRow {
         step: sim.step_count(),
         time: sim.time(),
-        strain: disp / info.height,
-        stress: top / info.area,
-        stress_bottom: bottom / info.area,
-        phi: info.phi0 * info.height / (info.height - disp),
-        z_c: 2.0 * intact as f64 / info.n as f64,
-        bonds: intact,
-        broken_tension: broken.0,
-        broken_shear: broken.1,
-        contacts: sim.touching_contacts(),
-        kinetic_energy: e.kinetic_translational + e.kinetic_rotational,
-        elastic_energy: e.bond_elastic + e.contact_elastic,
+        strain: gauge.strain(disp),
+        stress: platens.top / area,
+        stress_bottom: platens.bottom / area,
+        phi: gauge.phi(disp),
+        z_c: network.z_c,
+        bonds: network.bonds,
+        broken_tension: broken.tension,
+        broken_shear: broken.shear,
+        contacts: network.contacts,
+        kinetic_energy: energy.kinetic,
+        elastic_energy: energy.elastic,
     }
 }
 
-fn snapshot<B: BondLaw>(
-    sim: &System<LinearContact, B>,
-    packing_index: &[usize],
-    target: f64,
-    strain: f64,
-    params: &ExperimentParams,
-) -> BondStressSnapshot {
-    let m = &params.material;
-    let rows = sim
-        .bonds()
-        .enumerate()
-        .filter(|(_, b)| b.intact)
-        .map(|(k, b)| {
-            let r = sim.bond_report(k);
-            BondStressRow {
-                bond: k,
-                i: packing_index[b.i as usize],
-                j: packing_index[b.j as usize],
-                tension_ratio: r.sigma_t_max / m.tensile_strength,
-                shear_ratio: r.sigma_s_max / m.shear_strength,
-                normal_force: r.normal_force,
-            }
-        })
-        .collect();
-    BondStressSnapshot {
-        target_strain: target,
-        strain,
-        step: sim.step_count(),
-        rows,
-    }
-}
-
-fn event_row(e: &FailureEvent, packing_index: &[usize], v: f64, height: f64) -> EventRow {
+fn event_row(e: &FailureEvent, packing_index: &[usize], gauge: &AxialGauge) -> EventRow {
     EventRow {
         step: e.step,
         time: e.time,
-        strain: v * e.time / height,
+        strain: gauge.strain(gauge.displacement_at(e.time)),
         bond: e.bond,
         i: packing_index[e.i],
         j: packing_index[e.j],
@@ -274,11 +249,12 @@ pub fn compress<B: BondLaw>(
     observer: &mut dyn Observer<B>,
 ) -> CompressionRun {
     let c = &params.compression;
-    let v = c.wall_speed;
-    let h0 = spec.info.height;
-    let dt = spec.sim.dt();
-    let steps_total = (c.strain_max * h0 / (v * dt)).ceil() as u64;
-    let steps_per_row = ((c.output_strain_interval * h0 / (v * dt)).round() as u64).max(1);
+    let gauge = AxialGauge::new(&spec.info, c.wall_speed);
+    let Schedule {
+        dt,
+        steps_total,
+        steps_per_row,
+    } = Schedule::of(spec, c);
     let mut targets: Vec<f64> = c
         .bond_stress_strains
         .iter()
@@ -288,10 +264,10 @@ pub fn compress<B: BondLaw>(
     targets.sort_by(f64::total_cmp);
     targets.dedup();
     let mut next_target = 0;
-    let mut broken = (0usize, 0usize);
+    let mut broken = FailureCount::default();
     let mut events = Vec::new();
     let mut snapshots = Vec::new();
-    let mut rows = vec![measure(spec, v, broken)];
+    let mut rows = vec![measure(spec, &gauge, broken)];
     let mut status = RunStatus::Completed;
     if c.dump_interval > 0 {
         observer.frame(&spec.sim, &spec.member, &spec.packing_index);
@@ -315,11 +291,8 @@ pub fn compress<B: BondLaw>(
         let result = spec.sim.run(todo);
         wall_seconds += t1.elapsed().as_secs_f64();
         for e in spec.sim.drain_failure_events() {
-            match e.mode {
-                FailureMode::Tension => broken.0 += 1,
-                FailureMode::Shear => broken.1 += 1,
-            }
-            events.push(event_row(&e, &spec.packing_index, v, h0));
+            broken.record(&e);
+            events.push(event_row(&e, &spec.packing_index, &gauge));
         }
         if let Err(e) = result {
             let reason = match e {
@@ -336,19 +309,18 @@ pub fn compress<B: BondLaw>(
         if now % steps_per_row != 0 && now != steps_total {
             continue;
         }
-        let row = measure(spec, v, broken);
+        let row = measure(spec, &gauge, broken);
         while next_target < targets.len() && row.strain >= targets[next_target] - 1e-12 {
-            snapshots.push(snapshot(
-                &spec.sim,
-                &spec.packing_index,
-                targets[next_target],
-                row.strain,
-                params,
-            ));
+            snapshots.push(BondStressSnapshot {
+                target_strain: targets[next_target],
+                strain: row.strain,
+                step: spec.sim.step_count(),
+                rows: bond_stresses(&spec.sim, &spec.packing_index, &params.material),
+            });
             next_target += 1;
         }
         rows.push(row);
-        observer.row(&rows, &spec.sim, steps_total);
+        observer.row(&rows, &spec.sim);
     }
     CompressionRun {
         rows,

@@ -8,10 +8,11 @@ pub mod compression;
 pub mod laws;
 pub mod output;
 pub mod params;
+pub mod probes;
 pub mod setup;
 pub mod summary;
 
-pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Silent, compress};
+pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, Silent, compress};
 pub use laws::{WithBondLaw, dispatch};
 pub use params::{
     AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating,

@@ -10,7 +10,8 @@ use super::summary::CurveAnalysis;
 use crate::dem::System;
 use crate::dem::laws::{BondLaw, LinearContact};
 use crate::error::{Error, Result};
-use crate::io::write_csv;
+use crate::io::{write_atomic, write_csv};
+use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -27,7 +28,7 @@ pub fn write_tables(dir: &Path, run: &CompressionRun) -> Result<Vec<PathBuf>> {
     write_csv(&curve, &run.rows)?;
     out.push(curve);
     let events = dir.join("events.csv");
-    write_events(&events, run)?;
+    write_table(&events, &run.events)?;
     out.push(events);
     for s in &run.snapshots {
         out.push(write_snapshot(dir, s)?);
@@ -35,23 +36,37 @@ pub fn write_tables(dir: &Path, run: &CompressionRun) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn write_events(path: &Path, run: &CompressionRun) -> Result<()> {
-    if run.events.is_empty() {
-        // keep the header so a reader sees the columns
-        let header = "step,time,strain,bond,i,j,mode,x,y,z,sigma_t_max,sigma_s_max\n";
-        return crate::io::write_atomic(path, header.as_bytes());
-    }
-    write_csv(path, &run.events)
-}
-
 fn write_snapshot(dir: &Path, s: &BondStressSnapshot) -> Result<PathBuf> {
     let path = dir.join(bond_stress_name(s.target_strain));
-    if s.rows.is_empty() {
-        crate::io::write_atomic(&path, b"bond,i,j,tension_ratio,shear_ratio,normal_force\n")?;
-    } else {
-        write_csv(&path, &s.rows)?;
-    }
+    write_table(&path, &s.rows)?;
     Ok(path)
+}
+
+/// Write `rows` as CSV; a table without rows still gets its header (a
+/// reader sees the columns), taken from the row type's field names.
+fn write_table<R: Serialize + Default>(path: &Path, rows: &[R]) -> Result<()> {
+    if rows.is_empty() {
+        return write_atomic(path, &csv_header::<R>(path)?);
+    }
+    write_csv(path, rows)
+}
+
+/// The CSV header line (with its newline) of row type `R`: the serde field
+/// names, as [`write_csv`] writes them above the rows.
+fn csv_header<R: Serialize + Default>(path: &Path) -> Result<Vec<u8>> {
+    let format = |e: &dyn std::fmt::Display| Error::Format {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(R::default()).map_err(|e| format(&e))?;
+    let mut bytes = w.into_inner().map_err(|e| format(&e))?;
+    let end = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |k| k + 1);
+    bytes.truncate(end);
+    Ok(bytes)
 }
 
 /// Appends LAMMPS text-dump frames (`ITEM: ATOMS id type radius x y z vx vy
@@ -249,4 +264,40 @@ pub fn write_figures(
         out.extend(save(&fig, &dir.join("consolidation"))?);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::compression::EventRow;
+    use crate::experiment::probes::BondStressRow;
+
+    #[test]
+    fn empty_tables_keep_the_header_of_their_row_type() {
+        let dir = tempfile::tempdir().unwrap();
+        let events = dir.path().join("events.csv");
+        write_table::<EventRow>(&events, &[]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&events).unwrap(),
+            "step,time,strain,bond,i,j,mode,x,y,z,sigma_t_max,sigma_s_max\n"
+        );
+        let bonds = dir.path().join("bond_stress_0.100.csv");
+        write_table::<BondStressRow>(&bonds, &[]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&bonds).unwrap(),
+            "bond,i,j,tension_ratio,shear_ratio,normal_force\n"
+        );
+        // with rows, the same header above them
+        let row = BondStressRow {
+            bond: 3,
+            ..Default::default()
+        };
+        write_table(&bonds, &[row]).unwrap();
+        let text = std::fs::read_to_string(&bonds).unwrap();
+        assert_eq!(
+            text.lines().next(),
+            Some("bond,i,j,tension_ratio,shear_ratio,normal_force")
+        );
+        assert_eq!(text.lines().count(), 2);
+    }
 }

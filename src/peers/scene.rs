@@ -7,6 +7,7 @@
 //! time step are the native run's own, not recomputed.
 
 use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
+use crate::experiment::Schedule;
 use crate::experiment::params::{BondLawKind, ExperimentParams};
 use crate::experiment::setup::{Member, Specimen};
 use serde::Serialize;
@@ -130,9 +131,7 @@ impl PeerScene {
             })
             .collect();
         let (wall_bottom, wall_top) = (sim.walls()[0].z, sim.walls()[1].z);
-        let c = &params.compression;
-        let dt = sim.dt();
-        let h0 = spec.info.height;
+        let schedule = Schedule::of(spec, &params.compression);
         let bpm = BpmCoeffs::from_material(m, r, r);
         Self {
             radius: r,
@@ -146,12 +145,11 @@ impl PeerScene {
             bonds,
             wall_bottom,
             wall_top,
-            wall_speed: c.wall_speed,
-            dt,
-            steps: (c.strain_max * h0 / (c.wall_speed * dt)).ceil() as u64,
-            steps_per_row: ((c.output_strain_interval * h0 / (c.wall_speed * dt)).round() as u64)
-                .max(1),
-            height: h0,
+            wall_speed: params.compression.wall_speed,
+            dt: schedule.dt,
+            steps: schedule.steps_total,
+            steps_per_row: schedule.steps_per_row,
+            height: spec.info.height,
             area: spec.info.area,
             contact: ContactMap {
                 kn,

@@ -1,0 +1,186 @@
+//! Probes: small measurements of a loaded specimen, each one concept, that
+//! the compression loop composes into its curve rows and that any other
+//! loading can reuse (the platen reactions, the axial gauge, the bonded
+//! coordination, the mechanical energy, the bond stresses, the failure
+//! count).
+
+use super::setup::{Member, SpecimenInfo};
+use crate::dem::laws::{BondLaw, FailureMode, LinearContact};
+use crate::dem::{FailureEvent, MaterialParams, System};
+use serde::Serialize;
+
+/// The reactions of the two platens along z, N, compression positive: the
+/// force of the particles on each wall plus the forces on the spheres the
+/// platen grips (walls 0 = bottom, 1 = top).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatenReactions {
+    /// Top (moving) platen, N.
+    pub top: f64,
+    /// Bottom (fixed) platen, N.
+    pub bottom: f64,
+}
+
+impl PlatenReactions {
+    /// Read them off `sim`; `member` says which platen grips each sphere.
+    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>, member: &[Member]) -> Self {
+        let wf = sim.wall_forces();
+        let force = &sim.state().force;
+        let (mut top, mut bottom) = (wf[1].z, -wf[0].z);
+        for (f, m) in force.iter().zip(member) {
+            match m {
+                Member::Top => top += f.z,
+                Member::Bottom => bottom -= f.z,
+                Member::Free => {}
+            }
+        }
+        Self { top, bottom }
+    }
+}
+
+/// The specimen's axial gauge: the top platen's travel, the axial strain
+/// (travel over the initial height H0) and the volume fraction at the
+/// current height.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxialGauge {
+    /// Initial height H0, m.
+    height: f64,
+    /// Volume fraction at H0.
+    phi0: f64,
+    /// Speed of the top platen, m/s (down).
+    speed: f64,
+}
+
+impl AxialGauge {
+    /// The gauge of a specimen whose top platen moves down at `speed` (m/s).
+    pub fn new(info: &SpecimenInfo, speed: f64) -> Self {
+        Self {
+            height: info.height,
+            phi0: info.phi0,
+            speed,
+        }
+    }
+
+    /// Travel of the top platen at `time` (s), m, compression positive.
+    pub fn displacement_at(&self, time: f64) -> f64 {
+        self.speed * time
+    }
+
+    /// Travel of the top platen of `sim` now, m.
+    pub fn displacement<B: BondLaw>(&self, sim: &System<LinearContact, B>) -> f64 {
+        self.displacement_at(sim.time())
+    }
+
+    /// Axial strain eps_zz at a travel of `displacement` (m).
+    pub fn strain(&self, displacement: f64) -> f64 {
+        displacement / self.height
+    }
+
+    /// Volume fraction N V_sphere / (A H) at H = H0 - `displacement`.
+    pub fn phi(&self, displacement: f64) -> f64 {
+        self.phi0 * self.height / (self.height - displacement)
+    }
+}
+
+/// The bonded network's coordination and the touching contacts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coordination {
+    /// Intact bonds.
+    pub bonds: usize,
+    /// Cohesive coordination number 2 (intact bonds) / N.
+    pub z_c: f64,
+    /// Touching sphere-sphere contacts.
+    pub contacts: usize,
+}
+
+impl Coordination {
+    /// Count on `sim`.
+    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>) -> Self {
+        let bonds = sim.intact_bonds();
+        Self {
+            bonds,
+            z_c: 2.0 * bonds as f64 / sim.state().len() as f64,
+            contacts: sim.touching_contacts(),
+        }
+    }
+}
+
+/// Kinetic and elastic energy, J.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MechanicalEnergy {
+    /// Translation + rotation, J.
+    pub kinetic: f64,
+    /// Stored in bonds and contacts, J.
+    pub elastic: f64,
+}
+
+impl MechanicalEnergy {
+    /// Read off `sim`.
+    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>) -> Self {
+        let e = sim.energies();
+        Self {
+            kinetic: e.kinetic_translational + e.kinetic_rotational,
+            elastic: e.bond_elastic + e.contact_elastic,
+        }
+    }
+}
+
+/// The stresses of one intact bond (a row of `bond_stress_<strain>.csv`,
+/// the paper's Fig. 7).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BondStressRow {
+    /// Bond index.
+    pub bond: usize,
+    /// First particle (its index in the packing).
+    pub i: usize,
+    /// Second particle (its index in the packing).
+    pub j: usize,
+    /// sigma_t,max / sigma_t (Eq. 4 over the tensile strength; >= 1 fails).
+    pub tension_ratio: f64,
+    /// sigma_s,max / sigma_s (Eq. 5 over the shear strength).
+    pub shear_ratio: f64,
+    /// Normal force, N, compression positive.
+    pub normal_force: f64,
+}
+
+/// The stresses of every intact bond of `sim`, over the strengths of
+/// `material`; `packing_index` names the spheres by their packing index.
+pub fn bond_stresses<B: BondLaw>(
+    sim: &System<LinearContact, B>,
+    packing_index: &[usize],
+    material: &MaterialParams,
+) -> Vec<BondStressRow> {
+    sim.bonds()
+        .enumerate()
+        .filter(|(_, b)| b.intact)
+        .map(|(k, b)| {
+            let r = sim.bond_report(k);
+            BondStressRow {
+                bond: k,
+                i: packing_index[b.i as usize],
+                j: packing_index[b.j as usize],
+                tension_ratio: r.sigma_t_max / material.tensile_strength,
+                shear_ratio: r.sigma_s_max / material.shear_strength,
+                normal_force: r.normal_force,
+            }
+        })
+        .collect()
+}
+
+/// Bonds broken so far, by mode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FailureCount {
+    /// Broken in tension.
+    pub tension: usize,
+    /// Broken in shear.
+    pub shear: usize,
+}
+
+impl FailureCount {
+    /// Count one failure.
+    pub fn record(&mut self, e: &FailureEvent) {
+        match e.mode {
+            FailureMode::Tension => self.tension += 1,
+            FailureMode::Shear => self.shear += 1,
+        }
+    }
+}
