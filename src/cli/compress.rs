@@ -1,21 +1,18 @@
-//! `shsdem compress` and `shsdem demo`.
+//! `shsdem compress` and `shsdem demo`: parse the options, call
+//! [`shsdem::experiment::run`], print.
 
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use shsdem::dem::System;
-use shsdem::dem::laws::{BondLaw, LinearContact};
-use shsdem::experiment::output::DumpWriter;
-use shsdem::experiment::setup::Member;
 use shsdem::experiment::{
-    BondLawKind, CompressionRun, CurveRow, ExperimentParams, Observer, RunStatus, Schedule,
-    Seating, Specimen, Summary, WithBondLaw, compress, dispatch, output, prepare_with, summary,
+    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating,
+    SpecimenInfo, Summary,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum SeatingArg {
@@ -23,6 +20,38 @@ pub enum SeatingArg {
     Grip,
     /// Walls touch the lowest and highest sphere (PFC-like; convex toe).
     Touch,
+}
+
+impl From<SeatingArg> for Seating {
+    fn from(s: SeatingArg) -> Self {
+        match s {
+            SeatingArg::Grip => Seating::Grip,
+            SeatingArg::Touch => Seating::Touch,
+        }
+    }
+}
+
+/// The bond laws on the command line ([`BondLawKind`]).
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BondLawArg {
+    /// PFC parallel bond (the paper's model, Eqs. 4-5): the default.
+    Pfc,
+    /// LAMMPS `bond_style bpm/rotational` (total formulation, summed
+    /// breaking criterion): runs the same physics as LAMMPS BPM.
+    Bpm,
+    /// A harmonic central spring per bond, no failure: what LIGGGHTS and
+    /// Debian's LAMMPS run.
+    Central,
+}
+
+impl From<BondLawArg> for BondLawKind {
+    fn from(b: BondLawArg) -> Self {
+        match b {
+            BondLawArg::Pfc => BondLawKind::Pfc,
+            BondLawArg::Bpm => BondLawKind::Bpm,
+            BondLawArg::Central => BondLawKind::Central,
+        }
+    }
 }
 
 /// Options shared by `compress` and `demo`.
@@ -57,13 +86,21 @@ pub struct RunOptions {
     pub dump_every: Option<u64>,
     /// Bond law: pfc (the paper's parallel bond), bpm (LAMMPS bpm/rotational), central (harmonic spring, no failure).
     #[arg(long, value_enum)]
-    pub bond_law: Option<BondLawKind>,
+    pub bond_law: Option<BondLawArg>,
     /// bpm only: LAMMPS's `smooth yes` (loads scaled by 1 - B^4 before breaking).
     #[arg(long)]
     pub bond_smooth: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+impl RunOptions {
+    /// The bond law the user chose (a flag, or a parameter file, which
+    /// always names one), `None` when neither was given.
+    pub fn chosen_law(&self, params: &ExperimentParams) -> Option<BondLawKind> {
+        (self.bond_law.is_some() || self.params.is_some()).then_some(params.bond.law)
+    }
 }
 
 #[derive(Args)]
@@ -89,13 +126,13 @@ pub struct DemoArgs {
     pub run: RunOptions,
 }
 
-/// The demo's default size: sampling N = 1024 (3000 passes) and
-/// compressing it to 0.5 takes ~35-45 s on the 2-core development machine
-/// (N = 2048 takes about 1.5 min on one core).
+/// The demo's default size (a run of well under a minute on two cores).
 pub const DEMO_N: usize = 1024;
 /// The demo's default final strain (the lambda fit needs the curve to 0.5).
 pub const DEMO_STRAIN: f64 = 0.5;
 
+/// The experiment parameters of the options: the parameter file (or the
+/// defaults with `default_strain`), the flags over it, validated.
 pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<ExperimentParams> {
     let mut p = match &o.params {
         Some(f) => ExperimentParams::from_toml_file(f)?,
@@ -112,10 +149,7 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
         p.compression.wall_speed = v;
     }
     if let Some(s) = o.seating {
-        p.compression.seating = match s {
-            SeatingArg::Grip => Seating::Grip,
-            SeatingArg::Touch => Seating::Touch,
-        };
+        p.compression.seating = s.into();
     }
     if let Some(v) = o.dt_factor {
         p.solver.dt_factor = v;
@@ -134,7 +168,7 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
         p.compression.dump_interval = v;
     }
     if let Some(v) = o.bond_law {
-        p.bond.law = v;
+        p.bond.law = v.into();
     }
     if o.bond_smooth {
         p.bond.smooth = true;
@@ -143,23 +177,81 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
     Ok(p)
 }
 
-/// Progress bar, periodic checkpoint of curve.csv, and the dump.
-struct CliObserver {
+/// The terminal's view of a run: the specimen line, a progress bar
+/// (unless quiet), and the stop flag Ctrl-C sets.
+pub struct Terminal {
     bar: Option<ProgressBar>,
-    dir: PathBuf,
-    dump: Option<DumpWriter>,
-    last_checkpoint: Instant,
     started: Instant,
     n: usize,
+    stop: Arc<AtomicBool>,
 }
 
-impl<B: BondLaw> Observer<B> for CliObserver {
-    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>) {
-        let r = rows.last().expect("a row was just pushed");
+impl Terminal {
+    /// A progress display; Ctrl-C from now on asks the run to stop.
+    pub fn new(quiet: bool) -> Self {
+        let bar = (!quiet).then(|| {
+            let b = ProgressBar::new(1);
+            b.set_style(
+                ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {percent:>3}% {msg}")
+                    .expect("valid template"),
+            );
+            b
+        });
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        // one handler per process (a second cannot be installed, and no
+        // command runs two experiments); ignore that error
+        let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
+        Self {
+            bar,
+            started: Instant::now(),
+            n: 0,
+            stop,
+        }
+    }
+
+    /// The flag Ctrl-C sets.
+    pub fn stop(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
+    }
+}
+
+impl Progress for Terminal {
+    fn started(&mut self, info: &SpecimenInfo, law: BondLawKind, schedule: &Schedule) {
+        println!(
+            "specimen: bond law {}, N = {}, R = {:.4e} m, seating {:?}, H0 = {:.4} m, phi0 = {:.4}, bonds {} \
+             (z_c0 = {:.3}; SHS z_c = {:.3}), nu_c0 = {:.3}, grips {}/{}, spanning cluster: {}",
+            law.name(),
+            info.n,
+            info.radius,
+            info.seating,
+            info.height,
+            info.phi0,
+            info.bonds,
+            info.z_c0,
+            info.z_c_shs,
+            info.nu_c0,
+            info.grip_bottom,
+            info.grip_top,
+            if info.spanning { "yes" } else { "NO" }
+        );
+        if !info.spanning {
+            eprintln!(
+                "warning: no bonded cluster spans the platens; E, sigma_c and lambda will be reported as undefined"
+            );
+        }
+        self.n = info.n;
+        self.started = Instant::now();
         if let Some(b) = &self.bar {
-            b.set_position(sim.step_count());
+            b.set_length(schedule.steps_total);
+        }
+    }
+
+    fn row(&mut self, r: &CurveRow) {
+        if let Some(b) = &self.bar {
+            b.set_position(r.step);
             let el = self.started.elapsed().as_secs_f64();
-            let ns = el * 1e9 / (sim.step_count().max(1) as f64 * self.n as f64);
+            let ns = el * 1e9 / (r.step.max(1) as f64 * self.n as f64);
             b.set_message(format!(
                 "strain {:.4}  stress {:.4e} Pa  z_c {:.3}  broken {}  {:.0} ns/particle-step",
                 r.strain,
@@ -169,175 +261,50 @@ impl<B: BondLaw> Observer<B> for CliObserver {
                 ns
             ));
         }
-        if self.last_checkpoint.elapsed() > Duration::from_secs(20) {
-            // a killed run still leaves the curve so far
-            let _ = shsdem::io::write_csv(&self.dir.join("curve.csv"), rows);
-            self.last_checkpoint = Instant::now();
-        }
     }
-    fn frame(
-        &mut self,
-        sim: &System<LinearContact, B>,
-        member: &[Member],
-        packing_index: &[usize],
-    ) {
-        if let Some(d) = &mut self.dump {
-            d.frame(sim, member, packing_index);
+
+    fn finished(&mut self, _status: &RunStatus) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
         }
     }
 }
 
-/// Compress `packing` with `params` into `dir`; print the result. Returns
-/// the summary; an interrupted or unstable run still writes every file and
-/// then returns an error (non-zero exit).
-fn run_experiment(
+/// Compress `packing` into `dir` on the terminal, print the result; an
+/// interrupted or unstable run has written every file and is an error.
+fn run_on_terminal(
     packing: &Packing,
     source: &str,
     params: &ExperimentParams,
     dir: &Path,
     quiet: bool,
-) -> anyhow::Result<Summary> {
-    dispatch(
+) -> anyhow::Result<Outcome> {
+    let mut terminal = Terminal::new(quiet);
+    let stop = terminal.stop();
+    let outcome = experiment::run(
+        packing,
+        source,
         params,
-        Experiment {
-            packing,
-            source,
-            params,
-            dir,
-            quiet,
+        dir,
+        experiment::RunOptions {
+            progress: Some(&mut terminal),
+            stop: Some(&stop),
+            ..Default::default()
         },
-    )
+    )?;
+    report(&outcome, dir)?;
+    Ok(outcome)
 }
 
-/// One compression run, for [`dispatch`].
-struct Experiment<'a> {
-    packing: &'a Packing,
-    source: &'a str,
-    params: &'a ExperimentParams,
-    dir: &'a Path,
-    quiet: bool,
-}
-
-impl WithBondLaw for Experiment<'_> {
-    type Output = anyhow::Result<Summary>;
-    fn run<B: BondLaw + 'static>(self, bond: B) -> Self::Output {
-        let Experiment {
-            packing,
-            source,
-            params,
-            dir,
-            quiet,
-        } = self;
-        run_with(packing, source, params, dir, quiet, bond)
+/// Print a finished run (warnings, summary); an error when it stopped early.
+pub fn report(outcome: &Outcome, dir: &Path) -> anyhow::Result<()> {
+    for w in &outcome.warnings {
+        eprintln!("warning: {w}");
     }
-}
-
-fn run_with<B: BondLaw>(
-    packing: &Packing,
-    source: &str,
-    params: &ExperimentParams,
-    dir: &Path,
-    quiet: bool,
-    bond: B,
-) -> anyhow::Result<Summary> {
-    let spec = prepare_with(packing, params, bond)?;
-    run_specimen(spec, packing, source, params, dir, quiet).map(|(s, _)| s)
-}
-
-/// Compress a prepared specimen (of `packing`) into `dir`; print the
-/// result. Returns the summary and the run; an interrupted or unstable run
-/// still writes every file and then returns an error (non-zero exit).
-pub fn run_specimen<B: BondLaw>(
-    mut spec: Specimen<B>,
-    packing: &Packing,
-    source: &str,
-    params: &ExperimentParams,
-    dir: &Path,
-    quiet: bool,
-) -> anyhow::Result<(Summary, CompressionRun)> {
-    let info = spec.info.clone();
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    println!(
-        "specimen: bond law {}, N = {}, R = {:.4e} m, seating {:?}, H0 = {:.4} m, phi0 = {:.4}, bonds {} \
-         (z_c0 = {:.3}; SHS z_c = {:.3}), nu_c0 = {:.3}, grips {}/{}, spanning cluster: {}",
-        params.bond.law.name(),
-        info.n,
-        info.radius,
-        info.seating,
-        info.height,
-        info.phi0,
-        info.bonds,
-        info.z_c0,
-        info.z_c_shs,
-        info.nu_c0,
-        info.grip_bottom,
-        info.grip_top,
-        if info.spanning { "yes" } else { "NO" }
-    );
-    if !info.spanning {
-        eprintln!(
-            "warning: no bonded cluster spans the platens; E, sigma_c and lambda will be reported as undefined"
-        );
-    }
-    let dump = if params.compression.dump_interval > 0 {
-        Some(DumpWriter::create(&dir.join("dump.lammpstrj"))?)
-    } else {
-        None
-    };
-    let steps_total = Schedule::of(&spec, &params.compression).steps_total;
-    let bar = (!quiet).then(|| {
-        let b = ProgressBar::new(steps_total);
-        b.set_style(
-            ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {percent:>3}% {msg}")
-                .expect("valid template"),
-        );
-        b
-    });
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let s = stop.clone();
-        // a second handler cannot be installed (demo + compress in one
-        // process never happens); ignore that error
-        let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
-    }
-    let mut obs = CliObserver {
-        bar,
-        dir: dir.to_path_buf(),
-        dump,
-        last_checkpoint: Instant::now(),
-        started: Instant::now(),
-        n: info.n,
-    };
-    let run = compress(&mut spec, params, &stop, &mut obs);
-    if let Some(b) = &obs.bar {
-        b.finish_and_clear();
-    }
-    let mut files: Vec<PathBuf> = output::write_tables(dir, &run)?;
-    if let Some(d) = obs.dump.take() {
-        files.push(d.finish()?);
-    }
-    let analysis = summary::analyse(&run, &info, params);
-    match output::write_figures(dir, &run, &analysis) {
-        Ok(f) => files.extend(f),
-        Err(e) => eprintln!("warning: plots not written: {e}"),
-    }
-    let names: Vec<String> = files
-        .iter()
-        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-        .chain(std::iter::once("summary.json".to_string()))
-        .collect();
-    let s = summary::summarize(
-        &run,
-        &info,
-        analysis,
-        summary::PackingInfo::of(packing, source),
-        params,
-        names,
-    );
-    shsdem::io::write_json(&dir.join("summary.json"), &s)?;
-    print_summary(&s, dir);
+    let s = &outcome.summary;
+    print_summary(s, dir);
     match &s.status {
-        RunStatus::Completed => Ok((s, run)),
+        RunStatus::Completed => Ok(()),
         RunStatus::Interrupted { reason } | RunStatus::Unstable { reason } => bail!(
             "run stopped at strain {:.4}: {reason}; the outputs so far are in {}",
             s.strain_reached,
@@ -388,13 +355,8 @@ fn print_summary(s: &Summary, dir: &Path) {
 pub fn run(a: CompressArgs) -> anyhow::Result<()> {
     let params = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
     let packing = Packing::load(&a.packing)?;
-    run_experiment(
-        &packing,
-        &a.packing.display().to_string(),
-        &params,
-        &a.out,
-        a.run.quiet,
-    )?;
+    let source = a.packing.display().to_string();
+    run_on_terminal(&packing, &source, &params, &a.out, a.run.quiet)?;
     Ok(())
 }
 
@@ -423,7 +385,7 @@ pub fn run_demo(a: DemoArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64(),
         a.out.join("packing.json").display()
     );
-    run_experiment(&packing, "built-in (demo)", &params, &a.out, a.run.quiet)?;
+    run_on_terminal(&packing, "built-in (demo)", &params, &a.out, a.run.quiet)?;
     println!("demo done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }

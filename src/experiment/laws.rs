@@ -1,24 +1,74 @@
-//! The run-time choice of bond law ([`BondLawKind`]) turned into the static
-//! type the solver is generic over: code that runs an experiment implements
-//! [`WithBondLaw`] once and [`dispatch`] calls it with the chosen law.
+//! The run-time choice of bond law ([`BondLawKind`]) and the static type the
+//! solver is generic over: [`AnySpecimen`] holds a specimen with the law
+//! `params.bond.law` names, so the pipeline ([`super::pipeline`]), the
+//! peers' export and the command line need no generics; inside the crate,
+//! `with_specimen!` runs generic code on whichever specimen it holds.
 
-use super::params::{BondLawKind, ExperimentParams};
-use crate::dem::laws::{BondLaw, BpmRotational, CentralSpring, ParallelBond};
+use super::compression::Schedule;
+use super::params::{BondLawKind, CompressionParams, ExperimentParams};
+use super::setup::{Specimen, SpecimenInfo, prepare_with};
+use crate::dem::laws::{BpmRotational, CentralSpring, ParallelBond};
+use crate::error::Result;
+use crate::shs::Packing;
 
-/// Something to do with a bond law of any type.
-pub trait WithBondLaw {
-    /// What it returns.
-    type Output;
-    /// Do it with `bond`.
-    fn run<B: BondLaw + 'static>(self, bond: B) -> Self::Output;
+/// A prepared specimen with one of the native bond laws.
+pub enum AnySpecimen {
+    /// PFC parallel bond (the paper's).
+    Pfc(Specimen<ParallelBond>),
+    /// LAMMPS bpm/rotational.
+    Bpm(Specimen<BpmRotational>),
+    /// Harmonic central spring.
+    Central(Specimen<CentralSpring>),
 }
 
-/// Call `v` with the bond law `params.bond` selects, built from `params.material`.
-pub fn dispatch<V: WithBondLaw>(params: &ExperimentParams, v: V) -> V::Output {
-    let m = &params.material;
-    match params.bond.law {
-        BondLawKind::Pfc => v.run(ParallelBond::new(m)),
-        BondLawKind::Central => v.run(CentralSpring::new(m)),
-        BondLawKind::Bpm => v.run(BpmRotational::new(m, params.bond.smooth)),
+/// Evaluate `$body` with `$spec` bound to the specimen inside an
+/// [`AnySpecimen`] (by value, reference or mutable reference, as `$any`
+/// is given), whatever its bond law: each arm is the same generic code.
+macro_rules! with_specimen {
+    ($any:expr, $spec:ident => $body:expr) => {
+        match $any {
+            $crate::experiment::AnySpecimen::Pfc($spec) => $body,
+            $crate::experiment::AnySpecimen::Bpm($spec) => $body,
+            $crate::experiment::AnySpecimen::Central($spec) => $body,
+        }
+    };
+}
+pub(crate) use with_specimen;
+
+impl AnySpecimen {
+    /// Build the specimen of `packing` with the bond law `params.bond`
+    /// selects, made from `params.material` (see [`prepare_with`]).
+    pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Self> {
+        let m = &params.material;
+        Ok(match params.bond.law {
+            BondLawKind::Pfc => Self::Pfc(prepare_with(packing, params, ParallelBond::new(m))?),
+            BondLawKind::Bpm => Self::Bpm(prepare_with(
+                packing,
+                params,
+                BpmRotational::new(m, params.bond.smooth),
+            )?),
+            BondLawKind::Central => {
+                Self::Central(prepare_with(packing, params, CentralSpring::new(m))?)
+            }
+        })
+    }
+
+    /// Which law it runs.
+    pub fn law(&self) -> BondLawKind {
+        match self {
+            Self::Pfc(_) => BondLawKind::Pfc,
+            Self::Bpm(_) => BondLawKind::Bpm,
+            Self::Central(_) => BondLawKind::Central,
+        }
+    }
+
+    /// Its initial descriptors.
+    pub fn info(&self) -> &SpecimenInfo {
+        with_specimen!(self, s => &s.info)
+    }
+
+    /// The step and row schedule of `protocol` on it.
+    pub fn schedule(&self, protocol: &CompressionParams) -> Schedule {
+        with_specimen!(self, s => Schedule::of(s, protocol))
     }
 }

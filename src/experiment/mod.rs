@@ -1,21 +1,25 @@
 //! Experiments on packings: the paper's uniaxial compression (Sec. III-IV).
 //!
-//! packing -> [`setup::prepare`] (seating, bonds, platens) -> [`compression::compress`]
-//! (the loading loop and its probes) -> measurements handed to
-//! [`crate::analysis`] and written by [`output`].
+//! [`run`] is the whole experiment in one call ([`pipeline`]): packing ->
+//! [`AnySpecimen::prepare`] (seating, bonds, platens, [`setup`]; the bond
+//! law, [`laws`]) -> [`compress`] (the loading loop; its rows made of
+//! [`probes`]) -> tables ([`output`]) -> [`analyse`] (E, sigma_c, lambda by
+//! [`crate::analysis`]) -> figures -> `summary.json` ([`summary`]).
 
 pub mod compression;
 pub mod laws;
 pub mod output;
 pub mod params;
+pub mod pipeline;
 pub mod probes;
 pub mod setup;
 pub mod summary;
 
 pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, Silent, compress};
-pub use laws::{WithBondLaw, dispatch};
+pub use laws::AnySpecimen;
 pub use params::{
     AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating,
 };
+pub use pipeline::{Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};
 pub use summary::{CurveAnalysis, Summary, analyse, summarize};

@@ -40,7 +40,7 @@ pub enum Seating {
 }
 
 /// Which bond law a run uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BondLawKind {
     /// PFC parallel bond (the paper's model, Eqs. 4-5): the default.

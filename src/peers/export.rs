@@ -7,7 +7,9 @@ use super::Peer;
 use super::datafile::{DataLayout, data_file};
 use super::scene::PeerScene;
 use crate::error::{Error, Result};
-use crate::io::write_atomic;
+use crate::experiment::{AnySpecimen, ExperimentParams};
+use crate::io::{program_version, write_atomic};
+use crate::shs::Packing;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -226,4 +228,33 @@ pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result
     let json = serde_json::to_string_pretty(scene).map_err(|e| Error::Other(e.to_string()))?;
     put("scene.json", &json)?;
     Ok(files)
+}
+
+/// The compression `params` would run on `packing` (read from `source`),
+/// exported for `peer` into `dir`: the specimen is prepared as the native
+/// run prepares it and its scene written. Returns the scene and the files.
+pub fn export_compression(
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    peer: Peer,
+    dir: &Path,
+) -> Result<(PeerScene, Vec<PathBuf>)> {
+    let specimen = AnySpecimen::prepare(packing, params)?;
+    let scene = PeerScene::of_any(&specimen, params);
+    let files = export(&scene, peer, dir, &header(packing, source, params))?;
+    Ok((scene, files))
+}
+
+/// The header line of exported files: program, version, packing and law.
+pub fn header(packing: &Packing, source: &str, params: &ExperimentParams) -> String {
+    format!(
+        "{} export of {source} (N = {}, phi = {}, tau = {}, seed {}), bond law {}",
+        program_version(),
+        packing.n,
+        packing.phi,
+        packing.tau,
+        packing.seed,
+        params.bond.law.name()
+    )
 }

@@ -1,6 +1,7 @@
 //! The peer codes: the scene a peer runs ([`scene`]), its data file
-//! ([`datafile`]), the export ([`export`]) and running a peer and reading
-//! its curve back ([`run`]).
+//! ([`datafile`]), the export ([`export`]), running a peer and reading its
+//! curve back ([`run`]), the agreement metrics ([`compare`]) and the
+//! validation pipeline with the peer policy ([`validate`]).
 //!
 //! | peer | binary | bond law it can run |
 //! |---|---|---|
@@ -13,16 +14,18 @@ pub mod datafile;
 pub mod export;
 pub mod run;
 pub mod scene;
+pub mod validate;
 
 use crate::experiment::params::BondLawKind;
 use serde::{Deserialize, Serialize};
 
-pub use export::export;
+pub use export::{export, export_compression};
 pub use run::{PeerRun, find_executable, run_peer};
 pub use scene::PeerScene;
+pub use validate::{PeerProgress, Validation, peer_params, validate};
 
 /// A peer code.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Peer {
     /// LAMMPS with the BPM package (PyPI wheel in the project venv).
@@ -48,6 +51,16 @@ impl Peer {
         match self {
             Peer::Lammps => BondLawKind::Bpm,
             Peer::LammpsDebian | Peer::Liggghts => BondLawKind::Central,
+        }
+    }
+
+    /// Default final strain of a run beside this peer: past sigma_c for the
+    /// bonded model (N = 2048 at (0.3, 0.13) peaks at 0.13), 0.1 for the
+    /// central-spring mechanism.
+    pub fn default_strain(self) -> f64 {
+        match self {
+            Peer::Lammps => 0.2,
+            Peer::LammpsDebian | Peer::Liggghts => 0.1,
         }
     }
 

@@ -7,9 +7,10 @@
 //! time step are the native run's own, not recomputed.
 
 use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
-use crate::experiment::Schedule;
+use crate::experiment::laws::with_specimen;
 use crate::experiment::params::{BondLawKind, ExperimentParams};
 use crate::experiment::setup::{Member, Specimen};
+use crate::experiment::{AnySpecimen, Schedule};
 use serde::Serialize;
 
 /// LAMMPS atom types of the three groups (1 free, 2 bottom grip, 3 top grip).
@@ -165,6 +166,11 @@ impl PeerScene {
             smooth: params.bond.smooth,
             bpm,
         }
+    }
+
+    /// The scene of a prepared specimen of any bond law.
+    pub fn of_any(spec: &AnySpecimen, params: &ExperimentParams) -> Self {
+        with_specimen!(spec, s => Self::of(s, params))
     }
 
     /// Central spring constant k = kn_b A = Kr, N/m (LAMMPS/LIGGGHTS

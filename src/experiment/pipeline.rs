@@ -1,0 +1,217 @@
+//! The compression experiment as one call: prepare -> load -> tables ->
+//! analyse -> figures -> summary, everything `shsdem compress` does.
+//!
+//! [`run`] prints nothing, installs no signal handler and returns its
+//! errors: progress goes to an optional [`Progress`], a stop request comes
+//! in through an optional flag, and the outcome (summary, measurements,
+//! files, warnings) is plain data. A sweep can therefore call it from
+//! worker threads, one case per thread (each case with its own directory).
+
+use super::compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, compress};
+use super::laws::{AnySpecimen, with_specimen};
+use super::output::{self, DumpWriter};
+use super::params::{BondLawKind, ExperimentParams};
+use super::setup::{Member, SpecimenInfo};
+use super::summary::{self, PackingInfo, Summary};
+use crate::dem::System;
+use crate::dem::laws::{BondLaw, LinearContact};
+use crate::error::{Error, Result};
+use crate::io::{write_csv, write_json};
+use crate::shs::Packing;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+/// Reports of a running experiment (a progress display). Every method has
+/// an empty default.
+pub trait Progress {
+    /// The specimen is built; the run of `schedule.steps_total` steps
+    /// with bond law `law` starts.
+    fn started(&mut self, _info: &SpecimenInfo, _law: BondLawKind, _schedule: &Schedule) {}
+    /// A row of the curve was measured.
+    fn row(&mut self, _row: &CurveRow) {}
+    /// The loading ended (the tables, figures and summary follow).
+    fn finished(&mut self, _status: &RunStatus) {}
+}
+
+/// Default interval of the curve checkpoint (see [`RunOptions::checkpoint`]).
+pub const CHECKPOINT_INTERVAL: Duration = Duration::from_secs(20);
+
+/// How to run: where progress goes, what stops the run, how often the
+/// curve so far is saved.
+pub struct RunOptions<'a> {
+    /// Progress reports; `None`: none.
+    pub progress: Option<&'a mut (dyn Progress + Send)>,
+    /// Checked between chunks of steps: once set, the run ends with status
+    /// `interrupted` and its outputs so far. `None`: never stopped.
+    pub stop: Option<&'a AtomicBool>,
+    /// Rewrite `curve.csv` at a row at most this often during the run, so
+    /// a killed process still leaves the curve so far; `None`: only at the
+    /// end.
+    pub checkpoint: Option<Duration>,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        Self {
+            progress: None,
+            stop: None,
+            checkpoint: Some(CHECKPOINT_INTERVAL),
+        }
+    }
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// `summary.json` (its `status` says how the run ended).
+    pub summary: Summary,
+    /// Everything measured.
+    pub run: CompressionRun,
+    /// Every file written, `summary.json` last.
+    pub files: Vec<PathBuf>,
+    /// What went wrong without stopping the run (e.g. plots not written).
+    pub warnings: Vec<String>,
+}
+
+impl Outcome {
+    /// How the run ended.
+    pub fn status(&self) -> &RunStatus {
+        &self.summary.status
+    }
+}
+
+/// Compress `packing` (read from `source`, recorded in the summary) with
+/// `params` into `dir` (created): the specimen by [`AnySpecimen::prepare`],
+/// then [`run_specimen`]. Bad parameters or a bad packing fail before
+/// anything is written; an interrupted or unstable run is not an error: it
+/// writes every file and says so in the outcome's status.
+pub fn run(
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    dir: &Path,
+    options: RunOptions<'_>,
+) -> Result<Outcome> {
+    let specimen = AnySpecimen::prepare(packing, params)?;
+    run_specimen(specimen, packing, source, params, dir, options)
+}
+
+/// [`run`] on a specimen already prepared from `packing` with `params`
+/// (e.g. one whose scene was exported to a peer first).
+pub fn run_specimen(
+    mut specimen: AnySpecimen,
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    dir: &Path,
+    options: RunOptions<'_>,
+) -> Result<Outcome> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let info = specimen.info().clone();
+    let RunOptions {
+        mut progress,
+        stop,
+        checkpoint,
+    } = options;
+    if let Some(p) = progress.as_deref_mut() {
+        p.started(
+            &info,
+            specimen.law(),
+            &specimen.schedule(&params.compression),
+        );
+    }
+
+    // load
+    let dump = match params.compression.dump_interval {
+        0 => None,
+        _ => Some(DumpWriter::create(&dir.join("dump.lammpstrj"))?),
+    };
+    let mut recorder = Recorder {
+        progress,
+        curve: dir.join("curve.csv"),
+        checkpoint,
+        last_checkpoint: Instant::now(),
+        dump,
+    };
+    let never = AtomicBool::new(false);
+    let stop = stop.unwrap_or(&never);
+    let run = with_specimen!(&mut specimen, s => compress(s, params, stop, &mut recorder));
+    if let Some(p) = recorder.progress.as_deref_mut() {
+        p.finished(&run.status);
+    }
+
+    // tables
+    let mut files = output::write_tables(dir, &run)?;
+    if let Some(d) = recorder.dump.take() {
+        files.push(d.finish()?);
+    }
+
+    // analyse, figures
+    let analysis = summary::analyse(&run, &info, params);
+    let mut warnings = Vec::new();
+    match output::write_figures(dir, &run, &analysis) {
+        Ok(f) => files.extend(f),
+        Err(e) => warnings.push(format!("plots not written: {e}")),
+    }
+
+    // summary
+    let summary_path = dir.join("summary.json");
+    files.push(summary_path.clone());
+    let names = files
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    let summary = summary::summarize(
+        &run,
+        &info,
+        analysis,
+        PackingInfo::of(packing, source),
+        params,
+        names,
+    );
+    write_json(&summary_path, &summary)?;
+    Ok(Outcome {
+        summary,
+        run,
+        files,
+        warnings,
+    })
+}
+
+/// The loop's observer in a pipeline run: forwards rows to the progress
+/// report, checkpoints the curve, writes dump frames.
+struct Recorder<'a> {
+    progress: Option<&'a mut (dyn Progress + Send)>,
+    curve: PathBuf,
+    checkpoint: Option<Duration>,
+    last_checkpoint: Instant,
+    dump: Option<DumpWriter>,
+}
+
+impl<B: BondLaw> Observer<B> for Recorder<'_> {
+    fn row(&mut self, rows: &[CurveRow], _sim: &System<LinearContact, B>) {
+        if let (Some(p), Some(r)) = (self.progress.as_deref_mut(), rows.last()) {
+            p.row(r);
+        }
+        if self
+            .checkpoint
+            .is_some_and(|every| self.last_checkpoint.elapsed() > every)
+        {
+            // best effort: the final write reports errors
+            let _ = write_csv(&self.curve, rows);
+            self.last_checkpoint = Instant::now();
+        }
+    }
+
+    fn frame(
+        &mut self,
+        sim: &System<LinearContact, B>,
+        member: &[Member],
+        packing_index: &[usize],
+    ) {
+        if let Some(d) = &mut self.dump {
+            d.frame(sim, member, packing_index);
+        }
+    }
+}
