@@ -173,8 +173,7 @@ pub struct AnalysisParams {
     /// sigma_c: the drop must last this much strain (the stress stays below
     /// the peak): the release of a single bond, which recovers within a few
     /// 1e-3 of strain, is not the macroscopic collapse the paper calls
-    /// failure. Measured: 0.01 and 0.02 select the same peak on the N = 512,
-    /// 1024 and 2048 reference runs, 0.005 not always.
+    /// failure (the choice is measured in docs/compression.md).
     pub drop_sustain_strain: f64,
     /// lambda: fit Eq. 8 up to this strain.
     pub lambda_strain_max: f64,
@@ -224,10 +223,9 @@ impl AnalysisParams {
 }
 
 /// Time-step factor of the compression experiment (the solver's general
-/// default is 0.3). Measured on the N = 512 reference packing (phi = 0.3,
-/// tau = 0.13): E and sigma_c agree to 0.1 % and 0.4 % between f = 0.3, 0.6
-/// and 1.0, and f = 1.0 runs stably into jamming; 0.6 keeps a factor > 1.7
-/// below that and halves the cost of 0.3.
+/// default is 0.3): E and sigma_c do not change between 0.3 and 1.0, so 0.6
+/// halves the cost of 0.3 and keeps a margin to the stability limit
+/// (measured in docs/compression.md, "Loading and time step").
 pub const COMPRESSION_DT_FACTOR: f64 = 0.6;
 
 /// Overlap bound of the compression experiment's stability check, over the
