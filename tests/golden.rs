@@ -294,10 +294,10 @@ fn golden_compression_pfc() {
         "pfc",
         &compression_hashes(&p, dir.path(), "pfc"),
         &[
-            ("curve", 0x72915eb6ac2d5125),
-            ("events", 0x241f7bcf15ea67a6),
+            ("curve", 0xeae295c80aa9d635),
+            ("events", 0xe149436d5f4f3155),
             ("bond_stress", 0xa1f1b52c28dfabec),
-            ("summary", 0x8b47efe027cd2b31),
+            ("summary", 0xc8d5497350bb5f1a),
         ],
     );
 }
@@ -310,10 +310,10 @@ fn golden_compression_bpm() {
         "bpm",
         &compression_hashes(&p, dir.path(), "bpm"),
         &[
-            ("curve", 0x2d5c6cc760372321),
-            ("events", 0x77eaf75c0b5711e9),
+            ("curve", 0x5abc9b16d1b8c965),
+            ("events", 0x533e5c9a96e79078),
             ("bond_stress", 0x421ed48de3f65334),
-            ("summary", 0x7ec919e308c07565),
+            ("summary", 0xc655a99f47b9de0d),
         ],
     );
 }
@@ -326,10 +326,10 @@ fn golden_compression_central() {
         "central",
         &compression_hashes(&p, dir.path(), "central"),
         &[
-            ("curve", 0x5c4ad59dd25f2a93),
+            ("curve", 0xb858b1d937d44903),
             ("events", 0xa8c7f832281a39c5),
             ("bond_stress", 0xac3379e15fe2a27a),
-            ("summary", 0xe42f2ff77dc0a04e),
+            ("summary", 0xfb96ed520eff68d3),
         ],
     );
 }

@@ -8,13 +8,13 @@
 //! particles exert on the top wall plus the force on the spheres gripped by
 //! the top platen (compression positive); the bottom platen's reaction is
 //! recorded too (equal in a quasi-static test). Strain is the top wall's
-//! displacement over the initial height H0, phi = N V_sphere / (A H), with
-//! H = H0 - displacement.
+//! travel (from its position) over the initial height H0, phi = N V_sphere
+//! / (A H), with H = H0 - travel.
 
 use super::params::{CompressionParams, ExperimentParams};
 use super::probes::{
     AxialGauge, BondStressRow, Coordination, FailureCount, MechanicalEnergy, PlatenReactions,
-    bond_stresses,
+    bond_stresses, travel_at,
 };
 use super::setup::{Member, Specimen};
 use crate::dem::laws::FailureMode;
@@ -220,11 +220,11 @@ fn measure<B: BondLaw>(spec: &Specimen<B>, gauge: &AxialGauge, broken: FailureCo
     }
 }
 
-fn event_row(e: &FailureEvent, packing_index: &[usize], gauge: &AxialGauge) -> EventRow {
+fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow {
     EventRow {
         step: e.step,
         time: e.time,
-        strain: gauge.strain(gauge.displacement_at(e.time)),
+        strain,
         bond: e.bond,
         i: packing_index[e.i],
         j: packing_index[e.j],
@@ -249,7 +249,7 @@ pub fn compress<B: BondLaw>(
     observer: &mut dyn Observer<B>,
 ) -> CompressionRun {
     let c = &params.compression;
-    let gauge = AxialGauge::new(&spec.info, c.wall_speed);
+    let gauge = AxialGauge::new(&spec.info, &spec.sim);
     let Schedule {
         dt,
         steps_total,
@@ -281,6 +281,7 @@ pub fn compress<B: BondLaw>(
             break;
         }
         let now = spec.sim.step_count();
+        let start = (now, gauge.displacement(&spec.sim));
         let next_row = (now / steps_per_row + 1) * steps_per_row;
         let mut until = next_row.min(steps_total);
         if let Some(k) = now.checked_div(c.dump_interval) {
@@ -290,9 +291,11 @@ pub fn compress<B: BondLaw>(
         let t1 = Instant::now();
         let result = spec.sim.run(todo);
         wall_seconds += t1.elapsed().as_secs_f64();
+        let end = (spec.sim.step_count(), gauge.displacement(&spec.sim));
         for e in spec.sim.drain_failure_events() {
             broken.record(&e);
-            events.push(event_row(&e, &spec.packing_index, &gauge));
+            let strain = gauge.strain(travel_at(e.step, start, end));
+            events.push(event_row(&e, &spec.packing_index, strain));
         }
         if let Err(e) = result {
             let reason = match e {

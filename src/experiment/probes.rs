@@ -37,37 +37,37 @@ impl PlatenReactions {
     }
 }
 
-/// The specimen's axial gauge: the top platen's travel, the axial strain
-/// (travel over the initial height H0) and the volume fraction at the
-/// current height.
+/// Index of the top (moving) platen's wall in a specimen (0 = bottom).
+pub const TOP_WALL: usize = 1;
+
+/// The specimen's axial gauge: the top platen's travel (from the wall's
+/// position, whatever moved it), the axial strain (travel over the initial
+/// height H0) and the volume fraction at the current height.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxialGauge {
     /// Initial height H0, m.
     height: f64,
     /// Volume fraction at H0.
     phi0: f64,
-    /// Speed of the top platen, m/s (down).
-    speed: f64,
+    /// Top wall position where the loading starts, m.
+    top_wall_z0: f64,
 }
 
 impl AxialGauge {
-    /// The gauge of a specimen whose top platen moves down at `speed` (m/s).
-    pub fn new(info: &SpecimenInfo, speed: f64) -> Self {
+    /// The gauge of a specimen whose loading starts now (`sim` in its
+    /// initial state).
+    pub fn new<B: BondLaw>(info: &SpecimenInfo, sim: &System<LinearContact, B>) -> Self {
         Self {
             height: info.height,
             phi0: info.phi0,
-            speed,
+            top_wall_z0: sim.walls()[TOP_WALL].z,
         }
     }
 
-    /// Travel of the top platen at `time` (s), m, compression positive.
-    pub fn displacement_at(&self, time: f64) -> f64 {
-        self.speed * time
-    }
-
-    /// Travel of the top platen of `sim` now, m.
+    /// Travel of the top platen of `sim` since the start, m, compression
+    /// positive.
     pub fn displacement<B: BondLaw>(&self, sim: &System<LinearContact, B>) -> f64 {
-        self.displacement_at(sim.time())
+        self.top_wall_z0 - sim.walls()[TOP_WALL].z
     }
 
     /// Axial strain eps_zz at a travel of `displacement` (m).
@@ -79,6 +79,19 @@ impl AxialGauge {
     pub fn phi(&self, displacement: f64) -> f64 {
         self.phi0 * self.height / (self.height - displacement)
     }
+}
+
+/// The travel (m) at `step` of a run of steps whose travel was measured at
+/// its ends, `start` and `end` (step, travel): linear in the step, as a
+/// wall moving at a constant speed travels the same increment each step,
+/// and exactly `end.1` at `end.0` (failure events inside a run of steps
+/// get their strain from it).
+pub fn travel_at(step: u64, start: (u64, f64), end: (u64, f64)) -> f64 {
+    if end.0 <= start.0 || step >= end.0 {
+        return end.1;
+    }
+    let before_end = (end.0 - step) as f64 / (end.0 - start.0) as f64;
+    end.1 - (end.1 - start.1) * before_end
 }
 
 /// The bonded network's coordination and the touching contacts.
@@ -182,5 +195,20 @@ impl FailureCount {
             FailureMode::Tension => self.tension += 1,
             FailureMode::Shear => self.shear += 1,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn travel_inside_a_run_of_steps_is_linear_and_exact_at_its_end() {
+        let (start, end) = ((100, 0.25), (200, 0.75));
+        assert_eq!(travel_at(200, start, end), 0.75);
+        assert_eq!(travel_at(150, start, end), 0.5);
+        assert!((travel_at(101, start, end) - 0.255).abs() < 1e-15);
+        // a run of no steps: its end
+        assert_eq!(travel_at(100, (100, 0.25), (100, 0.25)), 0.25);
     }
 }
