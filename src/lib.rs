@@ -14,7 +14,15 @@
 //!   -> analysis (E, sigma_c, lambda, fits) -> reports and plots
 //! ```
 //!
-//! SI units throughout (m, kg, s, N, Pa); state in `f64`.
+//! The two pipelines are library calls: [`experiment::run()`] (a packing
+//! compressed into a directory: curve, events, bond stresses, analysis,
+//! figures, summary) and [`peers::validate()`] (the same scene run by a peer
+//! code and natively, compared); the `shsdem` binary only parses, calls and
+//! prints.
+//!
+//! SI units throughout (m, kg, s, N, Pa); state in `f64`. Features: `bench`
+//! (default) adds the speed benchmarks (`shsdem::bench`); `test-support` the
+//! helpers only the crate's own tests use.
 
 pub mod analysis;
 #[cfg(feature = "bench")]

@@ -213,7 +213,7 @@ fn bench_packing(packing: Option<&Path>, quick: bool) -> Result<(Vec<Vector3<f64
     Ok((pos, r, what))
 }
 
-/// Run the DEM benchmark on an SHS packing (see [`bench_packing`]), print a
+/// Run the DEM benchmark on an SHS packing (see `bench_packing`), print a
 /// table and write `out` as CSV.
 pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
     let (pos, r, what) = bench_packing(packing, quick)?;

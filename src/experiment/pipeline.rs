@@ -45,9 +45,9 @@ pub struct RunOptions<'a> {
     /// Checked between chunks of steps: once set, the run ends with status
     /// `interrupted` and its outputs so far. `None`: never stopped.
     pub stop: Option<&'a AtomicBool>,
-    /// Rewrite `curve.csv` at a row at most this often during the run, so
-    /// a killed process still leaves the curve so far; `None`: only at the
-    /// end.
+    /// Rewrite `curve.csv` with the rows so far at the first row after this
+    /// much time since the last write, so a killed process still leaves
+    /// the curve; `None`: written only at the end.
     pub checkpoint: Option<Duration>,
 }
 

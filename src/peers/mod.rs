@@ -1,7 +1,7 @@
 //! The peer codes: the scene a peer runs ([`scene`]), its data file
-//! ([`datafile`]), the export ([`export`]), running a peer and reading its
+//! ([`datafile`]), the export ([`mod@export`]), running a peer and reading its
 //! curve back ([`run`]), the agreement metrics ([`compare`]) and the
-//! validation pipeline with the peer policy ([`validate`]).
+//! validation pipeline with the peer policy ([`mod@validate`]).
 //!
 //! | peer | binary | bond law it can run |
 //! |---|---|---|
