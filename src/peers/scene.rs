@@ -7,8 +7,10 @@
 //! time step are the native run's own, not recomputed.
 
 use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
+use crate::experiment::laws::with_specimen;
 use crate::experiment::params::{BondLawKind, ExperimentParams};
 use crate::experiment::setup::{Member, Specimen};
+use crate::experiment::{AnySpecimen, Schedule};
 use serde::Serialize;
 
 /// LAMMPS atom types of the three groups (1 free, 2 bottom grip, 3 top grip).
@@ -130,9 +132,7 @@ impl PeerScene {
             })
             .collect();
         let (wall_bottom, wall_top) = (sim.walls()[0].z, sim.walls()[1].z);
-        let c = &params.compression;
-        let dt = sim.dt();
-        let h0 = spec.info.height;
+        let schedule = Schedule::of(spec, &params.compression);
         let bpm = BpmCoeffs::from_material(m, r, r);
         Self {
             radius: r,
@@ -146,12 +146,11 @@ impl PeerScene {
             bonds,
             wall_bottom,
             wall_top,
-            wall_speed: c.wall_speed,
-            dt,
-            steps: (c.strain_max * h0 / (c.wall_speed * dt)).ceil() as u64,
-            steps_per_row: ((c.output_strain_interval * h0 / (c.wall_speed * dt)).round() as u64)
-                .max(1),
-            height: h0,
+            wall_speed: params.compression.wall_speed,
+            dt: schedule.dt,
+            steps: schedule.steps_total,
+            steps_per_row: schedule.steps_per_row,
+            height: spec.info.height,
             area: spec.info.area,
             contact: ContactMap {
                 kn,
@@ -167,6 +166,11 @@ impl PeerScene {
             smooth: params.bond.smooth,
             bpm,
         }
+    }
+
+    /// The scene of a prepared specimen of any bond law.
+    pub fn of_any(spec: &AnySpecimen, params: &ExperimentParams) -> Self {
+        with_specimen!(spec, s => Self::of(s, params))
     }
 
     /// Central spring constant k = kn_b A = Kr, N/m (LAMMPS/LIGGGHTS

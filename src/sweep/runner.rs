@@ -94,26 +94,30 @@ impl Packings {
     }
 }
 
-/// Observer reporting the compression's progress.
-struct CaseObserver<'a> {
+/// The pipeline's progress reports, forwarded to the sweep's as fractions.
+struct CaseProgress<'a> {
     case: &'a Case,
     progress: &'a dyn Progress,
+    steps_total: u64,
 }
 
-impl<B: crate::dem::laws::BondLaw> experiment::Observer<B> for CaseObserver<'_> {
-    fn row(
+impl experiment::Progress for CaseProgress<'_> {
+    fn started(
         &mut self,
-        _rows: &[experiment::CurveRow],
-        sim: &crate::dem::System<crate::dem::laws::LinearContact, B>,
-        steps_total: u64,
+        _info: &experiment::SpecimenInfo,
+        _law: experiment::BondLawKind,
+        schedule: &experiment::compression::Schedule,
     ) {
-        let f = sim.step_count() as f64 / steps_total.max(1) as f64;
+        self.steps_total = schedule.steps_total.max(1);
+    }
+    fn row(&mut self, row: &experiment::CurveRow) {
+        let f = row.step as f64 / self.steps_total.max(1) as f64;
         self.progress.advanced(self.case, f.min(1.0));
     }
 }
 
-/// The compression of one case into `dir`: tables, summary.json and the
-/// measured record (without figures: a sweep's figures are the report's).
+/// The compression of one case into `dir` by the library pipeline
+/// (tables, figures, summary.json) and the measured record.
 fn run_compression(
     c: &Case,
     packing: &Packing,
@@ -122,53 +126,25 @@ fn run_compression(
     progress: &dyn Progress,
 ) -> Result<(Measured, CompressionRun)> {
     let params = c.experiment_params()?;
-    struct Go<'a> {
-        c: &'a Case,
-        packing: &'a Packing,
-        params: &'a experiment::ExperimentParams,
-        dir: &'a Path,
-        stop: &'a AtomicBool,
-        progress: &'a dyn Progress,
-    }
-    impl experiment::WithBondLaw for Go<'_> {
-        type Output = Result<(experiment::SpecimenInfo, CompressionRun)>;
-        fn run<B: crate::dem::laws::BondLaw + 'static>(self, bond: B) -> Self::Output {
-            let mut spec = experiment::prepare_with(self.packing, self.params, bond)?;
-            let mut obs = CaseObserver {
-                case: self.c,
-                progress: self.progress,
-            };
-            let run = experiment::compress(&mut spec, self.params, self.stop, &mut obs);
-            let mut files = experiment::output::write_tables(self.dir, &run)?;
-            let analysis = experiment::summary::analyse(&run, &spec.info, self.params);
-            files.push(self.dir.join("summary.json"));
-            let names = files
-                .iter()
-                .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-                .collect();
-            let s = experiment::summarize(
-                &run,
-                &spec.info,
-                analysis,
-                experiment::summary::PackingInfo::of(self.packing, "sweep packing cache"),
-                self.params,
-                names,
-            );
-            crate::io::write_json(&self.dir.join("summary.json"), &s)?;
-            Ok((spec.info, run))
-        }
-    }
-    let (info, run) = experiment::dispatch(
+    let mut case_progress = CaseProgress {
+        case: c,
+        progress,
+        steps_total: 1,
+    };
+    let outcome = experiment::run(
+        packing,
+        "sweep packing cache",
         &params,
-        Go {
-            c,
-            packing,
-            params: &params,
-            dir,
-            stop,
-            progress,
+        dir,
+        experiment::RunOptions {
+            progress: Some(&mut case_progress),
+            stop: Some(stop),
+            // the case's directory is a staging one: no partial curve
+            checkpoint: None,
         },
     )?;
+    let info = outcome.summary.specimen.clone();
+    let run = outcome.run;
     let strain: Vec<f64> = run.rows.iter().map(|r| r.strain).collect();
     let stress: Vec<f64> = run.rows.iter().map(|r| r.stress).collect();
     let phi: Vec<f64> = run.rows.iter().map(|r| r.phi).collect();
