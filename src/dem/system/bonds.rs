@@ -284,9 +284,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         bond_pass(
             BondSlices {
                 bonds: &mut self.bonds,
-                out: &mut self.bond_out,
-                point: &mut self.bond_failure_point,
-                pair: &self.bond_pair,
+                out: &mut self.scratch.bond_out,
+                point: &mut self.scratch.bond_failure_point,
+                pair: &self.scratch.bond_pair,
                 start: 0,
             },
             &self.state,
@@ -305,10 +305,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let bx = self.bx;
         for (idx, b) in self.bonds.iter_mut().enumerate() {
             if let (true, Some(f)) = (b.intact, b.failure) {
-                let cp = self.bond_failure_point[idx];
+                let cp = self.scratch.bond_failure_point[idx];
                 b.intact = false;
                 self.energy.released_by_failures += f.energy;
-                self.bond_out[idx] = PairForce::default();
+                self.scratch.bond_out[idx] = PairForce::default();
                 self.events.push(FailureEvent {
                     step: self.step,
                     time: self.time,

@@ -4,6 +4,7 @@
 
 use super::chunks::{CHUNK, MAX_WALLS, NO_PAIR, Partial};
 use super::kinematics::sphere_pair;
+use super::scratch::{Reserved, Scratch};
 use super::{Bond, Energies, Simulation, Slot, System};
 use crate::dem::laws::{BondLaw, ContactLaw, LinearContact, PairForce, ParallelBond};
 use crate::dem::neighbor::{Csr, NeighborList};
@@ -226,40 +227,25 @@ impl SystemBuilder {
                 1e-6 * m * self.material.contact_modulus / rho
             })
             .sum();
+        let nb = pairs.len();
+        let wall_slots = n * nw.max(1);
         let mut sys = System {
-            state,
             bx,
             material: self.material,
             solver: self.solver,
             contact_law: contact,
             bond_law: bond,
+            state,
             bonds,
-            bond_id: (0..pairs.len() as u32).collect(),
-            bond_slot: (0..pairs.len() as u32).collect(),
-            bond_scratch: Vec::with_capacity(pairs.len()),
-            force_scratch: Vec::with_capacity(pairs.len()),
-            id_scratch: Vec::with_capacity(pairs.len()),
-            bond_out: vec![PairForce::default(); pairs.len()],
-            bond_failure_point: vec![Vector3::zeros(); pairs.len()],
-            bond_csr,
+            bond_id: (0..nb as u32).collect(),
+            bond_slot: (0..nb as u32).collect(),
             neighbors,
             contact_states: Vec::new(),
-            contact_out: Vec::new(),
             contact_live: Vec::new(),
-            contact_csr: Csr::default(),
-            old_pairs: Vec::new(),
-            old_states: Vec::new(),
-            bond_pair: vec![NO_PAIR; pairs.len()],
-            free_pairs: Vec::new(),
-            bond_cut: Vec::new(),
-            pair_cut: Vec::new(),
-            free_cut: Vec::new(),
             walls: self.walls,
-            wall_states: vec![C::State::default(); n * nw.max(1)],
-            wall_out: vec![Slot::default(); n * nw.max(1)],
-            wall_live: vec![false; n * nw.max(1)],
+            wall_states: vec![C::State::default(); wall_slots],
+            wall_live: vec![false; wall_slots],
             wall_forces: vec![Vector3::zeros(); nw],
-            work_buf: vec![0.0; n],
             dt: 0.0,
             step: 0,
             time: 0.0,
@@ -268,16 +254,35 @@ impl SystemBuilder {
             energy_budget: 0.0,
             energy_floor,
             state_touched: false,
-            kick_h: f64::NAN,
-            h_over_mass: Vec::new(),
-            h_over_inertia: Vec::new(),
-            external_loads: true,
-            partials: Vec::new(),
-            energy_buf: Vec::new(),
-            forces_totals: Partial::default(),
-            pool,
+            scratch: Scratch {
+                bond_out: vec![PairForce::default(); nb],
+                bond_failure_point: vec![Vector3::zeros(); nb],
+                contact_out: Vec::new(),
+                wall_out: vec![Slot::default(); wall_slots],
+                forces_totals: Partial::default(),
+                bond_pair: vec![NO_PAIR; nb],
+                free_pairs: Reserved::default(),
+                bond_cut: Vec::new(),
+                pair_cut: Vec::new(),
+                free_cut: Vec::new(),
+                bond_csr,
+                contact_csr: Csr::default(),
+                kick_h: f64::NAN,
+                h_over_mass: Vec::new(),
+                h_over_inertia: Vec::new(),
+                external_loads: true,
+                work_buf: vec![0.0; n],
+                partials: Vec::new(),
+                energy_buf: Vec::new(),
+                bond_scratch: Reserved(Vec::with_capacity(nb)),
+                force_scratch: Reserved(Vec::with_capacity(nb)),
+                id_scratch: Reserved(Vec::with_capacity(nb)),
+                old_pairs: Vec::new(),
+                old_states: Vec::new(),
+                pool,
+            },
         };
-        sys.external_loads = sys.state.has_external_loads();
+        sys.scratch.external_loads = sys.state.has_external_loads();
         sys.rebuild_contacts();
         sys.dt = match sys.solver.dt {
             Some(dt) => dt,

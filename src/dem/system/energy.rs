@@ -49,14 +49,14 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// motion, and the dissipation of this step.
     pub(super) fn book_energy(&mut self, wall_f_old: &[f64; MAX_WALLS]) {
         let dt = self.dt;
-        let tp = self.forces_totals;
+        let tp = self.scratch.forces_totals;
         let wall_f_new = self.wall_force_z_on_particles();
         let mut w_walls = 0.0;
         for (k, w) in self.walls.iter().enumerate() {
             w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
         }
         let w_ext = tp.work;
-        let diss = self.forces_totals.dissipated;
+        let diss = self.scratch.forces_totals.dissipated;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
         self.energy.dissipated += diss;
@@ -74,7 +74,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Kinetic + elastic energy (as [`Energies::mechanical`]) by fixed-chunk
     /// parallel sums (deterministic for any thread count), for the energy check.
     pub(super) fn mechanical_energy(&mut self) -> f64 {
-        let buf = &mut self.energy_buf;
+        let buf = &mut self.scratch.energy_buf;
         let bl = &self.bond_law;
         let mut total = 0.0;
         let st = &self.state;
@@ -116,8 +116,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 .collect_into_vec(buf);
             buf.iter().sum::<f64>()
         };
-        total += slots(&self.contact_out, &self.contact_live, buf);
-        total += slots(&self.wall_out, &self.wall_live, buf);
+        total += slots(&self.scratch.contact_out, &self.contact_live, buf);
+        total += slots(&self.scratch.wall_out, &self.wall_live, buf);
         total
     }
 
@@ -133,9 +133,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .map(|b| self.bond_law.report(&b.state).energy)
             .sum();
         e.contact_elastic = self
+            .scratch
             .contact_out
             .iter()
-            .chain(&self.wall_out)
+            .chain(&self.scratch.wall_out)
             .map(|s| s.energy)
             .sum();
         e

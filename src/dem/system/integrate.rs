@@ -313,12 +313,16 @@ pub(super) fn second_half_kick(
 impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// The kick factors (dt/2)/m and (dt/2)/I for the half step `h`.
     pub(super) fn refresh_kick_factors(&mut self, h: f64) {
-        self.kick_h = h;
+        self.scratch.kick_h = h;
         let st = &self.state;
-        self.h_over_mass.clear();
-        self.h_over_mass.extend(st.mass.iter().map(|m| h / m));
-        self.h_over_inertia.clear();
-        self.h_over_inertia.extend(st.inertia.iter().map(|i| h / i));
+        self.scratch.h_over_mass.clear();
+        self.scratch
+            .h_over_mass
+            .extend(st.mass.iter().map(|m| h / m));
+        self.scratch.h_over_inertia.clear();
+        self.scratch
+            .h_over_inertia
+            .extend(st.inertia.iter().map(|i| h / i));
     }
 
     /// First half kick and drift of every particle (parallel, by chunks),
@@ -330,13 +334,13 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let ctx = DriftCtx {
             force: &st.force,
             torque: &st.torque,
-            hm: &self.h_over_mass,
-            hi: &self.h_over_inertia,
+            hm: &self.scratch.h_over_mass,
+            hi: &self.scratch.h_over_inertia,
             ft: &st.fixed_translation,
             fr: &st.fixed_rotation,
             ef: &st.external_force,
             et: &st.external_torque,
-            external: self.external_loads,
+            external: self.scratch.external_loads,
             reference: self.neighbors.reference(),
             bx: self.bx,
             dt: self.dt,
@@ -346,7 +350,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .zip(st.velocity.par_chunks_mut(CHUNK))
             .zip(st.angular_velocity.par_chunks_mut(CHUNK))
             .zip(st.orientation.par_chunks_mut(CHUNK))
-            .zip(self.work_buf.par_chunks_mut(CHUNK))
+            .zip(self.scratch.work_buf.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(c, ((((xc, vc), wc), qc), workc))| {
                 let base = c * CHUNK;
@@ -364,8 +368,8 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     ..Default::default()
                 }
             })
-            .collect_into_vec(&mut self.partials);
-        fold_partials(&self.partials).max_disp2
+            .collect_into_vec(&mut self.scratch.partials);
+        fold_partials(&self.scratch.partials).max_disp2
     }
 }
 

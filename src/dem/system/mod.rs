@@ -30,6 +30,41 @@
 //!
 //! Forces are evaluated with the half-step velocities, so the incremental
 //! displacements V_c dt are exactly the displacements of the drift.
+//!
+//! # Persistent state and scratch
+//!
+//! The fields of [`System`] are its persistent state, what a checkpoint
+//! keeps: the configuration (box, parameters, laws); the particles, with the
+//! forces and torques of the last evaluation (the next first half kick uses
+//! them); the bonds in evaluation order with their ids and law states; the
+//! neighbour list (listed pairs, reference positions, build count) with a
+//! contact state and a live flag per listed pair; the walls with their
+//! contact states, live flags and last forces (the wall work of the next
+//! step is trapezoidal in them); the clock; the energy account and budget;
+//! the undrained failure events and the `state_mut` flag. `Scratch` holds
+//! the rest: the slots of the last evaluation, the index of the pair pass,
+//! the kick factors, working buffers and the thread pool.
+//!
+//! What a restored system needs to continue bit for bit:
+//! - the bonds in their evaluation order (after failures the broken ones
+//!   sit behind the intact ones of their chunk; the order fixes the order
+//!   in which loads are summed), not only in id order;
+//! - the listed pairs in their order with their states and live flags, and
+//!   the reference positions: the next rebuild happens when a particle has
+//!   moved skin/2 from them, and a rebuild at another step would list other
+//!   pairs and reset their slots (already the sign of a zero force differs);
+//! - the time as accumulated (time += dt each step), not step dt;
+//! - a rebuilt scratch: zero slots (a slot that is not live is zero, a live
+//!   one is rewritten by the pass before anything reads it), the index from
+//!   the bonds and the listed pairs (`map_bonded_pairs`, the bond and
+//!   contact CSRs), `kick_h` NaN (the factors are the same quotients again),
+//!   `external_loads` from the state.
+//!
+//! Until its first step a restored system reports zeros for what the
+//! scratch slots hold (`bond_force`, `contact_forces`, `touching_contacts`,
+//! the contact part of `energies`, which a pending `state_mut` adds to the
+//! energy budget); a checkpoint that must report them at once stores the
+//! slots as well.
 
 mod bonds;
 mod builder;
@@ -40,6 +75,7 @@ mod integrate;
 mod kinematics;
 mod pairs;
 mod particles;
+mod scratch;
 mod timestep;
 mod topology;
 
@@ -50,17 +86,16 @@ pub use energy::Energies;
 use crate::dem::laws::{
     BondLaw, BondReport, ContactLaw, Failure, FailureMode, LinearContact, PairForce, ParallelBond,
 };
-use crate::dem::neighbor::{Csr, NeighborList};
+use crate::dem::neighbor::NeighborList;
 use crate::dem::params::{MaterialParams, SolverParams};
 use crate::dem::stability;
 use crate::dem::state::ParticleState;
 use crate::dem::walls::Wall;
 use crate::error::{Error, Result};
 use crate::space::PeriodicBox;
-use chunks::Partial;
 use nalgebra::Vector3;
+use scratch::Scratch;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// The system with the paper's laws.
 pub type Simulation = System<LinearContact, ParallelBond>;
@@ -116,140 +151,66 @@ struct Slot {
 }
 
 /// Particles, bonds, contacts, walls and their laws; see the module docs.
+/// The fields here are the persistent state; `Scratch` holds the rest.
+#[derive(Clone)]
 pub struct System<C: ContactLaw, B: BondLaw> {
-    state: ParticleState,
+    // -- configuration
     bx: PeriodicBox,
     material: MaterialParams,
     solver: SolverParams,
     contact_law: C,
     bond_law: B,
+    // -- particles (with the forces and torques of the last evaluation,
+    // which the next first half kick uses)
+    state: ParticleState,
+    // -- bonds
     /// The bonds in evaluation order: sorted by (i, j) when built; after
     /// failures, per particle chunk the intact bonds first (still sorted) and
     /// the broken ones after, so groups of four stay intact (SIMD lanes).
-    /// The per-bond arrays below follow this order; the public accessors use
-    /// the bond's id (its index when built) through `bond_slot`.
+    /// The per-bond arrays follow this order; the public accessors use the
+    /// bond's id (its index when built) through `bond_slot`.
     bonds: Vec<Bond<B::State>>,
     /// Per slot: the bond's id.
     bond_id: Vec<u32>,
     /// Per id: the bond's slot.
     bond_slot: Vec<u32>,
-    /// Room for reordering the bonds without allocating inside a step.
-    bond_scratch: Vec<Bond<B::State>>,
-    force_scratch: Vec<PairForce>,
-    id_scratch: Vec<u32>,
-    bond_out: Vec<PairForce>,
-    /// Contact point of a bond that failed in this step's pass, read by the
-    /// failure scan of the same step (before `compact_bonds`; not reordered).
-    bond_failure_point: Vec<Vector3<f64>>,
-    bond_csr: Csr,
+    // -- contacts
+    /// Listed pairs (sorted by (i, j)), the positions at the last build and
+    /// the build count.
     neighbors: NeighborList,
+    /// Per listed pair: the contact law's history.
     contact_states: Vec<C::State>,
-    contact_out: Vec<Slot>,
-    /// Per pair: its slot is non-default (touching, or holding the last
+    /// Per listed pair: its slot is non-default (touching, or holding the last
     /// dissipation of a separation). A byte per pair, so the pair pass skips
     /// idle pairs after the gap test; a slot that is not live is all zero.
     contact_live: Vec<bool>,
-    contact_csr: Csr,
-    old_pairs: Vec<(u32, u32)>,
-    old_states: Vec<C::State>,
-    /// Per bond: the index of its pair in the contact neighbour list
-    /// ([`NO_PAIR`](chunks::NO_PAIR) when not listed or the bond is
-    /// broken). The bond pass evaluates the contact of an intact bonded pair
-    /// with the bond's kinematics; the contact pass takes only `free_pairs`.
-    bond_pair: Vec<u32>,
-    /// Listed contact pairs without an intact bond (increasing).
-    free_pairs: Vec<u32>,
-    /// Per particle chunk c (and one past the last): the number of bonds,
-    /// listed pairs and `free_pairs` with body 1 < c CHUNK (the split points
-    /// of the pair pass, refreshed with the lists).
-    bond_cut: Vec<u32>,
-    pair_cut: Vec<u32>,
-    free_cut: Vec<u32>,
+    // -- walls
     walls: Vec<Wall>,
+    /// Per particle and wall (stride `wall_stride`): the contact history.
     wall_states: Vec<C::State>,
-    wall_out: Vec<Slot>,
+    /// Per particle and wall: as `contact_live`.
     wall_live: Vec<bool>,
+    /// Force of the particles on each wall at the last evaluation (the wall
+    /// work of the next step is trapezoidal in it), N.
     wall_forces: Vec<Vector3<f64>>,
-    work_buf: Vec<f64>,
+    // -- clock
     dt: f64,
     step: u64,
+    /// Accumulated as time += dt (not step dt).
     time: f64,
+    // -- account
+    /// Failure events since the last drain.
     events: Vec<FailureEvent>,
     energy: Energies,
+    /// Energy the energy check allows: initial mechanical energy plus the
+    /// positive work put in since.
     energy_budget: f64,
+    /// Slack of the energy check on top of the budget (so a system
+    /// starting at rest is not stopped by round-off), J.
     energy_floor: f64,
+    /// The state was handed out mutably since the last step.
     state_touched: bool,
-    /// The half step dt/2 for which `h_over_mass` and `h_over_inertia` hold
-    /// (NaN: not computed yet).
-    kick_h: f64,
-    /// Per particle (dt/2)/m and (dt/2)/I, the kick factors, refreshed when
-    /// dt changes or the state was handed out mutably (the same quotients
-    /// the kicks computed every step, without the divisions).
-    h_over_mass: Vec<f64>,
-    h_over_inertia: Vec<f64>,
-    /// Some particle has a non-zero external force or torque (refreshed when
-    /// the state was handed out mutably); passes skip reading them otherwise.
-    external_loads: bool,
-    partials: Vec<Partial>,
-    energy_buf: Vec<f64>,
-    forces_totals: Partial,
-    pool: Option<Arc<rayon::ThreadPool>>,
-}
-
-impl<C: ContactLaw + Clone, B: BondLaw + Clone> Clone for System<C, B> {
-    fn clone(&self) -> Self {
-        Self {
-            state: self.state.clone(),
-            bx: self.bx,
-            material: self.material.clone(),
-            solver: self.solver.clone(),
-            contact_law: self.contact_law.clone(),
-            bond_law: self.bond_law.clone(),
-            bonds: self.bonds.clone(),
-            bond_id: self.bond_id.clone(),
-            bond_slot: self.bond_slot.clone(),
-            bond_scratch: Vec::with_capacity(self.bond_scratch.capacity()),
-            force_scratch: Vec::with_capacity(self.force_scratch.capacity()),
-            id_scratch: Vec::with_capacity(self.id_scratch.capacity()),
-            bond_out: self.bond_out.clone(),
-            bond_failure_point: self.bond_failure_point.clone(),
-            bond_csr: self.bond_csr.clone(),
-            neighbors: self.neighbors.clone(),
-            contact_states: self.contact_states.clone(),
-            contact_out: self.contact_out.clone(),
-            contact_live: self.contact_live.clone(),
-            contact_csr: self.contact_csr.clone(),
-            old_pairs: self.old_pairs.clone(),
-            old_states: self.old_states.clone(),
-            bond_pair: self.bond_pair.clone(),
-            free_pairs: self.free_pairs.clone(),
-            bond_cut: self.bond_cut.clone(),
-            pair_cut: self.pair_cut.clone(),
-            free_cut: self.free_cut.clone(),
-            walls: self.walls.clone(),
-            wall_states: self.wall_states.clone(),
-            wall_out: self.wall_out.clone(),
-            wall_live: self.wall_live.clone(),
-            wall_forces: self.wall_forces.clone(),
-            work_buf: self.work_buf.clone(),
-            dt: self.dt,
-            step: self.step,
-            time: self.time,
-            events: self.events.clone(),
-            energy: self.energy,
-            energy_budget: self.energy_budget,
-            energy_floor: self.energy_floor,
-            state_touched: self.state_touched,
-            kick_h: self.kick_h,
-            h_over_mass: self.h_over_mass.clone(),
-            h_over_inertia: self.h_over_inertia.clone(),
-            external_loads: self.external_loads,
-            partials: self.partials.clone(),
-            energy_buf: self.energy_buf.clone(),
-            forces_totals: self.forces_totals,
-            pool: self.pool.clone(),
-        }
-    }
+    scratch: Scratch<C::State, B::State>,
 }
 
 impl<C: ContactLaw, B: BondLaw> System<C, B> {
@@ -257,7 +218,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     where
         Self: Send,
     {
-        match self.pool.clone() {
+        match self.scratch.pool.clone() {
             Some(p) => p.install(|| f(self)),
             None => f(self),
         }
@@ -318,10 +279,10 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// factors).
     fn take_outside_changes(&mut self) {
         let h = 0.5 * self.dt;
-        let refresh_kick = self.state_touched || self.kick_h.to_bits() != h.to_bits();
+        let refresh_kick = self.state_touched || self.scratch.kick_h.to_bits() != h.to_bits();
         if self.state_touched {
             self.state_touched = false;
-            self.external_loads = self.state.has_external_loads();
+            self.scratch.external_loads = self.state.has_external_loads();
             self.energy_budget += self.energies().mechanical();
         }
         if refresh_kick {
@@ -341,13 +302,13 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
 
     fn check(&mut self) -> Result<()> {
         let st = &self.state;
-        if self.forces_totals.non_finite {
+        if self.scratch.forces_totals.non_finite {
             // find and name the particle (rare path)
             stability::check_finite(self.step, &st.position, &st.velocity, &st.angular_velocity)?;
         }
         stability::check_overlap(
             self.step,
-            self.forces_totals.max_overlap,
+            self.scratch.forces_totals.max_overlap,
             self.solver.max_overlap_ratio,
         )?;
         let every = self.solver.energy_check_interval;
@@ -466,20 +427,21 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Force/torques of bond `b` (its id) at the last evaluation (force on
     /// particle j).
     pub fn bond_force(&self, b: usize) -> PairForce {
-        self.bond_out[self.bond_slot[b] as usize]
+        self.scratch.bond_out[self.bond_slot[b] as usize]
     }
     /// Contact pairs currently in the neighbour list and their forces (force on j).
     pub fn contact_forces(&self) -> impl Iterator<Item = ((usize, usize), PairForce)> + '_ {
         self.neighbors
             .pairs()
             .iter()
-            .zip(&self.contact_out)
+            .zip(&self.scratch.contact_out)
             .filter(|(_, s)| s.overlap_ratio > 0.0)
             .map(|(&(i, j), s)| ((i as usize, j as usize), s.force))
     }
     /// Number of touching sphere-sphere contacts.
     pub fn touching_contacts(&self) -> usize {
-        self.contact_out
+        self.scratch
+            .contact_out
             .iter()
             .filter(|s| s.overlap_ratio > 0.0)
             .count()

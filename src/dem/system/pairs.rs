@@ -245,9 +245,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             bl: &self.bond_law,
             cl: &self.contact_law,
             dt: self.dt,
-            bond_cut: &self.bond_cut,
-            pair_cut: &self.pair_cut,
-            free_cut: &self.free_cut,
+            bond_cut: &self.scratch.bond_cut,
+            pair_cut: &self.scratch.pair_cut,
+            free_cut: &self.scratch.free_cut,
         };
         let chunks = st.len().div_ceil(CHUNK);
         pair_region(
@@ -255,18 +255,18 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             0..chunks,
             BondSlices {
                 bonds: &mut self.bonds,
-                out: &mut self.bond_out,
-                point: &mut self.bond_failure_point,
-                pair: &self.bond_pair,
+                out: &mut self.scratch.bond_out,
+                point: &mut self.scratch.bond_failure_point,
+                pair: &self.scratch.bond_pair,
                 start: 0,
             },
             ContactSlices {
                 base: 0,
                 pairs: self.neighbors.pairs(),
                 states: &mut self.contact_states,
-                out: &mut self.contact_out,
+                out: &mut self.scratch.contact_out,
                 live: &mut self.contact_live,
-                free: &self.free_pairs,
+                free: &self.scratch.free_pairs,
                 free_start: 0,
             },
             Acc {

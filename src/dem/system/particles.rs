@@ -232,15 +232,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             stride,
             dt: self.dt,
             alpha: self.solver.local_damping,
-            bond_out: &self.bond_out,
-            contact_out: &self.contact_out,
-            bond_csr: &self.bond_csr,
-            contact_csr: &self.contact_csr,
+            bond_out: &self.scratch.bond_out,
+            contact_out: &self.scratch.contact_out,
+            bond_csr: &self.scratch.bond_csr,
+            contact_csr: &self.scratch.contact_csr,
             external_force: &self.state.external_force,
             external_torque: &self.state.external_torque,
-            external: self.external_loads,
-            h_over_mass: &self.h_over_mass,
-            h_over_inertia: &self.h_over_inertia,
+            external: self.scratch.external_loads,
+            h_over_mass: &self.scratch.h_over_mass,
+            h_over_inertia: &self.scratch.h_over_inertia,
             kick,
         };
         force
@@ -248,23 +248,23 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             .zip(torque.par_chunks_mut(CHUNK))
             .zip(velocity.par_chunks_mut(CHUNK))
             .zip(omega.par_chunks_mut(CHUNK))
-            .zip(self.work_buf.par_chunks_mut(CHUNK))
+            .zip(self.scratch.work_buf.par_chunks_mut(CHUNK))
             .zip(self.wall_states.par_chunks_mut(CHUNK * stride))
-            .zip(self.wall_out.par_chunks_mut(CHUNK * stride))
+            .zip(self.scratch.wall_out.par_chunks_mut(CHUNK * stride))
             .zip(self.wall_live.par_chunks_mut(CHUNK * stride))
             .enumerate()
             .map(|(c, (((((((fc, tc), vc), wc), workc), wsc), woc), wlc))| {
                 particle_chunk(&ctx, c, fc, tc, vc, wc, workc, wsc, woc, wlc)
             })
-            .collect_into_vec(&mut self.partials);
+            .collect_into_vec(&mut self.scratch.partials);
         self.state.velocity = velocity;
         self.state.angular_velocity = omega;
-        let mut tw = fold_partials(&self.partials);
+        let mut tw = fold_partials(&self.scratch.partials);
         tw.dissipated += pairs.dissipated;
         tw.max_overlap = tw.max_overlap.max(pairs.max_overlap);
         for (w, wf) in self.wall_forces.iter_mut().enumerate() {
             *wf = tw.wall_force[w];
         }
-        self.forces_totals = tw;
+        self.scratch.forces_totals = tw;
     }
 }

@@ -15,38 +15,40 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     }
 
     pub(super) fn rebuild_contacts(&mut self) {
-        self.old_pairs.clear();
-        self.old_pairs.extend_from_slice(self.neighbors.pairs());
-        std::mem::swap(&mut self.old_states, &mut self.contact_states);
+        self.scratch.old_pairs.clear();
+        self.scratch
+            .old_pairs
+            .extend_from_slice(self.neighbors.pairs());
+        std::mem::swap(&mut self.scratch.old_states, &mut self.contact_states);
         self.neighbors
             .rebuild(&self.bx, &self.state.position, &self.state.radius);
         self.contact_states.clear();
         let mut k = 0;
         for &p in self.neighbors.pairs() {
-            while k < self.old_pairs.len() && self.old_pairs[k] < p {
+            while k < self.scratch.old_pairs.len() && self.scratch.old_pairs[k] < p {
                 k += 1;
             }
-            if k < self.old_pairs.len() && self.old_pairs[k] == p {
-                self.contact_states.push(self.old_states[k].clone());
+            if k < self.scratch.old_pairs.len() && self.scratch.old_pairs[k] == p {
+                self.contact_states.push(self.scratch.old_states[k].clone());
             } else {
                 self.contact_states.push(C::State::default());
             }
         }
         let np = self.neighbors.pairs().len();
-        self.contact_out.clear();
-        self.contact_out.resize(np, Slot::default());
+        self.scratch.contact_out.clear();
+        self.scratch.contact_out.resize(np, Slot::default());
         // a carried active state is live (it is evaluated next step)
         self.contact_live.clear();
         self.contact_live.resize(np, true);
-        self.contact_csr.build(
+        self.scratch.contact_csr.build(
             self.state.len(),
             CHUNK,
             self.neighbors.pairs().iter().copied(),
         );
         self.map_bonded_pairs();
         // a failure moves a pair to `free_pairs`: room for all, no allocation
-        let free = self.free_pairs.len();
-        self.free_pairs.reserve(np - free);
+        let free = self.scratch.free_pairs.len();
+        self.scratch.free_pairs.reserve(np - free);
     }
 
     /// Move the broken bonds of each particle chunk behind its intact ones
@@ -56,33 +58,34 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     pub(super) fn compact_bonds(&mut self) {
         let chunks = self.state.len().div_ceil(CHUNK);
         let (bs, fs, is) = (
-            &mut self.bond_scratch,
-            &mut self.force_scratch,
-            &mut self.id_scratch,
+            &mut self.scratch.bond_scratch,
+            &mut self.scratch.force_scratch,
+            &mut self.scratch.id_scratch,
         );
         bs.clear();
         fs.clear();
         is.clear();
         for c in 0..chunks {
-            let range = self.bond_cut[c] as usize..self.bond_cut[c + 1] as usize;
+            let range = self.scratch.bond_cut[c] as usize..self.scratch.bond_cut[c + 1] as usize;
             for intact in [true, false] {
                 for k in range.clone() {
                     if self.bonds[k].intact == intact {
                         bs.push(self.bonds[k].clone());
-                        fs.push(self.bond_out[k]);
+                        fs.push(self.scratch.bond_out[k]);
                         is.push(self.bond_id[k]);
                     }
                 }
             }
         }
-        std::mem::swap(&mut self.bonds, bs);
-        std::mem::swap(&mut self.bond_out, fs);
-        std::mem::swap(&mut self.bond_id, is);
+        std::mem::swap(&mut self.bonds, &mut bs.0);
+        std::mem::swap(&mut self.scratch.bond_out, &mut fs.0);
+        std::mem::swap(&mut self.bond_id, &mut is.0);
         for (slot, &id) in self.bond_id.iter().enumerate() {
             self.bond_slot[id as usize] = slot as u32;
         }
         let n = self.state.len();
-        self.bond_csr
+        self.scratch
+            .bond_csr
             .build(n, CHUNK, self.bonds.iter().map(|b| (b.i, b.j)));
     }
 
@@ -90,41 +93,42 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// bonds (both sorted by (i, j); see `bonds`).
     pub(super) fn map_bonded_pairs(&mut self) {
         let pairs = self.neighbors.pairs();
-        self.bond_pair.clear();
-        self.free_pairs.clear();
+        self.scratch.bond_pair.clear();
+        self.scratch.free_pairs.clear();
         let mut k = 0;
         for b in &self.bonds {
             if !b.intact {
                 // (its listed pair, if any, is passed over below: free)
-                self.bond_pair.push(NO_PAIR);
+                self.scratch.bond_pair.push(NO_PAIR);
                 continue;
             }
             let key = (b.i, b.j);
             while k < pairs.len() && pairs[k] < key {
-                self.free_pairs.push(k as u32);
+                self.scratch.free_pairs.push(k as u32);
                 k += 1;
             }
             if k < pairs.len() && pairs[k] == key {
-                self.bond_pair.push(k as u32);
+                self.scratch.bond_pair.push(k as u32);
                 k += 1;
             } else {
-                self.bond_pair.push(NO_PAIR);
+                self.scratch.bond_pair.push(NO_PAIR);
             }
         }
-        self.free_pairs.extend(k as u32..pairs.len() as u32);
+        self.scratch.free_pairs.extend(k as u32..pairs.len() as u32);
         let chunks = self.state.len().div_ceil(CHUNK);
-        let (bonds, free) = (&self.bonds, &self.free_pairs);
+        let (bonds, free) = (&self.bonds, &self.scratch.free_pairs);
         let cut = |c: usize| c * CHUNK;
-        self.bond_cut.clear();
-        self.bond_cut.extend(
+        self.scratch.bond_cut.clear();
+        self.scratch.bond_cut.extend(
             (0..=chunks).map(|c| bonds.partition_point(|b| (b.i as usize) < cut(c)) as u32),
         );
-        self.pair_cut.clear();
-        self.pair_cut.extend(
+        self.scratch.pair_cut.clear();
+        self.scratch.pair_cut.extend(
             (0..=chunks).map(|c| pairs.partition_point(|&(i, _)| (i as usize) < cut(c)) as u32),
         );
-        self.free_cut.clear();
-        self.free_cut
+        self.scratch.free_cut.clear();
+        self.scratch
+            .free_cut
             .extend((0..=chunks).map(|c| {
                 free.partition_point(|&f| (pairs[f as usize].0 as usize) < cut(c)) as u32
             }));
@@ -137,7 +141,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         for &b in ids {
             let k = self.bond_slot[b] as usize;
             self.bonds[k].intact = false;
-            self.bond_out[k] = PairForce::default();
+            self.scratch.bond_out[k] = PairForce::default();
         }
         self.compact_bonds();
         self.map_bonded_pairs();
