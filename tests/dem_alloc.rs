@@ -48,7 +48,7 @@ fn steps_do_not_allocate_once_warm() {
     );
     sim.run(1000).unwrap();
     let broken_before = sim.broken_bonds();
-    let top_before = sim.walls()[1].z;
+    let top_before = sim.walls()[1].point.z;
     ALLOCS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     let result = sim.run(2000);
@@ -57,7 +57,7 @@ fn steps_do_not_allocate_once_warm() {
     let allocs = ALLOCS.load(Ordering::SeqCst);
     // the counted window really exercised the solver: the wall moved by
     // several radii (neighbour rebuilds) and the compression did something
-    let travel = top_before - sim.walls()[1].z;
+    let travel = top_before - sim.walls()[1].point.z;
     assert!(travel > 2.0 * r, "wall moved only {travel} m");
     eprintln!(
         "2000 steps: {allocs} allocations, wall travel {:.2} R, bonds broken {} -> {}",

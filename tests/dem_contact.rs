@@ -160,3 +160,106 @@ fn coulomb_stick_and_slide() {
     assert!((fric - mu_fn).abs() < 0.005 * mu_fn);
     assert!((accel - a_th).abs() < 0.005 * a_th);
 }
+
+/// A head-on impact on the plane wall through c = (0.5, 0.5, 0.5) with
+/// outward normal `n` (any direction in the open axes of the box), as
+/// `impact(e, true)` on a bottom wall. Returns (measured e, contact time,
+/// its prediction, tangential velocity after the rebound / impact speed,
+/// spin after the rebound, rad/s).
+fn impact_on_plane(e: f64, n: Vector3<f64>) -> (f64, f64, f64, f64, f64) {
+    let mat = MaterialParams {
+        restitution: e,
+        ..Default::default()
+    };
+    let m = 4.0 / 3.0 * PI * R.powi(3) * mat.density;
+    let (kn, mc) = (PI * mat.contact_modulus * R, m);
+    let w0 = (kn / mc).sqrt();
+    let b = beta(e);
+    let tc = PI / (w0 * (1.0 - b * b).sqrt());
+    let solver = SolverParams {
+        dt: Some(tc / 2000.0),
+        ..Default::default()
+    };
+    let bx = shsdem::space::PeriodicBox {
+        lengths: [1.0; 3],
+        periodic: [n.x == 0.0, n.y == 0.0, n.z == 0.0],
+    };
+    let c = Vector3::new(0.5, 0.5, 0.5);
+    let wall = Wall::new(c, n, Vector3::zeros());
+    let n = wall.normal;
+    let v = 0.1;
+    // on the particle side (against the normal), moving towards the wall
+    let mut p = ParticleSpec::new(c - n * (1.01 * R), R);
+    p.velocity = n * v;
+    let mut s = SystemBuilder::new(bx)
+        .material(mat)
+        .solver(solver)
+        .particle(p)
+        .wall(wall)
+        .build()
+        .unwrap();
+    let v_in = s.state().velocity[0].dot(&n);
+    let touching = |s: &shsdem::dem::Simulation| wall.distance(&s.state().position[0]) < R;
+    let mut steps_in_contact = 0u64;
+    let mut was = false;
+    let mut push = 0.0f64;
+    for _ in 0..20_000 {
+        s.step().unwrap();
+        let t = touching(&s);
+        if t {
+            steps_in_contact += 1;
+            // the force on the wall is along its normal (outwards at the
+            // peak; the full dashpot may pull at the end)
+            let f = s.wall_forces()[0];
+            assert!(f.cross(&n).norm() <= 1e-9 * f.norm(), "{f}");
+            push = push.max(f.dot(&n));
+        }
+        if was && !t {
+            break;
+        }
+        was = t;
+    }
+    assert!(steps_in_contact > 0);
+    assert!(push > 0.0, "the particle never pushed the wall outwards");
+    let v_out = s.state().velocity[0];
+    let tangential = (v_out - n * v_out.dot(&n)).norm() / v;
+    let spin = s.state().angular_velocity[0].norm();
+    (
+        -v_out.dot(&n) / v_in,
+        steps_in_contact as f64 * s.dt(),
+        tc,
+        tangential,
+        spin,
+    )
+}
+
+/// Walls are planes of any orientation: along x and tilted in x-z, the
+/// restitution and contact time are those of the z-wall (same tolerances
+/// as `restitution_and_contact_time`, and equal to the z-wall's measured
+/// values to round-off and one step), and the rebound stays along the
+/// normal.
+#[test]
+fn restitution_on_walls_not_normal_to_z() {
+    for e in [0.1, 0.5, 0.9] {
+        let (ez, tz, _) = impact(e, true);
+        for n in [Vector3::x(), Vector3::new(0.6, 0.0, -0.8)] {
+            let (em, tm, tc, tangential, spin) = impact_on_plane(e, n);
+            let (err_e, err_t) = ((em - e).abs() / e, (tm - tc).abs() / tc);
+            println!(
+                "normal {n:?} e={e}: measured {em:.5} (z-wall {ez:.5}, rel {err_e:.2e}), contact time rel err {err_t:.2e}, tangential {tangential:.1e}, spin {spin:.1e}"
+            );
+            assert!(err_e < 0.01, "restitution {em} vs {e}");
+            assert!(err_t < 0.01, "contact time {tm} vs {tc}");
+            assert!((em - ez).abs() < 1e-9, "restitution {em} vs z-wall {ez}");
+            assert!(
+                (tm - tz).abs() <= 1.01 * tc / 2000.0,
+                "contact time {tm} vs z-wall {tz}"
+            );
+            assert!(
+                tangential < 1e-9,
+                "tangential velocity {tangential} of the impact speed"
+            );
+            assert!(spin < 1e-9 * 0.1 / R, "spin {spin} rad/s");
+        }
+    }
+}

@@ -185,12 +185,21 @@ fn bad_parameters_are_named() {
         ),
         ("bonds", base().bond(0, 0)),
         (
-            "wall.normal_z",
+            "wall.normal",
             base().wall(Wall {
-                z: 0.0,
-                normal_z: 0.5,
-                velocity_z: 0.0,
+                point: Vector3::zeros(),
+                normal: Vector3::new(0.0, 0.0, 0.5),
+                velocity: Vector3::zeros(),
             }),
+        ),
+        (
+            // a wall across the periodic x axis
+            "wall.normal",
+            base().wall(Wall::new(
+                Vector3::zeros(),
+                Vector3::new(1.0, 0.0, 1.0),
+                Vector3::zeros(),
+            )),
         ),
         (
             "box.lengths",

@@ -172,7 +172,7 @@ fn grip_seating_has_no_toe_and_touch_seating_reports_one() {
     for (i, x) in spec.sim.state().position.iter().enumerate() {
         for w in &walls {
             assert!(
-                w.distance(x.z) >= r - 1e-12,
+                w.distance(x) >= r - 1e-12,
                 "sphere {i} overlaps a wall at the start"
             );
         }

@@ -1,6 +1,7 @@
 //! The bonded discrete element solver: spheres with rotation, linear
 //! spring-dashpot contact with Coulomb friction, PFC parallel bonds,
-//! periodic lateral boundaries and rigid z-walls (Gaume et al. 2017, Sec. III).
+//! periodic lateral boundaries and rigid plane walls (Gaume et al. 2017,
+//! Sec. III).
 //!
 //! Build a [`Simulation`] with [`SystemBuilder`], call [`System::step`] /
 //! [`System::run`], read wall forces, bond counts, failure events and

@@ -120,7 +120,7 @@ pub struct Scene {
     /// Bond creation (default: gap rule 0.015, no explicit pairs).
     #[serde(default)]
     pub bonds: SceneBonds,
-    /// Plane walls normal to z.
+    /// Plane walls (the z form or the general form, see [`Wall`]).
     #[serde(default)]
     pub walls: Vec<Wall>,
     /// The box (default: unit cube, periodic in x and y).

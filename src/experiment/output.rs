@@ -102,7 +102,7 @@ impl DumpWriter {
     ) -> std::io::Result<()> {
         let st = sim.state();
         let l = sim.periodic_box().lengths;
-        let (zlo, zhi) = (sim.walls()[0].z, sim.walls()[1].z);
+        let (zlo, zhi) = (sim.walls()[0].point.z, sim.walls()[1].point.z);
         let f = &mut self.file;
         writeln!(f, "ITEM: TIMESTEP\n{}", sim.step_count())?;
         writeln!(f, "ITEM: NUMBER OF ATOMS\n{}", st.len())?;

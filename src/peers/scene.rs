@@ -129,7 +129,7 @@ impl PeerScene {
                 }
             })
             .collect();
-        let (wall_bottom, wall_top) = (sim.walls()[0].z, sim.walls()[1].z);
+        let (wall_bottom, wall_top) = (sim.walls()[0].point.z, sim.walls()[1].point.z);
         let c = &params.compression;
         let dt = sim.dt();
         let h0 = spec.info.height;

@@ -145,8 +145,18 @@ impl SystemBuilder {
         }
         for w in &self.walls {
             w.validate()?;
-            zlo = zlo.min(w.z);
-            zhi = zhi.max(w.z);
+            // a wall sees the wrapped positions: it may bound open axes only
+            if (0..3).any(|a| bx.periodic[a] && w.normal[a] != 0.0) {
+                return Err(Error::invalid(
+                    "wall.normal",
+                    format!("[{}, {}, {}]", w.normal.x, w.normal.y, w.normal.z),
+                    "no component along a periodic axis",
+                ));
+            }
+            if w.normal.z != 0.0 {
+                zlo = zlo.min(w.point.z);
+                zhi = zhi.max(w.point.z);
+            }
         }
         let skin = self.solver.skin_ratio * r_max;
         let cutoff = 2.0 * r_max + skin;

@@ -47,13 +47,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Book the work of the walls (trapezoidal in the wall loads before,
     /// `wall_f_old`, and after the step), of external loads and prescribed
     /// motion, and the dissipation of this step.
-    pub(super) fn book_energy(&mut self, wall_f_old: &[f64; MAX_WALLS]) {
+    pub(super) fn book_energy(&mut self, wall_f_old: &[Vector3<f64>; MAX_WALLS]) {
         let dt = self.dt;
         let tp = self.scratch.forces_totals;
-        let wall_f_new = self.wall_force_z_on_particles();
+        let wall_f_new = self.wall_loads_on_particles();
         let mut w_walls = 0.0;
         for (k, w) in self.walls.iter().enumerate() {
-            w_walls += 0.5 * (wall_f_old[k] + wall_f_new[k]) * w.velocity_z * dt;
+            // (a wall normal to z: the x and y terms are zeros, the sum the
+            // z-only product)
+            w_walls += ((wall_f_old[k] + wall_f_new[k]) * 0.5).dot(&w.velocity) * dt;
         }
         let w_ext = tp.work;
         let diss = self.scratch.forces_totals.dissipated;
@@ -63,10 +65,11 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         self.energy_budget += w_walls.max(0.0) + w_ext.max(0.0);
     }
 
-    pub(super) fn wall_force_z_on_particles(&self) -> [f64; MAX_WALLS] {
-        let mut out = [0.0; MAX_WALLS];
+    /// The forces of the walls on the particles at the last evaluation, N.
+    pub(super) fn wall_loads_on_particles(&self) -> [Vector3<f64>; MAX_WALLS] {
+        let mut out = [Vector3::zeros(); MAX_WALLS];
         for (k, f) in self.wall_forces.iter().enumerate() {
-            out[k] = -f.z;
+            out[k] = -*f;
         }
         out
     }

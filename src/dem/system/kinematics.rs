@@ -170,24 +170,26 @@ pub(super) fn copy_lane(dst: &mut PairKinematics4, dl: usize, src: &PairKinemati
     v4!(normal, rel_velocity, w1, w2);
 }
 
-/// Kinematics of sphere i against wall w
-/// (`v1`, `w1`: its velocity and angular velocity.)
+/// Kinematics of sphere i against wall w, at distance `dist` from it
+/// ([`Wall::distance`]); `v1`, `w1`: its velocity and angular velocity.
+/// For a wall normal to z (zero x and y components of its vectors) the
+/// same bits as the z-only formulas.
 #[inline(always)]
 pub(super) fn sphere_wall(
     st: &ParticleState,
     w: &Wall,
     i: usize,
+    dist: f64,
     v1: Vector3<f64>,
     w1: Vector3<f64>,
     dt: f64,
 ) -> PairKinematics {
     let x1 = st.position[i];
     let r1 = st.radius[i];
-    let dist = w.distance(x1.z);
-    let normal = Vector3::new(0.0, 0.0, w.normal_z);
+    let normal = w.normal;
     let gap = dist - r1;
     let l1 = r1 + 0.5 * gap;
-    let rel_velocity = Vector3::new(0.0, 0.0, w.velocity_z) - (v1 + w1.cross(&(normal * l1)));
+    let rel_velocity = w.velocity - (v1 + w1.cross(&(normal * l1)));
     PairKinematics {
         kind: PairKind::SphereWall,
         normal,

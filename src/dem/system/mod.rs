@@ -259,7 +259,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
 
     fn step_inner(&mut self) -> Result<()> {
         // wall forces on the particles before the step (for the work)
-        let wall_f_old = self.wall_force_z_on_particles();
+        let wall_f_old = self.wall_loads_on_particles();
         self.take_outside_changes();
         let max_disp2 = self.drift();
         self.advance_walls_and_clock();
@@ -294,7 +294,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
     fn advance_walls_and_clock(&mut self) {
         let dt = self.dt;
         for w in &mut self.walls {
-            w.z += w.velocity_z * dt;
+            w.advance(dt);
         }
         self.time += dt;
         self.step += 1;

@@ -71,11 +71,12 @@ fn wall_contacts<C: ContactLaw>(
         .enumerate()
     {
         let r1 = st.radius[i];
-        let far = wall.distance(st.position[i].z) >= r1 + cl.range(r1, 0.0);
+        let dist = wall.distance(&st.position[i]);
+        let far = dist >= r1 + cl.range(r1, 0.0);
         if far && !*live {
             continue;
         }
-        let k = sphere_wall(st, wall, i, v, w, ctx.dt);
+        let k = sphere_wall(st, wall, i, dist, v, w, ctx.dt);
         let o = cl.evaluate(s, &k);
         *out = Slot {
             force: o.force,
