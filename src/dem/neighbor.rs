@@ -32,11 +32,6 @@ impl NeighborList {
         }
     }
 
-    /// Verlet skin, m.
-    pub fn skin(&self) -> f64 {
-        self.skin
-    }
-
     /// Number of builds so far.
     pub fn builds(&self) -> u64 {
         self.builds
@@ -52,27 +47,10 @@ impl NeighborList {
         &self.reference
     }
 
-    /// True when a squared displacement since the last build exceeds (skin/2)^2.
-    pub fn exceeded(&self, disp2: &[f64]) -> bool {
-        let lim2 = 0.25 * self.skin * self.skin;
-        disp2.len() != self.reference.len() || disp2.iter().fold(0.0f64, |a, &b| a.max(b)) > lim2
-    }
-
     /// True when the largest squared displacement since the last build,
     /// `max_disp2`, exceeds (skin/2)^2.
     pub fn exceeded_max(&self, max_disp2: f64) -> bool {
         max_disp2 > 0.25 * self.skin * self.skin
-    }
-
-    /// True when some particle moved more than skin/2 since the last build.
-    pub fn needs_rebuild(&self, bx: &PeriodicBox, pos: &[Vector3<f64>]) -> bool {
-        if self.reference.len() != pos.len() {
-            return true;
-        }
-        let lim2 = 0.25 * self.skin * self.skin;
-        pos.iter()
-            .zip(&self.reference)
-            .any(|(p, r)| bx.delta_wrapped(r, p).norm_squared() > lim2)
     }
 
     /// Rebuild from positions and radii (reuses allocations once warm).

@@ -62,11 +62,6 @@ impl CellList {
         }
     }
 
-    /// Number of cells along each axis.
-    pub fn dims(&self) -> [usize; 3] {
-        self.n
-    }
-
     #[inline]
     fn coord(&self, p: &Vector3<f64>) -> [isize; 3] {
         let mut c = [0isize; 3];

@@ -6,10 +6,9 @@
 use nalgebra::Vector3;
 
 /// Particles per chunk of the parallel passes and of their deterministic
-/// reductions. Small chunks keep the threads evenly loaded, so none idles
-/// long enough within a pass to go to sleep (waking a thread costs tens of
-/// microseconds, a large part of a step): 64 measured best on the benchmark
-/// (2 threads 1.5x -> 1.85x with 256).
+/// reductions: small, so the threads stay evenly loaded and none idles long
+/// enough within a pass to go to sleep (waking one costs a large part of a
+/// step; measurements in docs/dem-solver.md).
 pub(super) const CHUNK: usize = 64;
 
 /// Minimum slice length per rayon task of the bond-only benchmark pass.
