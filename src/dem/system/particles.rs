@@ -95,20 +95,27 @@ fn wall_contacts<C: ContactLaw>(
 
 /// Cundall's local damping of one particle's loads `fi`, `ti` (velocities
 /// `v`, `w`): each component reduced by alpha |F| sign(v); its dissipation
-/// into `diss`.
+/// into `diss`. A sphere whose translation (rotation) is prescribed gets no
+/// damping force (torque): nothing to damp, and a platen's reaction is read
+/// from the loads on its gripped spheres, where a damping term would read
+/// as stress.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn local_damping(
     alpha: f64,
     dt: f64,
     v: Vector3<f64>,
     w: Vector3<f64>,
+    (fixed_translation, fixed_rotation): (bool, bool),
     fi: &mut Vector3<f64>,
     ti: &mut Vector3<f64>,
     diss: &mut f64,
 ) {
+    let alpha_f = if fixed_translation { 0.0 } else { alpha };
+    let alpha_t = if fixed_rotation { 0.0 } else { alpha };
     for a in 0..3 {
-        let df = alpha * fi[a].abs();
-        let dtq = alpha * ti[a].abs();
+        let df = alpha_f * fi[a].abs();
+        let dtq = alpha_t * ti[a].abs();
         fi[a] -= df * v[a].signum() * (v[a] != 0.0) as u8 as f64;
         ti[a] -= dtq * w[a].signum() * (w[a] != 0.0) as u8 as f64;
         *diss += (df * v[a].abs() + dtq * w[a].abs()) * dt;
@@ -184,7 +191,8 @@ fn particle_chunk<C: ContactLaw>(
             ti += ctx.external_torque[i];
         }
         if ctx.alpha > 0.0 {
-            local_damping(ctx.alpha, dt, *v, *w, &mut fi, &mut ti, &mut diss);
+            let fixed = (st.fixed_translation[i], st.fixed_rotation[i]);
+            local_damping(ctx.alpha, dt, *v, *w, fixed, &mut fi, &mut ti, &mut diss);
         }
         *f = fi;
         *t = ti;
