@@ -60,14 +60,14 @@ impl AxialGauge {
         Self {
             height: info.height,
             phi0: info.phi0,
-            top_wall_z0: sim.walls()[TOP_WALL].z,
+            top_wall_z0: sim.walls()[TOP_WALL].point.z,
         }
     }
 
     /// Travel of the top platen of `sim` since the start, m, compression
     /// positive.
     pub fn displacement<B: BondLaw>(&self, sim: &System<LinearContact, B>) -> f64 {
-        self.top_wall_z0 - sim.walls()[TOP_WALL].z
+        self.top_wall_z0 - sim.walls()[TOP_WALL].point.z
     }
 
     /// Axial strain eps_zz at a travel of `displacement` (m).

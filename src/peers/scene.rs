@@ -131,7 +131,7 @@ impl PeerScene {
                 }
             })
             .collect();
-        let (wall_bottom, wall_top) = (sim.walls()[0].z, sim.walls()[1].z);
+        let (wall_bottom, wall_top) = (sim.walls()[0].point.z, sim.walls()[1].point.z);
         let schedule = Schedule::of(spec, &params.compression);
         let bpm = BpmCoeffs::from_material(m, r, r);
         Self {
