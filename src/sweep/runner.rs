@@ -256,7 +256,7 @@ fn run_case(
 }
 
 /// Run the cases that are not complete, `jobs` at a time (0: one per
-/// core). Stops starting new cases when `stop` is set (running cases stop
+/// core), the lowest seed of every state point first. Stops starting new cases when `stop` is set (running cases stop
 /// at their next output row and are not recorded).
 pub fn run(
     store: &Store,
@@ -294,6 +294,13 @@ pub fn run(
             todo.push(c);
         }
     }
+    // realizations in rounds: every case of the first seed before any of
+    // the second, so a sweep stopped early has covered every state point
+    let mut seeds: Vec<u64> = cases.iter().map(|c| c.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let round = |c: &Case| seeds.binary_search(&c.seed).unwrap_or(0);
+    todo.sort_by_key(|c| round(c));
     let jobs = if jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
