@@ -25,5 +25,6 @@ pub mod peers;
 pub mod report;
 pub mod shs;
 pub mod space;
+pub mod statics;
 
 pub use error::{Error, Result};

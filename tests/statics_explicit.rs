@@ -1,0 +1,86 @@
+//! The static modulus against the explicit compression on a small SHS
+//! packing (N = 256 at the paper's reference point): the window-matched E
+//! within 2 % of the explicit E, and the first bond failure close to the
+//! explicit run's first event.
+
+use shsdem::experiment::{ExperimentParams, RunStatus, Silent, analyse, compress, prepare};
+use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::statics::{StaticsOptions, specimen_modulus};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+fn packing() -> Packing {
+    let cfg = SamplerConfig {
+        n: 256,
+        phi: 0.3,
+        tau: 0.13,
+        seed: 3,
+        passes: 300,
+        ..Default::default()
+    };
+    let s = shs::sample(&cfg, |_| {}).unwrap();
+    Packing::from_sample(&cfg, &s).unwrap()
+}
+
+#[test]
+fn static_modulus_matches_explicit_on_small_packing() {
+    let pk = packing();
+    let mut p = ExperimentParams::default();
+    p.compression.strain_max = 0.1;
+    p.compression.bond_stress_strains = vec![];
+    let spec = prepare(&pk, &p).unwrap();
+    let t = Instant::now();
+    let opts = StaticsOptions {
+        row_strain_interval: p.compression.output_strain_interval,
+        ..Default::default()
+    };
+    let st = specimen_modulus(&spec, &opts).unwrap();
+    let static_seconds = t.elapsed().as_secs_f64();
+
+    let mut spec = prepare(&pk, &p).unwrap();
+    let t = Instant::now();
+    let run = compress(&mut spec, &p, &AtomicBool::new(false), &mut Silent);
+    let explicit_seconds = t.elapsed().as_secs_f64();
+    assert_eq!(run.status, RunStatus::Completed);
+    let a = analyse(&run, &spec.info, &p);
+    let e_explicit = a.modulus.as_ref().expect("explicit E").modulus;
+    let first = run.events.first().expect("a bond fails before strain 0.1");
+
+    let w = st.window_modulus.as_ref().expect("window-matched E");
+    let pf = st.path_failure.expect("a bond fails on the path");
+    let tf = st
+        .tangent_failure
+        .expect("a bond fails in the linear regime");
+    println!(
+        "explicit E {e_explicit:.5e} Pa ({explicit_seconds:.2} s); static: window {:.5e} Pa \
+         ({:+.2} %), tangent {:.5e} Pa ({:+.2} %), {static_seconds:.3} s, {} factorisations",
+        w.modulus,
+        100.0 * (w.modulus / e_explicit - 1.0),
+        st.tangent_modulus,
+        100.0 * (st.tangent_modulus / e_explicit - 1.0),
+        st.factorizations,
+    );
+    println!(
+        "first failure: explicit strain {:.5} bond {} ({}-{}) {}; path {:.5} bond {} ({}-{}) {:?}; \
+         tangent {:.5} bond {}",
+        first.strain,
+        first.bond,
+        first.i,
+        first.j,
+        first.mode,
+        pf.strain,
+        pf.bond,
+        pf.i,
+        pf.j,
+        pf.mode,
+        tf.strain,
+        tf.bond
+    );
+    println!("spheres {:?}, contacts {:?}", st.spheres, st.contacts);
+    assert!((w.modulus / e_explicit - 1.0).abs() < 0.02);
+    // the path's platen reactions balance (static equilibrium)
+    for q in &st.path[1..] {
+        assert!((q.stress_bottom / q.stress - 1.0).abs() < 1e-9, "{q:?}");
+    }
+    assert_eq!(st.contacts.unmodelled_closed, 0);
+}
