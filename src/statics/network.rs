@@ -237,9 +237,9 @@ impl Network {
         let mut motion = Vec::with_capacity(n + walls.len());
         let mut spheres = SphereCounts::default();
         let mut dofs = 0;
-        for i in 0..n {
+        for (i, &mi) in member.iter().enumerate() {
             let c = root(&mut parent, i);
-            let m = match member[i] {
+            let m = match mi {
                 Member::Bottom => {
                     spheres.gripped += 1;
                     Motion::Fixed
@@ -368,8 +368,8 @@ impl Network {
         }
 
         let mut external = vec![0.0; dofs];
-        for i in 0..n {
-            if let Motion::Free(d) = motion[i] {
+        for (i, &mi) in motion.iter().take(n).enumerate() {
+            if let Motion::Free(d) = mi {
                 for c in 0..3 {
                     external[d + c] = st.external_force[i][c];
                     external[d + 3 + c] = st.external_torque[i][c];

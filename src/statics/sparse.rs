@@ -28,7 +28,7 @@ pub enum Factor {
     /// Sparse Cholesky (symmetric positive definite).
     Llt(Llt<usize, f64>),
     /// Sparse LU with partial pivoting (unsymmetric).
-    Lu(Lu<usize, f64>),
+    Lu(Box<Lu<usize, f64>>),
 }
 
 impl Factor {
@@ -127,7 +127,7 @@ impl BlockMatrix {
             }
             let sym = self.lu.clone().expect("set above");
             Lu::try_new_with_symbolic(sym, mat.as_ref())
-                .map(Factor::Lu)
+                .map(|f| Factor::Lu(Box::new(f)))
                 .map_err(|_| StaticsError::Mechanism)
         }
     }
