@@ -35,6 +35,7 @@ pub mod peers;
 pub mod report;
 pub mod shs;
 pub mod space;
+pub mod statics;
 pub mod sweep;
 pub mod validate;
 
