@@ -36,6 +36,8 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Run a sweep file's cases (packing + compression each) in parallel, resumable; or emit a Slurm array.
     Sweep(cli::sweep::SweepArgs),
+    /// The report of a sweep directory: scaling fits, checks and figures (report.md, figures/).
+    Report(cli::report::ReportArgs),
 }
 
 fn main() {
@@ -50,6 +52,7 @@ fn main() {
         Command::Validate(a) => cli::validate::run(a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
+        Command::Report(a) => cli::report::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

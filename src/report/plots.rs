@@ -36,11 +36,11 @@ use std::sync::OnceLock;
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Font family name the renderer asks `plotters` for.
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
 /// Okabe-Ito palette, reordered so that the first colours are the most
 /// distinct on white (yellow last: weak contrast on white).
-const PALETTE: [RGBColor; 8] = [
+pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(0x00, 0x72, 0xB2), // blue
     RGBColor(0xD5, 0x5E, 0x00), // vermillion
     RGBColor(0x00, 0x9E, 0x73), // bluish green
@@ -222,7 +222,7 @@ fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
 }
 
 /// Registers the embedded font with `plotters` once per process.
-fn register_font() -> std::result::Result<(), String> {
+pub(crate) fn register_font() -> std::result::Result<(), String> {
     static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FAMILY, FontStyle::Normal, FONT_BYTES)
@@ -298,7 +298,7 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 /// A short tick label: plain decimals for magnitudes in [1e-3, 1e5),
 /// otherwise `1.5e-6`; at most 6 significant digits, trailing zeros
 /// dropped, and rounding noise (below 1e-9 of the axis span) shown as `0`.
-fn tick_label(v: f64, span: f64) -> String {
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
     let a = v.abs();
     if a == 0.0 || a < 1e-9 * span.abs() {
         return "0".to_string();
@@ -357,6 +357,16 @@ fn clip_polyline(run: &[(f64, f64)], r: &Ranges) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
+/// [`clip_polyline`] for a box given by its x and y ranges (shared with
+/// the multi-panel renderer).
+pub(crate) fn clip_to_box(
+    run: &[(f64, f64)],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
+    clip_polyline(run, &Ranges { x, y })
+}
+
 /// The part of segment `a`-`b` inside the axis box, endpoints kept exact
 /// when they are inside.
 fn clip_segment(a: (f64, f64), b: (f64, f64), r: &Ranges) -> Option<((f64, f64), (f64, f64))> {
@@ -394,7 +404,7 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), r: &Ranges) -> Option<((f64, f64),
 }
 
 /// Maximal runs of finite points (a non-finite point ends a run).
-fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+pub(crate) fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     let mut runs = Vec::new();
     let mut run = Vec::new();
     for &(x, y) in points {

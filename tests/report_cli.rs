@@ -1,0 +1,135 @@
+//! `shsdem sweep` then `shsdem report` end to end on a tiny real sweep (two
+//! state points, N = 128, 100 passes, to strain 0.1), and the CLI's errors.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn shsdem(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shsdem"))
+        .args(args)
+        .output()
+        .expect("run shsdem")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+const SWEEP: &str = r#"
+[sweep]
+name = "tiny"
+description = "two state points, N = 128"
+[defaults]
+n = 128
+passes = 100
+seeds = [1, 2]
+[defaults.params]
+compression.strain_max = 0.1
+compression.wall_speed = 0.02
+compression.bond_stress_strains = [0.05]
+[[group]]
+name = "points"
+points = [[0.3, 0.13], [0.35, 0.14]]
+report.kind = "scaling"
+"#;
+
+#[test]
+fn sweep_then_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, SWEEP).unwrap();
+    let out = dir.path().join("out");
+    let o = shsdem(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t0 = std::time::Instant::now();
+    let o = shsdem(&["report", out.to_str().unwrap()]);
+    let secs = t0.elapsed().as_secs_f64();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("4 cases: 4 complete, 0 failed, 0 missing"),
+        "{t}"
+    );
+    assert!(t.contains("E/E_b (tangent) vs nu_c0"), "{t}");
+    assert!(t.contains("report.md"), "{t}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("# Sweep report: tiny"), "{md}");
+    assert!(md.contains("tiny.toml"));
+    // two state points: a fit, but no bootstrap (fewer than 3 clusters)
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let fits = j["outcome"]["scaling"][0]["fits"].as_array().unwrap();
+    let e = fits
+        .iter()
+        .find(|f| {
+            f["quantity"] == "E"
+                && f["reading"] == "tangent"
+                && f["abscissa"] == "nu_c0"
+                && f["verdict_only"] == false
+        })
+        .unwrap();
+    assert_eq!(e["used"], 4, "{e}");
+    assert!(e["fit"]["exponent"].as_f64().unwrap().is_finite(), "{e}");
+    assert!(e["fit"]["exponent_boot"].is_null(), "{e}");
+    for stem in [
+        "fig01_py_diagram",
+        "fig03_zc_shs_vs_py",
+        "fig07_bond_stress_pdf",
+        "fig08a_points-N128-grip-base",
+        "fig05_points-N128-grip-base_all_state_points",
+    ] {
+        let p = out.join("figures").join(format!("{stem}.png"));
+        assert!(
+            std::fs::metadata(&p)
+                .map(|m| m.len() > 2000)
+                .unwrap_or(false),
+            "{}: {md}",
+            p.display()
+        );
+    }
+    assert!(secs < 30.0, "report took {secs} s");
+
+    // --out elsewhere: the Markdown there, its figures beside it
+    let other = dir.path().join("elsewhere/r.md");
+    std::fs::create_dir_all(other.parent().unwrap()).unwrap();
+    let o = shsdem(&[
+        "report",
+        out.to_str().unwrap(),
+        "--out",
+        other.to_str().unwrap(),
+        "--replicates",
+        "100",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(other.exists() && dir.path().join("elsewhere/r.json").exists());
+    assert!(
+        dir.path()
+            .join("elsewhere/figures/fig01_py_diagram.svg")
+            .exists()
+    );
+}
+
+#[test]
+fn report_of_a_non_sweep_directory_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = shsdem(&["report", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("sweep.json"), "{}", text(&o));
+    let o = shsdem(&[
+        "report",
+        Path::new("/nonexistent/x").to_str().unwrap(),
+        "--replicates",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+}
