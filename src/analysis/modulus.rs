@@ -219,7 +219,7 @@ pub fn initial_modulus(
 ) -> Result<SlopeModulus, AnalysisError> {
     const WHAT: &str = "initial modulus";
     check_rows_with_broken(WHAT, &[("strain", strain), ("stress", stress)], broken)?;
-    if !(0.0..1.0).contains(&low) || !(high > low && high <= 1.0) {
+    if !((0.0..1.0).contains(&low) && high > low && high <= 1.0) {
         return Err(AnalysisError::Input(format!(
             "{WHAT}: need 0 <= low < high <= 1, got {low}, {high}"
         )));

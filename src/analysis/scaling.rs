@@ -379,7 +379,7 @@ mod tests {
         }
         let (cb, co) = (boot as f64 / trials as f64, ols as f64 / trials as f64);
         println!("coverage: bootstrap {cb:.3}, OLS {co:.3}");
-        assert!(cb >= 0.86 && cb <= 0.99, "bootstrap coverage {cb}");
+        assert!((0.86..=0.99).contains(&cb), "bootstrap coverage {cb}");
         assert!(co < cb - 0.05, "OLS coverage {co} vs bootstrap {cb}");
     }
 

@@ -53,11 +53,14 @@ pub struct SweepOutcome {
     pub not_started: usize,
 }
 
+/// One cached packing with its sampling wall time (s), or why it failed.
+type PackingCell = OnceLock<std::result::Result<(Packing, f64), String>>;
+
 /// Packings shared between the workers: the first case that needs one
 /// samples it (or reads the store's copy), the others wait for it.
 #[derive(Default)]
 struct Packings {
-    map: Mutex<HashMap<String, Arc<OnceLock<std::result::Result<(Packing, f64), String>>>>>,
+    map: Mutex<HashMap<String, Arc<PackingCell>>>,
 }
 
 impl Packings {
