@@ -55,13 +55,11 @@ fn members<'a>(set: &FitSet<'a>) -> Vec<Member<'a>> {
         .collect()
 }
 
+/// A labelled family of curves.
+type Family<'m, 'a> = (String, Vec<&'m Member<'a>>);
+
 /// The families of Figs. 5/10a (fixed phi0) and 6/10b (tau in [0.10, 0.11]).
-fn families<'m, 'a>(
-    ms: &'m [Member<'a>],
-) -> (
-    Vec<(String, Vec<&'m Member<'a>>)>,
-    Option<Vec<&'m Member<'a>>>,
-) {
+fn families<'m, 'a>(ms: &'m [Member<'a>]) -> (Vec<Family<'m, 'a>>, Option<Vec<&'m Member<'a>>>) {
     let by_phi = group_by(ms.iter(), |m| m.case.id.phi.to_bits());
     let mut fixed: Vec<(String, Vec<&Member>)> = by_phi
         .into_iter()
