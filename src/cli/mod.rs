@@ -6,6 +6,7 @@ pub mod compress;
 pub mod export;
 pub mod modulus;
 pub mod pack;
+pub mod report;
 pub mod scene;
 pub mod sweep;
 pub mod validate;
