@@ -24,8 +24,11 @@ fn main() {
     };
     println!("cargo:rustc-env=SHSDEM_GIT_COMMIT={value}");
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        // HEAD and the branch ref only: git refreshes the index on every
+        // `git status`, and watching it relinked every test binary each time
+        // (the +dirty mark is therefore as of the last commit or build.rs
+        // change)
         println!("cargo:rerun-if-changed={dir}/HEAD");
-        println!("cargo:rerun-if-changed={dir}/index");
         if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
             println!("cargo:rerun-if-changed={dir}/{r}");
         }
