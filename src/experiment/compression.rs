@@ -135,7 +135,7 @@ pub struct BondStressSnapshot {
 pub enum RunStatus {
     /// Reached `strain_max`.
     Completed,
-    /// Stopped from outside (Ctrl-C).
+    /// Stopped from outside (Ctrl-C, SIGTERM).
     Interrupted { reason: String },
     /// A stability check fired.
     Unstable { reason: String },
@@ -240,6 +240,16 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow
     }
 }
 
+/// Steps between two looks at the stop flag inside a row interval (a
+/// fraction of a second at any size the CLI runs).
+pub const STOP_CHECK_STEPS: u64 = 256;
+
+fn interrupted() -> RunStatus {
+    RunStatus::Interrupted {
+        reason: "interrupted by a signal (Ctrl-C or SIGTERM)".into(),
+    }
+}
+
 /// Compress the specimen to `strain_max` (or until `stop` is set or a
 /// stability check fires; the measurements so far are returned either way).
 pub fn compress<B: BondLaw>(
@@ -275,9 +285,7 @@ pub fn compress<B: BondLaw>(
     let mut wall_seconds = 0.0;
     while spec.sim.step_count() < steps_total {
         if stop.load(Ordering::Relaxed) {
-            status = RunStatus::Interrupted {
-                reason: "interrupted by the user (Ctrl-C)".into(),
-            };
+            status = interrupted();
             break;
         }
         let now = spec.sim.step_count();
@@ -287,9 +295,19 @@ pub fn compress<B: BondLaw>(
         if let Some(k) = now.checked_div(c.dump_interval) {
             until = until.min((k + 1) * c.dump_interval);
         }
-        let todo = until - now;
+        // in pieces, so a stop request ends the run within
+        // STOP_CHECK_STEPS steps even with rows far apart
         let t1 = Instant::now();
-        let result = spec.sim.run(todo);
+        let mut result = Ok(());
+        let mut stopped = false;
+        while result.is_ok() && spec.sim.step_count() < until {
+            if stop.load(Ordering::Relaxed) {
+                stopped = true;
+                break;
+            }
+            let piece = (until - spec.sim.step_count()).min(STOP_CHECK_STEPS);
+            result = spec.sim.run(piece);
+        }
         wall_seconds += t1.elapsed().as_secs_f64();
         let end = (spec.sim.step_count(), gauge.displacement(&spec.sim));
         for e in spec.sim.drain_failure_events() {
@@ -303,6 +321,16 @@ pub fn compress<B: BondLaw>(
                 other => format!("solver error: {other}"),
             };
             status = RunStatus::Unstable { reason };
+            break;
+        }
+        if stopped {
+            // the state moved past the last row: one more row, off the
+            // schedule, so the curve ends where the events end
+            if spec.sim.step_count() > now {
+                rows.push(measure(spec, &gauge, broken));
+                observer.row(&rows, &spec.sim);
+            }
+            status = interrupted();
             break;
         }
         let now = spec.sim.step_count();

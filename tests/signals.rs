@@ -1,0 +1,125 @@
+//! Signals: SIGTERM stops a run like Ctrl-C, and a stop request is seen
+//! within a row interval (not only between rows): the run writes its
+//! outputs with status `interrupted` and exits non-zero.
+
+mod common;
+use common::shsdem;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn small_packing(dir: &Path) -> PathBuf {
+    let p = dir.join("p.json");
+    let o = shsdem(&[
+        "pack",
+        "--n",
+        "128",
+        "--phi",
+        "0.3",
+        "--tau",
+        "0.13",
+        "--seed",
+        "2",
+        "--passes",
+        "100",
+        "--out",
+        p.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    p
+}
+
+/// A compression to strain 0.9 with rows 0.3 apart (minutes in a dev
+/// build: far longer than the test waits).
+fn spawn_long_run(p: &Path, out: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_shsdem"))
+        .args([
+            "compress",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--strain-max",
+            "0.9",
+            "--output-interval",
+            "0.3",
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Send `signal` once the run prints its specimen line... (the binary
+/// prints it when stepping starts) plus `after`, and return the exit
+/// output and how long the run took to stop after the signal.
+fn signal_and_wait(
+    mut child: Child,
+    signal: &str,
+    after: Duration,
+) -> (std::process::Output, Duration) {
+    use std::io::{BufRead, BufReader};
+    let stdout = child.stdout.take().unwrap();
+    let mut lines = BufReader::new(stdout).lines();
+    let first = lines.next().expect("a specimen line").unwrap();
+    assert!(first.starts_with("specimen:"), "{first}");
+    std::thread::sleep(after);
+    let k = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let t0 = Instant::now();
+    let o = child.wait_with_output().unwrap();
+    (o, t0.elapsed())
+}
+
+fn check_interrupted(out: &Path, o: &std::process::Output, took: Duration) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "an interrupted run exits non-zero: {err}"
+    );
+    assert!(err.contains("interrupted"), "{err}");
+    // one stop check (256 steps of 128 spheres) and the output files
+    assert!(
+        took < Duration::from_secs(10),
+        "stopped {took:?} after the signal"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    let reached = summary["strain_reached"].as_f64().unwrap();
+    // stopped before the first scheduled row at 0.3
+    assert!(reached > 0.0 && reached < 0.3, "{reached}");
+    let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    let last: Vec<&str> = curve.lines().last().unwrap().split(',').collect();
+    let strain_last: f64 = last[2].parse().unwrap();
+    assert!(
+        (strain_last - reached).abs() < 1e-12,
+        "{strain_last} vs {reached}"
+    );
+}
+
+#[test]
+fn sigterm_mid_row_interval_writes_an_interrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let out = dir.path().join("run");
+    let child = spawn_long_run(&p, &out);
+    let (o, took) = signal_and_wait(child, "-TERM", Duration::from_secs(1));
+    check_interrupted(&out, &o, took);
+}
+
+#[test]
+fn sigint_mid_row_interval_writes_an_interrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let out = dir.path().join("run");
+    let child = spawn_long_run(&p, &out);
+    let (o, took) = signal_and_wait(child, "-INT", Duration::from_secs(1));
+    check_interrupted(&out, &o, took);
+}
