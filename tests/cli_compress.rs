@@ -221,9 +221,11 @@ fn ctrl_c_leaves_a_consistent_partial_output() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // wait until the run is under way (the output directory exists)
+    // wait until the run is under way (its staging directory beside the
+    // output exists)
+    let staging = dir.path().join(format!(".run.staging-{}", child.id()));
     let t0 = std::time::Instant::now();
-    while !out.exists() && t0.elapsed().as_secs() < 60 {
+    while !staging.exists() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(1500));

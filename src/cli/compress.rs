@@ -1,7 +1,8 @@
 //! `shsdem compress` and `shsdem demo`: parse the options, call
 //! [`shsdem::experiment::run`], print.
 
-use anyhow::{Context, bail};
+use super::output_dir::Staged;
+use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
@@ -107,7 +108,7 @@ impl RunOptions {
 pub struct CompressArgs {
     /// Packing file written by `shsdem pack`.
     pub packing: PathBuf,
-    /// Output directory (created; existing files of the same names are replaced only once the run ends).
+    /// Output directory: the run writes beside it and replaces it as a whole when the run ends (completed, interrupted or unstable); a killed run leaves it as it was.
     #[arg(long)]
     pub out: PathBuf,
     #[command(flatten)]
@@ -116,7 +117,7 @@ pub struct CompressArgs {
 
 #[derive(Args)]
 pub struct DemoArgs {
-    /// Output directory.
+    /// Output directory (replaced as a whole when the run ends, as for compress).
     #[arg(long, default_value = "demo")]
     pub out: PathBuf,
     /// Spheres of the built-in packing (phi = 0.3, tau = 0.13, seed 1).
@@ -270,13 +271,15 @@ impl Progress for Terminal {
     }
 }
 
-/// Compress `packing` into `dir` on the terminal, print the result; an
-/// interrupted or unstable run has written every file and is an error.
+/// Compress `packing` into the staging directory on the terminal, replace
+/// `--out` with it, print the result; an interrupted or unstable run has
+/// written every file and is an error.
 fn run_on_terminal(
     packing: &Packing,
     source: &str,
     params: &ExperimentParams,
-    dir: &Path,
+    staged: Staged,
+    out: &Path,
     quiet: bool,
 ) -> anyhow::Result<Outcome> {
     let mut terminal = Terminal::new(quiet);
@@ -285,14 +288,15 @@ fn run_on_terminal(
         packing,
         source,
         params,
-        dir,
+        staged.dir(),
         experiment::RunOptions {
             progress: Some(&mut terminal),
             stop: Some(&stop),
             ..Default::default()
         },
     )?;
-    report(&outcome, dir)?;
+    staged.commit()?;
+    report(&outcome, out)?;
     Ok(outcome)
 }
 
@@ -356,7 +360,8 @@ pub fn run(a: CompressArgs) -> anyhow::Result<()> {
     let params = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
     let packing = Packing::load(&a.packing)?;
     let source = a.packing.display().to_string();
-    run_on_terminal(&packing, &source, &params, &a.out, a.run.quiet)?;
+    let staged = Staged::begin(&a.out)?;
+    run_on_terminal(&packing, &source, &params, staged, &a.out, a.run.quiet)?;
     Ok(())
 }
 
@@ -373,19 +378,26 @@ pub fn run_demo(a: DemoArgs) -> anyhow::Result<()> {
         "demo: sampling an SHS packing (N = {}, phi = 0.3, tau = 0.13, seed 1, {} passes), then compressing it to strain {}",
         cfg.n, cfg.passes, params.compression.strain_max
     );
+    let staged = Staged::begin(&a.out)?;
     let t0 = Instant::now();
     let sample = shs::sample(&cfg, |_| {})?;
     let packing = Packing::from_sample(&cfg, &sample)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    packing.save(&a.out.join("packing.json"))?;
+    packing.save(&staged.dir().join("packing.json"))?;
     println!(
-        "packing: z_c = {:.3} (PY {:.3}), {:.1} s; saved {}",
+        "packing: z_c = {:.3} (PY {:.3}), {:.1} s; saved with the run as {}",
         packing.z_c,
         packing.z_py.unwrap_or(f64::NAN),
         t0.elapsed().as_secs_f64(),
         a.out.join("packing.json").display()
     );
-    run_on_terminal(&packing, "built-in (demo)", &params, &a.out, a.run.quiet)?;
+    run_on_terminal(
+        &packing,
+        "built-in (demo)",
+        &params,
+        staged,
+        &a.out,
+        a.run.quiet,
+    )?;
     println!("demo done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }

@@ -1,0 +1,179 @@
+//! SIGKILL at chosen moments of a run into a directory holding a complete
+//! earlier run: afterwards the directory holds the earlier run intact
+//! (same files, same bytes), never a mixture; what killed runs leave
+//! beside it is tidied by the next start.
+
+mod common;
+use common::shsdem;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A process id no process can have (above Linux's largest pid_max).
+const DEAD_PID: u32 = 4_194_305;
+
+fn small_packing(dir: &Path) -> PathBuf {
+    let p = dir.join("p.json");
+    let o = shsdem(&[
+        "pack",
+        "--n",
+        "128",
+        "--phi",
+        "0.3",
+        "--tau",
+        "0.13",
+        "--seed",
+        "2",
+        "--passes",
+        "100",
+        "--out",
+        p.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    p
+}
+
+/// Every file of `dir` with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// A complete short run into `out`.
+fn complete_run(p: &Path, out: &Path) {
+    let o = shsdem(&[
+        "compress",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--strain-max",
+        "0.01",
+        "--wall-velocity",
+        "0.05",
+        "--threads",
+        "1",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A long run into `out` (minutes): with a dump, which is opened as the
+/// run starts, so a run writing into `out` directly changes it at once.
+fn spawn_long_run(p: &Path, out: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_shsdem"))
+        .args([
+            "compress",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--strain-max",
+            "0.9",
+            "--dump-every",
+            "50",
+            "--output-interval",
+            "0.0005",
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn kill9(mut child: Child) {
+    let k = Command::new("kill")
+        .args(["-KILL", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the run ended before it was killed");
+}
+
+/// Names in `parent` other than `keep`.
+fn others(parent: &Path, keep: &[&str]) -> Vec<String> {
+    std::fs::read_dir(parent)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !keep.contains(&n.as_str()))
+        .collect()
+}
+
+#[test]
+fn sigkill_mid_run_leaves_the_earlier_run_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let runs = dir.path().join("runs");
+    std::fs::create_dir(&runs).unwrap();
+    let out = runs.join("run");
+    complete_run(&p, &out);
+    let before = snapshot(&out);
+    assert!(before.contains_key("summary.json") && before.contains_key("curve.csv"));
+    // fixed kill moments after the start: while the specimen is built,
+    // just after the first frames, well into the stepping
+    for delay_ms in [150, 400, 900, 1800, 3000] {
+        let child = spawn_long_run(&p, &out);
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        kill9(child);
+        let after = snapshot(&out);
+        assert_eq!(
+            after.keys().collect::<Vec<_>>(),
+            before.keys().collect::<Vec<_>>(),
+            "files changed by a run killed after {delay_ms} ms"
+        );
+        assert!(
+            after == before,
+            "bytes changed by a run killed after {delay_ms} ms"
+        );
+    }
+    // a completed run replaces the directory and removes what the killed
+    // runs left beside it
+    complete_run(&p, &out);
+    assert_eq!(others(&runs, &["run"]), Vec::<String>::new());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert!(!out.join("dump.lammpstrj").exists());
+}
+
+#[test]
+fn a_run_killed_between_the_renames_is_undone_at_the_next_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let runs = dir.path().join("runs");
+    std::fs::create_dir(&runs).unwrap();
+    let out = runs.join("run");
+    complete_run(&p, &out);
+    let before = snapshot(&out);
+    // what a process killed between the two renames of its commit leaves:
+    // the earlier run moved aside, its own complete staging directory
+    let old = runs.join(format!(".run.old-{DEAD_PID}"));
+    std::fs::rename(&out, &old).unwrap();
+    let stale = runs.join(format!(".run.staging-{DEAD_PID}"));
+    std::fs::create_dir(&stale).unwrap();
+    std::fs::write(stale.join("curve.csv"), "step\n").unwrap();
+    // the next run restores the earlier one as it starts; killed then, it
+    // leaves that
+    let child = spawn_long_run(&p, &out);
+    let own = runs.join(format!(".run.staging-{}", child.id()));
+    let t0 = Instant::now();
+    while !own.exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(own.exists(), "no staging directory {}", own.display());
+    kill9(child);
+    assert!(snapshot(&out) == before, "the earlier run was not restored");
+    assert!(!old.exists() && !stale.exists());
+}
