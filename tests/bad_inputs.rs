@@ -23,18 +23,26 @@ fn binary() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_shsdem")))
 }
 
-/// Every file (with its bytes) and folder under `dir`.
+/// Every file (with its bytes), link (with its target), FIFO and folder
+/// under `dir`.
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
+            let e = e.unwrap();
+            let (p, t) = (e.path(), e.file_type().unwrap());
+            if t.is_dir() {
                 out.insert(p.clone(), None);
                 stack.push(p);
-            } else {
+            } else if t.is_file() {
                 out.insert(p.clone(), Some(std::fs::read(&p).unwrap()));
+            } else if t.is_symlink() {
+                let target = std::fs::read_link(&p).unwrap();
+                out.insert(p, Some(target.into_os_string().into_encoded_bytes()));
+            } else {
+                // a FIFO (reading it would block)
+                out.insert(p, Some(b"<not a file>".to_vec()));
             }
         }
     }
@@ -572,6 +580,11 @@ fn bad_packing_files_are_refused_before_any_output() {
             edited(|v| v["box"][2] = json!(0.0)),
         ),
         packing_case(
+            "a box that does not match the positions (ran forever)",
+            &["`phi`", "contradicts"],
+            edited(|v| v["box"][2] = json!(1e308)),
+        ),
+        packing_case(
             "box under 4 diameters",
             &["`box` side", "4 d"],
             edited(|v| {
@@ -754,6 +767,27 @@ fn bad_parameters_are_refused_before_any_output() {
             "[material]\nbond_modulus = \"stiff\"\n",
         ),
         case(
+            "absurd step count (ran forever)",
+            1,
+            &[
+                "refusing a run of",
+                "steps",
+                "wall_speed 1.000e-12",
+                "limit is 1e9 steps",
+            ],
+            |dir: &Path| {
+                std::fs::write(dir.join("p.json"), edited(|_| {})).unwrap();
+                vec![
+                    "compress".into(),
+                    s(dir, "p.json"),
+                    "--out".into(),
+                    s(dir, "run"),
+                    "--wall-velocity".into(),
+                    "1e-12".into(),
+                ]
+            },
+        ),
+        case(
             "negative wall velocity flag",
             1,
             &["`wall_speed`"],
@@ -802,4 +836,56 @@ fn os_errors_are_printed_once() {
         assert_eq!(err.matches("(os error").count(), 1, "{a:?}: {err}");
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+// ------------------------------------------------------- output targets
+
+/// `compress` of the base packing into `run`, which `make` turns into
+/// something that is not a writable directory.
+fn out_case(name: &'static str, mentions: &[&str], make: fn(&Path)) -> Case {
+    case(name, 1, mentions, move |dir: &Path| {
+        std::fs::write(dir.join("p.json"), edited(|_| {})).unwrap();
+        make(&dir.join("run"));
+        vec![
+            "compress".into(),
+            s(dir, "p.json"),
+            "--out".into(),
+            s(dir, "run"),
+            "--strain-max".into(),
+            "0.001".into(),
+        ]
+    })
+}
+
+#[test]
+fn output_targets_that_are_not_writable_directories_are_refused() {
+    run_table(vec![
+        out_case("symlink to a directory", &["is a symbolic link"], |run| {
+            let real = run.with_file_name("real");
+            std::fs::create_dir(&real).unwrap();
+            std::fs::write(real.join("keep.txt"), "precious").unwrap();
+            std::os::unix::fs::symlink(&real, run).unwrap();
+        }),
+        out_case("FIFO", &["is not a directory", "FIFO"], |run| {
+            let ok = Command::new("mkfifo").arg(run).status().unwrap();
+            assert!(ok.success());
+        }),
+        out_case("regular file", &["is not a directory"], |run| {
+            std::fs::write(run, "precious").unwrap();
+        }),
+        out_case(
+            "a directory that is not an earlier run's output",
+            &["no summary.json", "not the output of an earlier run"],
+            |run| {
+                std::fs::create_dir(run).unwrap();
+                std::fs::write(run.join("thesis.tex"), "precious").unwrap();
+            },
+        ),
+        out_case("read-only directory", &["read-only directory"], |run| {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::create_dir(run).unwrap();
+            std::fs::write(run.join("keep.txt"), "precious").unwrap();
+            std::fs::set_permissions(run, std::fs::Permissions::from_mode(0o555)).unwrap();
+        }),
+    ]);
 }

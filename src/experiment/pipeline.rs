@@ -107,8 +107,9 @@ pub fn run_specimen(
     dir: &Path,
     options: RunOptions<'_>,
 ) -> Result<Outcome> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let info = specimen.info().clone();
+    check_step_count(&info, &specimen.schedule(&params.compression), params)?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let RunOptions {
         mut progress,
         stop,
@@ -177,6 +178,29 @@ pub fn run_specimen(
         files,
         warnings,
     })
+}
+
+/// The most steps a run may take: 1e9 steps are days even for a few
+/// hundred spheres; more means a wall speed, a box or a time step off by
+/// orders of magnitude (a run that would never end).
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Refuse a schedule of more than [`MAX_STEPS`] steps, with the estimate.
+fn check_step_count(
+    info: &SpecimenInfo,
+    schedule: &Schedule,
+    params: &ExperimentParams,
+) -> Result<()> {
+    let c = &params.compression;
+    let steps = c.strain_max * info.height / (c.wall_speed * schedule.dt);
+    if steps <= MAX_STEPS {
+        return Ok(());
+    }
+    Err(Error::Other(format!(
+        "refusing a run of {steps:.3e} steps (strain_max {} x H0 {:.4e} m / (wall_speed {:.3e} m/s x dt {:.3e} s)): \
+         the limit is {MAX_STEPS:.0e} steps; raise the wall speed or check the packing's box and the time step",
+        c.strain_max, info.height, c.wall_speed, schedule.dt
+    )))
 }
 
 /// The loop's observer in a pipeline run: forwards rows to the progress
