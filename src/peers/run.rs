@@ -11,32 +11,71 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-/// The project's peer venv: `$SHSDEM_PEERS_VENV`, else `target/peers/venv`
-/// under the crate (where `validation/setup.sh` creates it).
-pub fn peers_venv() -> PathBuf {
-    match std::env::var_os("SHSDEM_PEERS_VENV") {
-        Some(v) => PathBuf::from(v),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target/peers/venv"),
+/// The variable naming the peer venv (an empty value counts as unset).
+pub const VENV_VAR: &str = "SHSDEM_PEERS_VENV";
+
+/// The venv of `$SHSDEM_PEERS_VENV` when it is set and not empty.
+fn venv_from_env() -> Option<PathBuf> {
+    std::env::var_os(VENV_VAR)
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+}
+
+/// Where a peer's binary is looked for, in order. LAMMPS BPM: the venv of
+/// `$SHSDEM_PEERS_VENV` alone when that is set (a venv named by hand that
+/// lacks LAMMPS is an error, not a reason to run another LAMMPS); else
+/// `target/peers/venv` under the working directory (where
+/// `validation/setup.sh` creates it), the same under the source tree this
+/// binary was built from, then `lmp` on `PATH`. The Debian peers: their
+/// package's path.
+pub fn search_path(peer: Peer) -> Vec<PathBuf> {
+    const VENV: &str = "target/peers/venv";
+    match peer {
+        Peer::Lammps => {
+            if let Some(v) = venv_from_env() {
+                return vec![v.join("bin/lmp")];
+            }
+            let mut c = Vec::new();
+            if let Ok(cwd) = std::env::current_dir() {
+                c.push(cwd.join(VENV).join("bin/lmp"));
+            }
+            c.push(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join(VENV)
+                    .join("bin/lmp"),
+            );
+            if let Some(path) = std::env::var_os("PATH") {
+                c.extend(std::env::split_paths(&path).map(|d| d.join("lmp")));
+            }
+            c
+        }
+        Peer::LammpsDebian => vec![PathBuf::from("/usr/bin/lmp")],
+        Peer::Liggghts => vec![PathBuf::from("/usr/bin/liggghts")],
     }
 }
 
-/// The binary of a peer, or an error that says how to install it.
+/// The binary of a peer (the first of [`search_path`] that is a file), or
+/// an error that lists where it looked and says how to install it.
 pub fn find_executable(peer: Peer) -> Result<PathBuf> {
-    let p = match peer {
-        Peer::Lammps => peers_venv().join("bin/lmp"),
-        Peer::LammpsDebian => PathBuf::from("/usr/bin/lmp"),
-        Peer::Liggghts => PathBuf::from("/usr/bin/liggghts"),
-    };
-    if p.is_file() {
-        Ok(p)
-    } else {
-        Err(Error::Other(format!(
-            "peer {} not found at {}: run ./validation/setup.sh (it installs the Debian \
-             packages liggghts and lammps and the venv with the lammps and mpich wheels)",
-            peer.name(),
-            p.display()
-        )))
+    let places = search_path(peer);
+    if let Some(p) = places.iter().find(|p| p.is_file()) {
+        return Ok(p.clone());
     }
+    let looked: Vec<String> = places.iter().map(|p| p.display().to_string()).collect();
+    let how = match (peer, venv_from_env()) {
+        (Peer::Lammps, Some(v)) => format!(
+            "{VENV_VAR} = {} has no bin/lmp: point it at the venv ./validation/setup.sh creates, or unset it",
+            v.display()
+        ),
+        _ => "run ./validation/setup.sh (it installs the Debian packages liggghts and lammps \
+              and the venv with the lammps and mpich wheels)"
+            .into(),
+    };
+    Err(Error::Other(format!(
+        "peer {} not found; looked at {}; {how}",
+        peer.name(),
+        looked.join(", ")
+    )))
 }
 
 /// A finished peer run.
@@ -106,7 +145,14 @@ pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Resu
                 "1 for this peer (MPI runs use LAMMPS BPM)",
             ));
         }
-        let mut c = Command::new(peers_venv().join("bin/mpirun"));
+        // the venv's mpirun beside its lmp (mpich and lammps wheels)
+        let beside = exe.with_file_name("mpirun");
+        let mpirun = if beside.is_file() {
+            beside
+        } else {
+            PathBuf::from("mpirun")
+        };
+        let mut c = Command::new(mpirun);
         c.arg("-np").arg(ranks.to_string()).arg(&exe);
         c
     } else {
