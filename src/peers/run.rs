@@ -14,6 +14,9 @@ use std::time::Instant;
 /// The variable naming the peer venv (an empty value counts as unset).
 pub const VENV_VAR: &str = "SHSDEM_PEERS_VENV";
 
+/// The Debian package's LAMMPS (7Jan2022, without BPM).
+const DEBIAN_LMP: &str = "/usr/bin/lmp";
+
 /// The venv of `$SHSDEM_PEERS_VENV` when it is set and not empty.
 fn venv_from_env() -> Option<PathBuf> {
     std::env::var_os(VENV_VAR)
@@ -26,7 +29,7 @@ fn venv_from_env() -> Option<PathBuf> {
 /// lacks LAMMPS is an error, not a reason to run another LAMMPS); else
 /// `target/peers/venv` under the working directory (where
 /// `validation/setup.sh` creates it), the same under the source tree this
-/// binary was built from, then `lmp` on `PATH`. The Debian peers: their
+/// binary was built from, then `lmp` on `PATH` (other than Debian's). The Debian peers: their
 /// package's path.
 pub fn search_path(peer: Peer) -> Vec<PathBuf> {
     const VENV: &str = "target/peers/venv";
@@ -45,11 +48,16 @@ pub fn search_path(peer: Peer) -> Vec<PathBuf> {
                     .join("bin/lmp"),
             );
             if let Some(path) = std::env::var_os("PATH") {
-                c.extend(std::env::split_paths(&path).map(|d| d.join("lmp")));
+                // not Debian's LAMMPS (no BPM: that is `--peer lammps-debian`)
+                c.extend(
+                    std::env::split_paths(&path)
+                        .map(|d| d.join("lmp"))
+                        .filter(|p| p != Path::new(DEBIAN_LMP)),
+                );
             }
             c
         }
-        Peer::LammpsDebian => vec![PathBuf::from("/usr/bin/lmp")],
+        Peer::LammpsDebian => vec![PathBuf::from(DEBIAN_LMP)],
         Peer::Liggghts => vec![PathBuf::from("/usr/bin/liggghts")],
     }
 }
