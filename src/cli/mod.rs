@@ -5,6 +5,7 @@ pub mod bench;
 pub mod compress;
 pub mod export;
 pub mod modulus;
+pub mod output_dir;
 pub mod pack;
 pub mod report;
 pub mod scene;
