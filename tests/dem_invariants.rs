@@ -1,13 +1,17 @@
 //! Invariants: energy and momentum conservation of a free bonded cluster,
-//! objectivity under large rigid rotations, periodic images.
+//! objectivity under large rigid rotations, periodic images; each for every
+//! bond law (ParallelBond, BpmRotational, CentralSpring) with the linear
+//! contact, except the energy account of a failing packing (default laws).
 
 mod common;
 use common::*;
 use nalgebra::{Rotation3, Unit, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use shsdem::dem::laws::{BondLaw, BpmRotational, CentralSpring, LinearContact, ParallelBond};
+
 use shsdem::dem::testpack::random_aggregate;
-use shsdem::dem::{MaterialParams, ParticleSpec, Simulation, SolverParams, SystemBuilder};
+use shsdem::dem::{MaterialParams, ParticleSpec, SolverParams, System, SystemBuilder};
 use shsdem::space::PeriodicBox;
 
 fn unbreakable() -> MaterialParams {
@@ -20,7 +24,34 @@ fn unbreakable() -> MaterialParams {
     }
 }
 
-fn cluster(n: usize, seed: u64, solver: SolverParams) -> Simulation {
+/// The bond laws the invariants run for, from the material.
+fn pfc(m: &MaterialParams) -> ParallelBond {
+    ParallelBond::new(m)
+}
+fn bpm(m: &MaterialParams) -> BpmRotational {
+    BpmRotational::new(m, false)
+}
+fn central(m: &MaterialParams) -> CentralSpring {
+    CentralSpring::new(m)
+}
+
+/// Build `b` with the linear contact and the bond law `law` of its material.
+fn build<B: BondLaw>(
+    b: SystemBuilder,
+    mat: &MaterialParams,
+    law: impl Fn(&MaterialParams) -> B,
+) -> System<LinearContact, B> {
+    b.material(mat.clone())
+        .build_with(LinearContact::new(mat), law(mat))
+        .unwrap()
+}
+
+fn cluster<B: BondLaw>(
+    n: usize,
+    seed: u64,
+    solver: SolverParams,
+    law: impl Fn(&MaterialParams) -> B,
+) -> System<LinearContact, B> {
     let bx = unit_box();
     let pos = random_aggregate(n, R, &bx, 0.4, 0.6, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
@@ -40,18 +71,28 @@ fn cluster(n: usize, seed: u64, solver: SolverParams) -> Simulation {
             s
         })
         .collect();
-    SystemBuilder::new(bx)
-        .material(unbreakable())
+    let b = SystemBuilder::new(bx)
         .solver(solver)
         .particles(specs)
-        .bonds_by_gap(0.015)
-        .build()
-        .unwrap()
+        .bonds_by_gap(0.015);
+    build(b, &unbreakable(), law)
 }
 
 #[test]
-fn energy_and_momentum_conservation() {
-    let mut s = cluster(12, 3, SolverParams::default());
+fn energy_and_momentum_conservation_pfc() {
+    energy_and_momentum_conservation(pfc);
+}
+#[test]
+fn energy_and_momentum_conservation_bpm() {
+    energy_and_momentum_conservation(bpm);
+}
+#[test]
+fn energy_and_momentum_conservation_central() {
+    energy_and_momentum_conservation(central);
+}
+
+fn energy_and_momentum_conservation<B: BondLaw>(law: impl Fn(&MaterialParams) -> B) {
+    let mut s = cluster(12, 3, SolverParams::default(), law);
     assert!(
         s.bonds().len() >= 11,
         "cluster not connected: {} bonds",
@@ -103,7 +144,12 @@ fn energy_and_momentum_conservation() {
 /// Impose a rigid rotation of angular velocity `w` (rad/s) about `c` on every
 /// particle for `steps` steps: secant velocities so positions follow the
 /// exact rotation, spins `w`.
-fn rigid_rotation(s: &mut Simulation, c: Vector3<f64>, w: Vector3<f64>, steps: u64) {
+fn rigid_rotation<B: BondLaw>(
+    s: &mut System<LinearContact, B>,
+    c: Vector3<f64>,
+    w: Vector3<f64>,
+    steps: u64,
+) {
     let dt = s.dt();
     let rot = Rotation3::new(w * dt);
     let bx = *s.periodic_box();
@@ -123,7 +169,23 @@ fn rigid_rotation(s: &mut Simulation, c: Vector3<f64>, w: Vector3<f64>, steps: u
 }
 
 #[test]
-fn objectivity_under_rigid_rotation() {
+fn objectivity_under_rigid_rotation_pfc() {
+    objectivity_under_rigid_rotation(pfc, true);
+}
+#[test]
+fn objectivity_under_rigid_rotation_bpm() {
+    objectivity_under_rigid_rotation(bpm, true);
+}
+/// CentralSpring carries no shear or moment: only the unloaded triangle.
+#[test]
+fn objectivity_under_rigid_rotation_central() {
+    objectivity_under_rigid_rotation(central, false);
+}
+
+fn objectivity_under_rigid_rotation<B: BondLaw>(
+    law: impl Fn(&MaterialParams) -> B + Copy,
+    preloaded: bool,
+) {
     let mat = MaterialParams::default();
     let b = bond_const(&mat);
     let f_ref = b.kn * b.a * 0.01 * 2.0 * R; // bond force at 1 % strain
@@ -131,8 +193,7 @@ fn objectivity_under_rigid_rotation() {
     // (1) unloaded pair and triangle rotated by 90 degrees: loads stay ~0.
     let axis = Vector3::new(1.0, 0.3, 1.0).normalize();
     let c = Vector3::new(0.5, 0.5, 0.5);
-    let mut tri = SystemBuilder::new(unit_box())
-        .material(mat.clone())
+    let tri = SystemBuilder::new(unit_box())
         .particles([0.0f64, 120.0, 240.0].iter().map(|a| {
             let a = a.to_radians();
             ParticleSpec::new(
@@ -140,9 +201,8 @@ fn objectivity_under_rigid_rotation() {
                 R,
             )
         }))
-        .bonds([(0, 1), (1, 2), (0, 2)])
-        .build()
-        .unwrap();
+        .bonds([(0, 1), (1, 2), (0, 2)]);
+    let mut tri = build(tri, &mat, law);
     let w = 20.0;
     let steps = (std::f64::consts::FRAC_PI_2 / (w * tri.dt())).round() as u64;
     rigid_rotation(&mut tri, c, axis * w, steps);
@@ -160,9 +220,14 @@ fn objectivity_under_rigid_rotation() {
     }
     // (2) a pair preloaded in bending and shear keeps its loads in the body
     // frame: after the rotation the carried vectors are the rotated originals.
-    let mut s = bonded_pair(0.0, mat.clone(), SolverParams::default())
-        .build()
-        .unwrap();
+    if !preloaded {
+        return;
+    }
+    let mut s = build(
+        bonded_pair(0.0, mat.clone(), SolverParams::default()),
+        &mat,
+        law,
+    );
     {
         let st = s.state_mut();
         st.fixed_translation = vec![true; 2];
@@ -194,7 +259,19 @@ fn objectivity_under_rigid_rotation() {
 /// A bonded pair straddling the periodic x (and y) faces moves exactly like the
 /// same pair in the middle of the box.
 #[test]
-fn periodic_images() {
+fn periodic_images_pfc() {
+    periodic_images(pfc);
+}
+#[test]
+fn periodic_images_bpm() {
+    periodic_images(bpm);
+}
+#[test]
+fn periodic_images_central() {
+    periodic_images(central);
+}
+
+fn periodic_images<B: BondLaw>(law: impl Fn(&MaterialParams) -> B + Copy) {
     let bx = PeriodicBox {
         lengths: [0.2, 0.2, 1.0],
         periodic: [true, true, false],
@@ -215,11 +292,11 @@ fn periodic_images() {
         b.velocity = r(0.05) + Vector3::x() * 0.3;
         a.angular_velocity = r(5.0);
         b.angular_velocity = r(5.0);
-        let mut s = SystemBuilder::new(bx)
-            .particles([a, b])
-            .bonds_by_gap(0.015)
-            .build()
-            .unwrap();
+        let mut s = build(
+            SystemBuilder::new(bx).particles([a, b]).bonds_by_gap(0.015),
+            &MaterialParams::default(),
+            law,
+        );
         assert_eq!(s.bonds().len(), 1);
         let mut out = Vec::new();
         for _ in 0..400 {
