@@ -581,7 +581,7 @@ fn bad_packing_files_are_refused_before_any_output() {
         ),
         packing_case(
             "a box that does not match the positions (ran forever)",
-            &["`phi`", "contradicts"],
+            &["the spheres fill phi", "= 0 of the box", "must be in (0,"],
             edited(|v| v["box"][2] = json!(1e308)),
         ),
         packing_case(
