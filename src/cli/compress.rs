@@ -6,7 +6,7 @@ use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
-    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating,
+    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating, Until,
     SpecimenInfo, Summary,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
@@ -28,6 +28,24 @@ impl From<SeatingArg> for Seating {
         match s {
             SeatingArg::Grip => Seating::Grip,
             SeatingArg::Touch => Seating::Touch,
+        }
+    }
+}
+
+/// When a run ends ([`Until`]).
+#[derive(Clone, Copy, ValueEnum)]
+pub enum UntilArg {
+    /// At --strain-max (the paper's protocol; default).
+    StrainMax,
+    /// As soon as sigma_c is established (E and sigma_c as a full run gives them; no lambda); --strain-max stays the cap.
+    Failure,
+}
+
+impl From<UntilArg> for Until {
+    fn from(u: UntilArg) -> Self {
+        match u {
+            UntilArg::StrainMax => Until::StrainMax,
+            UntilArg::Failure => Until::Failure,
         }
     }
 }
@@ -70,6 +88,9 @@ pub struct RunOptions {
     /// Platen rule.
     #[arg(long, value_enum)]
     pub seating: Option<SeatingArg>,
+    /// When the run ends [default: strain-max].
+    #[arg(long, value_enum)]
+    pub until: Option<UntilArg>,
     /// Time-step factor f in dt = f min sqrt(m / sum k).
     #[arg(long, allow_negative_numbers = true)]
     pub dt_factor: Option<f64>,
@@ -151,6 +172,9 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
     }
     if let Some(s) = o.seating {
         p.compression.seating = s.into();
+    }
+    if let Some(u) = o.until {
+        p.compression.until = u.into();
     }
     if let Some(v) = o.dt_factor {
         p.solver.dt_factor = v;

@@ -61,6 +61,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         wall_velocity: None,
         params: a.params.clone(),
         seating: a.seating,
+        until: None,
         dt_factor: None,
         threads: None,
         output_interval: None,

@@ -11,12 +11,13 @@
 //! travel (from its position) over the initial height H0, phi = N V_sphere
 //! / (A H), with H = H0 - travel.
 
-use super::params::{CompressionParams, ExperimentParams};
+use super::params::{AnalysisParams, CompressionParams, ExperimentParams, Until};
 use super::probes::{
     AxialGauge, BondStressRow, Coordination, FailureCount, MechanicalEnergy, PlatenReactions,
     bond_stresses, travel_at,
 };
 use super::setup::{Member, Specimen};
+use crate::analysis::compressive_strength_at_failure;
 use crate::dem::laws::FailureMode;
 use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
 use crate::dem::{FailureEvent, System};
@@ -59,7 +60,7 @@ impl Schedule {
 }
 
 /// One row of `curve.csv`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CurveRow {
     /// Steps done.
     pub step: u64,
@@ -240,6 +241,26 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow
     }
 }
 
+/// Whether the default sigma_c reading of `rows` is final: a sustained
+/// drop with failures was found and the curve reaches past its sustain
+/// window, so no later row can change it (the rule returns the first such
+/// drop, and the load floor is fixed once a bond has broken).
+pub fn failure_established(rows: &[CurveRow], analysis: &AnalysisParams) -> bool {
+    let strain: Vec<f64> = rows.iter().map(|r| r.strain).collect();
+    let stress: Vec<f64> = rows.iter().map(|r| r.stress).collect();
+    let broken: Vec<usize> = rows
+        .iter()
+        .map(|r| r.broken_tension + r.broken_shear)
+        .collect();
+    let last = strain.last().copied().unwrap_or(0.0);
+    match compressive_strength_at_failure(&strain, &stress, &broken, &analysis.strength_options()) {
+        Ok(s) => s
+            .drop_index
+            .is_some_and(|i| s.drop_found && last >= strain[i] + analysis.drop_sustain_strain),
+        Err(_) => false,
+    }
+}
+
 /// Steps between two looks at the stop flag inside a row interval (a
 /// fraction of a second at any size the CLI runs).
 pub const STOP_CHECK_STEPS: u64 = 256;
@@ -352,6 +373,9 @@ pub fn compress<B: BondLaw>(
         }
         rows.push(row);
         observer.row(&rows, &spec.sim);
+        if c.until == Until::Failure && failure_established(&rows, &params.analysis) {
+            break;
+        }
     }
     CompressionRun {
         rows,

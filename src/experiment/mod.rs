@@ -19,6 +19,7 @@ pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, S
 pub use laws::AnySpecimen;
 pub use params::{
     AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating,
+    Until,
 };
 pub use pipeline::{Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};

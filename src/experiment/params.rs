@@ -106,6 +106,29 @@ pub struct CompressionParams {
     /// Steps between frames of `dump.lammpstrj` (LAMMPS text dump, OVITO
     /// reads it); 0 = no dump.
     pub dump_interval: u64,
+    /// When the run ends: at `strain_max`, or as soon as sigma_c is
+    /// established (see [`Until`]).
+    pub until: Until,
+}
+
+/// The end of a compression run.
+///
+/// `Failure` stops at the first row where the default sigma_c reading (the
+/// peak before the first drop of `analysis.drop_fraction` with bond
+/// failures that lasts `analysis.drop_sustain_strain`) is settled: a drop
+/// was found and the curve extends past its sustain window. Every reading
+/// that depends only on the curve up to there (E by all definitions,
+/// sigma_c sustained and first drop, the first failure, the verdicts) is
+/// then the same as in a run to `strain_max`, which stays the cap; lambda
+/// (Eq. 8, the curve to 0.5) is not measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Until {
+    /// Run to `strain_max` (the paper's protocol).
+    #[default]
+    StrainMax,
+    /// Stop once sigma_c is established (or at `strain_max`).
+    Failure,
 }
 
 impl Default for CompressionParams {
@@ -118,6 +141,7 @@ impl Default for CompressionParams {
             seating: Seating::Grip,
             bond_stress_strains: vec![0.1, 0.3, 0.5, 0.7],
             dump_interval: 0,
+            until: Until::StrainMax,
         }
     }
 }

@@ -4,7 +4,7 @@
 //! parameters, the packing's provenance and the program version.
 
 use super::compression::{CompressionRun, RunStatus};
-use super::params::ExperimentParams;
+use super::params::{ExperimentParams, Until};
 use super::setup::SpecimenInfo;
 use crate::analysis::{
     Consolidation, ConsolidationOptions, Modulus, ModulusOptions, Strength,
@@ -75,6 +75,16 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
                      larger strain)",
                     100.0 * p.analysis.drop_fraction,
                     p.analysis.drop_sustain_strain
+                ));
+            } else if p.compression.until == Until::Failure
+                && run.rows.last().is_some_and(|r| r.strain < p.analysis.lambda_strain_max)
+            {
+                notes.push(format!(
+                    "lambda: not measured: the run stopped once sigma_c was established \
+                     (compression.until = \"failure\", --until failure) at strain {:.4}; \
+                     Eq. 8 needs the consolidation curve to {} (--until strain-max)",
+                    run.rows.last().map_or(0.0, |r| r.strain),
+                    p.analysis.lambda_strain_max
                 ));
             } else {
                 let copts = ConsolidationOptions {
