@@ -6,8 +6,8 @@ use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
-    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating, Until,
-    SpecimenInfo, Summary,
+    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating,
+    SpecimenInfo, Summary, Until,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};

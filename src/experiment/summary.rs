@@ -77,7 +77,10 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
                     p.analysis.drop_sustain_strain
                 ));
             } else if p.compression.until == Until::Failure
-                && run.rows.last().is_some_and(|r| r.strain < p.analysis.lambda_strain_max)
+                && run
+                    .rows
+                    .last()
+                    .is_some_and(|r| r.strain < p.analysis.lambda_strain_max)
             {
                 notes.push(format!(
                     "lambda: not measured: the run stopped once sigma_c was established \
