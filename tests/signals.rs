@@ -30,8 +30,10 @@ fn small_packing(dir: &Path) -> PathBuf {
     p
 }
 
-/// A compression to strain 0.9 with rows 0.3 apart (minutes in a dev
-/// build: far longer than the test waits).
+/// A compression to strain 0.9 at 0.002 m/s with one row at the end
+/// (~13 s in a release build on one core, ~0.07 of strain per second:
+/// far longer than the test waits; at 0.01 m/s with rows 0.3 apart the
+/// first row came within the 1 s the test waits).
 fn spawn_long_run(p: &Path, out: &Path) -> Child {
     Command::new(env!("CARGO_BIN_EXE_shsdem"))
         .args([
@@ -41,8 +43,10 @@ fn spawn_long_run(p: &Path, out: &Path) -> Child {
             out.to_str().unwrap(),
             "--strain-max",
             "0.9",
+            "--wall-velocity",
+            "0.002",
             "--output-interval",
-            "0.3",
+            "0.9",
             "--threads",
             "1",
             "--quiet",
@@ -93,8 +97,8 @@ fn check_interrupted(out: &Path, o: &std::process::Output, took: Duration) {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted");
     let reached = summary["strain_reached"].as_f64().unwrap();
-    // stopped before the first scheduled row at 0.3
-    assert!(reached > 0.0 && reached < 0.3, "{reached}");
+    // stopped before the first scheduled row at 0.9
+    assert!(reached > 0.0 && reached < 0.9, "{reached}");
     let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
     let last: Vec<&str> = curve.lines().last().unwrap().split(',').collect();
     let strain_last: f64 = last[2].parse().unwrap();
