@@ -44,6 +44,15 @@ enum Command {
 }
 
 fn main() {
+    // a closed stdout (`shsdem sweep ... --dry-run | head`) ends the process
+    // quietly, as it does any Unix tool, instead of a panic in println!
+    // (Rust ignores SIGPIPE by default)
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pack(a) => cli::pack::run(a),

@@ -29,8 +29,33 @@ pub struct CurveAnalysis {
     pub strength: Option<Strength>,
     /// Plasticity index (Eq. 8 fit past sigma_c).
     pub consolidation: Option<Consolidation>,
+    /// Mean kinetic over elastic energy on the rows of the intact window
+    /// that carry at least a tenth of its last stress (None without such
+    /// rows): the quasi-static check of E and sigma_c.
+    pub kinetic_to_elastic: Option<f64>,
+    /// `kinetic_to_elastic` at most [`QUASI_STATIC_BOUND`] and E positive.
+    pub quasi_static: Option<bool>,
     /// Why a quantity is missing or doubtful.
     pub notes: Vec<String>,
+}
+
+/// Bound on the kinetic over elastic energy in the intact window. Measured
+/// on N = 256 at (0.3, 0.13), to strain 0.1: 1.4e-3 at the paper's 0.01
+/// m/s, 1.3e-2 at 0.03 m/s (E within 0.2 % of 0.01's), 1.7 at 0.1 m/s (E
+/// 8.6 % low), 2.6 at 0.3 m/s (E 55 % low); at 1 m/s E comes out negative.
+pub const QUASI_STATIC_BOUND: f64 = 0.1;
+
+/// The quasi-static measure of [`CurveAnalysis::kinetic_to_elastic`].
+fn kinetic_to_elastic(run: &CompressionRun, broken: &[usize]) -> Option<f64> {
+    let first = *broken.first()?;
+    let last = broken.iter().rposition(|&b| b == first)?;
+    let floor = 0.1 * run.rows[last].stress;
+    let ratios: Vec<f64> = run.rows[..=last]
+        .iter()
+        .filter(|r| floor > 0.0 && r.stress >= floor && r.elastic_energy > 0.0)
+        .map(|r| r.kinetic_energy / r.elastic_energy)
+        .collect();
+    (!ratios.is_empty()).then(|| ratios.iter().sum::<f64>() / ratios.len() as f64)
 }
 
 /// Analyse a run's curve (see [`crate::analysis`] for the rules).
@@ -40,6 +65,8 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         modulus: None,
         strength: None,
         consolidation: None,
+        kinetic_to_elastic: None,
+        quasi_static: None,
         notes: Vec::new(),
     };
     if !info.spanning {
@@ -64,6 +91,27 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
     match elastic_modulus(&strain, &stress, &broken, &ModulusOptions::default()) {
         Ok(m) => out.modulus = Some(m),
         Err(e) => notes.push(format!("E: {e}")),
+    }
+    out.kinetic_to_elastic = kinetic_to_elastic(run, &broken);
+    let e_positive = out.modulus.as_ref().map(|m| m.modulus > 0.0);
+    if e_positive == Some(false) {
+        notes.push(format!(
+            "E: not a modulus: the fitted slope is {:.4e} Pa (<= 0); the platen load is not \
+             in equilibrium with the strain (lower the wall speed)",
+            out.modulus.as_ref().map_or(0.0, |m| m.modulus)
+        ));
+    }
+    if let Some(r) = out.kinetic_to_elastic {
+        let ok = r <= QUASI_STATIC_BOUND && e_positive != Some(false);
+        out.quasi_static = Some(ok);
+        if r > QUASI_STATIC_BOUND {
+            notes.push(format!(
+                "not quasi-static: the kinetic energy is {r:.3e} of the elastic energy over the \
+                 intact window (bound {QUASI_STATIC_BOUND}; ~1e-3 at the paper's 0.01 m/s): E and \
+                 sigma_c are not the material's; lower the wall speed (now {} m/s)",
+                p.compression.wall_speed
+            ));
+        }
     }
     let sopts = p.analysis.strength_options();
     match compressive_strength_at_failure(&strain, &stress, &broken, &sopts) {
