@@ -6,8 +6,8 @@ use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
-    self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating,
-    SpecimenInfo, Summary, Until,
+    self, Accuracy, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus,
+    Schedule, Seating, SpecimenInfo, Summary, Until,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
@@ -46,6 +46,24 @@ impl From<UntilArg> for Until {
         match u {
             UntilArg::StrainMax => Until::StrainMax,
             UntilArg::Failure => Until::Failure,
+        }
+    }
+}
+
+/// Loading presets ([`Accuracy`]).
+#[derive(Clone, Copy, ValueEnum)]
+pub enum AccuracyArg {
+    /// The paper's protocol: 0.01 m/s, dt factor 0.6, to --strain-max.
+    Paper,
+    /// 0.02 m/s, dt factor 0.9, stopped at failure: E within 0.4 %, sigma_c within 2.6 %, 3x fewer steps, no lambda.
+    Fast,
+}
+
+impl From<AccuracyArg> for Accuracy {
+    fn from(a: AccuracyArg) -> Self {
+        match a {
+            AccuracyArg::Paper => Accuracy::Paper,
+            AccuracyArg::Fast => Accuracy::Fast,
         }
     }
 }
@@ -91,6 +109,9 @@ pub struct RunOptions {
     /// When the run ends [default: strain-max].
     #[arg(long, value_enum)]
     pub until: Option<UntilArg>,
+    /// Loading preset (wall speed, dt factor, end rule) over the parameter file; the individual flags override it.
+    #[arg(long, value_enum)]
+    pub accuracy: Option<AccuracyArg>,
     /// Time-step factor f in dt = f min sqrt(m / sum k).
     #[arg(long, allow_negative_numbers = true)]
     pub dt_factor: Option<f64>,
@@ -164,6 +185,9 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
             p
         }
     };
+    if let Some(a) = o.accuracy {
+        Accuracy::from(a).apply(&mut p);
+    }
     if let Some(v) = o.strain_max {
         p.compression.strain_max = v;
     }

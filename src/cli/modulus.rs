@@ -62,6 +62,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         params: a.params.clone(),
         seating: a.seating,
         until: None,
+        accuracy: None,
         dt_factor: None,
         threads: None,
         output_interval: None,

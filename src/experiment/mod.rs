@@ -18,7 +18,8 @@ pub mod summary;
 pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, Silent, compress};
 pub use laws::AnySpecimen;
 pub use params::{
-    AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams, Seating, Until,
+    Accuracy, AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams,
+    Seating, Until,
 };
 pub use pipeline::{Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};

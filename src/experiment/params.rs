@@ -238,6 +238,43 @@ pub const COMPRESSION_DT_FACTOR: f64 = 0.6;
 /// paper notes (quasi-rigid limit lost), which is physics, not instability.
 pub const COMPRESSION_MAX_OVERLAP: f64 = 1.0;
 
+/// A loading protocol chosen by the accuracy it keeps (`--accuracy`), set
+/// over the parameter file and under the individual flags. Measured in
+/// validation/speed_accuracy.md (N = 2048, (0.3, 0.13), 2 realizations,
+/// against the paper's protocol): `Fast` keeps the E tangent within 0.4 %
+/// and the first-failure stress within 0.8 %, the sustained sigma_c within
+/// 2.6 % (past the first failure the trajectory is chaotic: any change of
+/// the protocol moves it by realization-like amounts), with 3.1x fewer
+/// steps to failure and no lambda; the initial slope is 10-16 % low there
+/// (the start-up transient of a faster platen).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Accuracy {
+    /// The paper's protocol: 0.01 m/s, dt factor 0.6, to `strain_max`.
+    Paper,
+    /// [`FAST_WALL_SPEED`], [`FAST_DT_FACTOR`], stopped at failure.
+    Fast,
+}
+
+/// Wall speed of [`Accuracy::Fast`], m/s (0.05 m/s lowers E by 6-9 %).
+pub const FAST_WALL_SPEED: f64 = 0.02;
+/// Time-step factor of [`Accuracy::Fast`] (E within 0.1 % of 0.3-0.6's).
+pub const FAST_DT_FACTOR: f64 = 0.9;
+
+impl Accuracy {
+    /// Set the protocol's wall speed, time-step factor and end rule.
+    pub fn apply(self, p: &mut ExperimentParams) {
+        let (speed, f, until) = match self {
+            Accuracy::Paper => (0.01, COMPRESSION_DT_FACTOR, Until::StrainMax),
+            Accuracy::Fast => (FAST_WALL_SPEED, FAST_DT_FACTOR, Until::Failure),
+        };
+        p.compression.wall_speed = speed;
+        p.compression.until = until;
+        p.solver.dt_factor = f;
+        p.solver.dt = None;
+    }
+}
+
 /// The solver parameters of the compression experiment: the solver's
 /// defaults with [`COMPRESSION_DT_FACTOR`] and [`COMPRESSION_MAX_OVERLAP`].
 pub fn compression_solver() -> SolverParams {
