@@ -645,7 +645,7 @@ fn bpm_stress_free_at_creation() {
     bond_stress_free(bpm, BPM);
 }
 #[test]
-#[ignore = "open (issue 14): measured |F' - Q F| = 1.8e-6 of the load (pair 6, tension, rotated material frame) against the 1e-6 bound; cause not yet found"]
+#[ignore = "open (issue 14): |F' - Q F| = 1.8e-6 of the load (pair 6, tension) against 1e-6, and 3e-5 (2e-9 absolute) at the first step of a twist history where the load is small: an absolute error, as the acos of LAMMPS's near-zero bond angles (ported op by op) turns round-off into angles of ~sqrt(eps); the bound needs that floor, not yet derived"]
 fn bpm_objective() {
     bond_objective(bpm, BPM);
 }
