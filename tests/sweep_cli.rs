@@ -237,7 +237,25 @@ points = [[0.3, 0.13], [0.35, 0.13]]
         "3",
     ]);
     assert!(!ok && msg.contains("valid: 0 to 2"), "{msg}");
-    // the rest: case 1 is case 0's twin (same hash), copied, not rerun
+    // case 1 is case 0's twin (same hash): run alone after case 0 (a Slurm
+    // task), it is copied, not rerun (a rerun would differ at least in its
+    // measured wall seconds)
+    for k in ["0", "1"] {
+        let (ok, msg) = run(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--case",
+            k,
+        ]);
+        assert!(ok, "{msg}");
+    }
+    let recs = records(&out);
+    assert_eq!(recs.len(), 3);
+    assert_eq!(recs[0]["measured"], recs[1]["measured"]);
+    assert_eq!(recs[1]["case"]["index"], 1);
+    // the rest (nothing left): a full run keeps them
     let (ok, msg) = run(&[
         "sweep",
         cfg.to_str().unwrap(),

@@ -202,7 +202,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         );
     }
     let t0 = std::time::Instant::now();
-    let out = sweep::run(&store, &cases, jobs, &stop, &progress)?;
+    let out = sweep::run_among(&store, &all, &cases, jobs, &stop, &progress)?;
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
     }

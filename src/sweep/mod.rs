@@ -17,7 +17,7 @@ pub mod store;
 
 pub use config::{Case, SweepConfig};
 pub use record::{CaseRecord, Measured};
-pub use runner::{Progress, Quiet, SweepOutcome, cost, run};
+pub use runner::{Progress, Quiet, SweepOutcome, cost, run, run_among};
 pub use store::{CaseState, Store};
 
 use crate::error::Result;

@@ -265,6 +265,20 @@ pub fn run(
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome> {
+    run_among(store, cases, cases, jobs, stop, progress)
+}
+
+/// [`run`] for `cases` selected from the sweep's `all` (`--case k`, a Slurm
+/// task): a selected case whose twin (same hash) anywhere in `all` is
+/// complete is copied from it, not rerun.
+pub fn run_among(
+    store: &Store,
+    all: &[Case],
+    cases: &[Case],
+    jobs: usize,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<SweepOutcome> {
     let mut out = SweepOutcome::default();
     let mut pending: Vec<&Case> = cases
         .iter()
@@ -279,7 +293,7 @@ pub fn run(
     // a case whose twin (same hash) is complete is copied, not rerun; of
     // twins still to run, only the first runs
     let mut first_of: HashMap<&str, &Case> = HashMap::new();
-    for c in cases {
+    for c in all.iter().chain(cases) {
         if matches!(store.state(c), CaseState::Done(_)) {
             first_of.entry(c.hash.as_str()).or_insert(c);
         }
