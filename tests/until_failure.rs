@@ -4,7 +4,8 @@
 
 use shsdem::analysis::readings::{ReadingOptions, readings};
 use shsdem::experiment::{
-    CompressionRun, ExperimentParams, RunStatus, Silent, Until, analyse, compress, prepare,
+    CompressionRun, CurveColumns, ExperimentParams, RunStatus, Silent, Until, analyse, compress,
+    prepare,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::sync::atomic::AtomicBool;
@@ -33,18 +34,6 @@ fn run(p: &Packing, until: Until) -> (CompressionRun, ExperimentParams, f64) {
     let run = compress(&mut spec, &pr, &AtomicBool::new(false), &mut Silent);
     assert_eq!(run.status, RunStatus::Completed);
     (run, pr, spec.info.phi0)
-}
-
-fn columns(r: &CompressionRun) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<usize>) {
-    (
-        r.rows.iter().map(|x| x.strain).collect(),
-        r.rows.iter().map(|x| x.stress).collect(),
-        r.rows.iter().map(|x| x.phi).collect(),
-        r.rows
-            .iter()
-            .map(|x| x.broken_tension + x.broken_shear)
-            .collect(),
-    )
 }
 
 #[test]
@@ -85,10 +74,11 @@ fn stops_after_sigma_c_with_the_full_runs_readings() {
     );
     assert_eq!(as_.strength.as_ref().unwrap(), &sf);
     let opts = ReadingOptions::default();
-    let (e1, s1, f1, b1) = columns(&full);
-    let (e2, s2, f2, b2) = columns(&short);
-    let rf = readings(&e1, &s1, &f1, &b1, phi0, &opts);
-    let rs = readings(&e2, &s2, &f2, &b2, phi0, &opts);
+    let read = |r: &CompressionRun| {
+        let c = CurveColumns::of(&r.rows);
+        readings(&c.strain, &c.stress, &c.phi, &c.broken, phi0, &opts)
+    };
+    let (rf, rs) = (read(&full), read(&short));
     assert_eq!(rs.e_tangent, rf.e_tangent);
     assert_eq!(rs.e_secant, rf.e_secant);
     assert_eq!(rs.e_initial, rf.e_initial);

@@ -306,7 +306,7 @@ impl Progress for Terminal {
                 r.strain,
                 r.stress,
                 r.z_c,
-                r.broken_tension + r.broken_shear,
+                r.broken(),
                 ns
             ));
         }

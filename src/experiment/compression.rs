@@ -241,17 +241,47 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow
     }
 }
 
+impl CurveRow {
+    /// Bonds broken so far, in either mode.
+    pub fn broken(&self) -> usize {
+        self.broken_tension + self.broken_shear
+    }
+}
+
+/// The columns of a curve the analysis reads.
+pub struct CurveColumns {
+    pub strain: Vec<f64>,
+    /// Pa.
+    pub stress: Vec<f64>,
+    /// Volume fraction.
+    pub phi: Vec<f64>,
+    /// Bonds broken so far.
+    pub broken: Vec<usize>,
+}
+
+impl CurveColumns {
+    /// The columns of `rows`.
+    pub fn of(rows: &[CurveRow]) -> Self {
+        Self {
+            strain: rows.iter().map(|r| r.strain).collect(),
+            stress: rows.iter().map(|r| r.stress).collect(),
+            phi: rows.iter().map(|r| r.phi).collect(),
+            broken: rows.iter().map(CurveRow::broken).collect(),
+        }
+    }
+}
+
 /// Whether the default sigma_c reading of `rows` is final: a sustained
 /// drop with failures was found and the curve reaches past its sustain
 /// window, so no later row can change it (the rule returns the first such
 /// drop, and the load floor is fixed once a bond has broken).
 pub fn failure_established(rows: &[CurveRow], analysis: &AnalysisParams) -> bool {
-    let strain: Vec<f64> = rows.iter().map(|r| r.strain).collect();
-    let stress: Vec<f64> = rows.iter().map(|r| r.stress).collect();
-    let broken: Vec<usize> = rows
-        .iter()
-        .map(|r| r.broken_tension + r.broken_shear)
-        .collect();
+    let CurveColumns {
+        strain,
+        stress,
+        broken,
+        ..
+    } = CurveColumns::of(rows);
     let last = strain.last().copied().unwrap_or(0.0);
     match compressive_strength_at_failure(&strain, &stress, &broken, &analysis.strength_options()) {
         Ok(s) => s

@@ -15,7 +15,9 @@ pub mod probes;
 pub mod setup;
 pub mod summary;
 
-pub use compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, Silent, compress};
+pub use compression::{
+    CompressionRun, CurveColumns, CurveRow, Observer, RunStatus, Schedule, Silent, compress,
+};
 pub use laws::AnySpecimen;
 pub use params::{
     Accuracy, AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams,

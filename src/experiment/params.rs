@@ -265,7 +265,11 @@ impl Accuracy {
     /// Set the protocol's wall speed, time-step factor and end rule.
     pub fn apply(self, p: &mut ExperimentParams) {
         let (speed, f, until) = match self {
-            Accuracy::Paper => (0.01, COMPRESSION_DT_FACTOR, Until::StrainMax),
+            Accuracy::Paper => (
+                CompressionParams::default().wall_speed,
+                COMPRESSION_DT_FACTOR,
+                Until::StrainMax,
+            ),
             Accuracy::Fast => (FAST_WALL_SPEED, FAST_DT_FACTOR, Until::Failure),
         };
         p.compression.wall_speed = speed;

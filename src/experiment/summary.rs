@@ -3,7 +3,7 @@
 //! the paper's fitted predictions at the same nu_c0, the run's cost, the
 //! parameters, the packing's provenance and the program version.
 
-use super::compression::{CompressionRun, RunStatus};
+use super::compression::{CompressionRun, CurveColumns, RunStatus};
 use super::params::{ExperimentParams, Until};
 use super::setup::SpecimenInfo;
 use crate::analysis::{
@@ -80,14 +80,12 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         out.notes = notes;
         return out;
     }
-    let strain: Vec<f64> = run.rows.iter().map(|r| r.strain).collect();
-    let stress: Vec<f64> = run.rows.iter().map(|r| r.stress).collect();
-    let phi: Vec<f64> = run.rows.iter().map(|r| r.phi).collect();
-    let broken: Vec<usize> = run
-        .rows
-        .iter()
-        .map(|r| r.broken_tension + r.broken_shear)
-        .collect();
+    let CurveColumns {
+        strain,
+        stress,
+        phi,
+        broken,
+    } = CurveColumns::of(&run.rows);
     match elastic_modulus(&strain, &stress, &broken, &ModulusOptions::default()) {
         Ok(m) => out.modulus = Some(m),
         Err(e) => notes.push(format!("E: {e}")),

@@ -8,7 +8,7 @@ use super::record::{CaseId, CaseRecord, Measured};
 use super::store::{CaseState, Store};
 use crate::analysis::{ReadingOptions, readings};
 use crate::error::{Error, Result};
-use crate::experiment::{self, CompressionRun, RunStatus};
+use crate::experiment::{self, CompressionRun, CurveColumns, RunStatus};
 use crate::shs::{self, Packing, SamplerConfig};
 use std::collections::HashMap;
 use std::path::Path;
@@ -145,14 +145,12 @@ fn run_compression(
     )?;
     let info = outcome.summary.specimen.clone();
     let run = outcome.run;
-    let strain: Vec<f64> = run.rows.iter().map(|r| r.strain).collect();
-    let stress: Vec<f64> = run.rows.iter().map(|r| r.stress).collect();
-    let phi: Vec<f64> = run.rows.iter().map(|r| r.phi).collect();
-    let broken: Vec<usize> = run
-        .rows
-        .iter()
-        .map(|r| r.broken_tension + r.broken_shear)
-        .collect();
+    let CurveColumns {
+        strain,
+        stress,
+        phi,
+        broken,
+    } = CurveColumns::of(&run.rows);
     let opts = ReadingOptions {
         strength: params.analysis.strength_options(),
         consolidation: crate::analysis::ConsolidationOptions {
