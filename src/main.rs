@@ -41,6 +41,8 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// The report of a sweep directory: scaling fits, checks and figures (report.md, figures/).
     Report(cli::report::ReportArgs),
+    /// Built-in studies: `study accuracy` (speed against accuracy, one knob at a time, accuracy.csv and charts).
+    Study(cli::study::StudyArgs),
 }
 
 fn main() {
@@ -67,6 +69,7 @@ fn main() {
         Command::Bench(a) => cli::bench::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
         Command::Report(a) => cli::report::run(a),
+        Command::Study(a) => cli::study::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

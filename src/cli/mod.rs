@@ -9,5 +9,6 @@ pub mod output_dir;
 pub mod pack;
 pub mod report;
 pub mod scene;
+pub mod study;
 pub mod sweep;
 pub mod validate;

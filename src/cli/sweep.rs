@@ -38,6 +38,10 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Another sweep's output directory whose complete cases with the same
+    /// hash (same inputs) are copied instead of rerun (repeatable).
+    #[arg(long, value_name = "DIR")]
+    pub reuse: Vec<PathBuf>,
 }
 
 /// The progress bar: cost-weighted fraction of the sweep, cases done/failed.
@@ -156,6 +160,17 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     {
         let s = stop.clone();
         let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
+    }
+    for other in &a.reuse {
+        let n = store
+            .import_from(other, &cases)
+            .with_context(|| format!("--reuse {}", other.display()))?;
+        if !a.quiet {
+            println!(
+                "{n} complete cases with the same inputs copied from {}",
+                other.display()
+            );
+        }
     }
     let cost: HashMap<usize, f64> = cases.iter().map(|c| (c.index, sweep::cost(c))).collect();
     let pending: Vec<&Case> = cases

@@ -125,6 +125,10 @@ pub enum ReportKind {
     Protocol,
     /// E and sigma_c against a parameter (Figs. 11-13).
     Sensitivity,
+    /// Every reading's error against the group's most converged setting,
+    /// against the run's cost, and whether a failing setting was reported
+    /// (issue 12: `accuracy.csv`, the Pareto and stability charts).
+    Accuracy,
 }
 
 /// `[group.report]`.
@@ -137,6 +141,9 @@ pub struct GroupReport {
     pub x: Option<String>,
     /// Axis label of `x` (with units).
     pub x_label: Option<String>,
+    /// Accuracy: the setting every other is compared with (a variant label,
+    /// or `N<n>` in a group that varies N); default the group's first.
+    pub reference: Option<String>,
 }
 
 /// The whole file.

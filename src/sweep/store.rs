@@ -14,9 +14,10 @@
 //! way with its error (and tried again at the next start).
 
 use super::config::Case;
-use super::record::CaseRecord;
+use super::record::{CaseId, CaseRecord};
 use crate::error::{Error, Result};
 use crate::shs::Packing;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// The sweep directory.
@@ -141,9 +142,14 @@ impl Store {
     /// copying `done`'s files under `dup`'s name, with `dup`'s own record:
     /// identical cases of different groups run once.
     pub fn copy_case(&self, done: &Case, dup: &Case, record: &CaseRecord) -> Result<()> {
-        let src = self.case_dir(done);
+        self.copy_dir_as(&self.case_dir(done), dup, record)
+    }
+
+    /// Complete `dup` from the files of a complete case directory `src`
+    /// (of this sweep or another), with `dup`'s case.json and `record`.
+    fn copy_dir_as(&self, src: &Path, dup: &Case, record: &CaseRecord) -> Result<()> {
         let staging = self.staging(dup)?;
-        let rd = std::fs::read_dir(&src).map_err(|e| Error::io(&src, e))?;
+        let rd = std::fs::read_dir(src).map_err(|e| Error::io(src, e))?;
         for e in rd.flatten() {
             let name = e.file_name();
             if name == "record.json" || name == "case.json" || !e.path().is_file() {
@@ -154,6 +160,53 @@ impl Store {
         }
         crate::io::write_json(&staging.join("case.json"), dup)?;
         self.commit(dup, &staging, record)
+    }
+
+    /// Complete the `cases` not done here whose twin (same hash: same
+    /// state point, seed, N, passes and parameters) is complete in the
+    /// sweep directory `other` (another sweep's `--out`): its files are
+    /// copied under this sweep's case name, with a record naming this
+    /// sweep's case, and its packing too when this store lacks it. Returns
+    /// how many cases were imported.
+    pub fn import_from(&self, other: &Path, cases: &[Case]) -> Result<usize> {
+        let dir = other.join("cases");
+        let rd = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
+        let mut by_hash: HashMap<String, (PathBuf, CaseRecord)> = HashMap::new();
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let Ok(text) = std::fs::read_to_string(e.path().join("record.json")) else {
+                continue;
+            };
+            let Ok(r) = serde_json::from_str::<CaseRecord>(&text) else {
+                continue;
+            };
+            if r.error.is_none() && r.measured.is_some() {
+                by_hash.entry(r.case.hash.clone()).or_insert((e.path(), r));
+            }
+        }
+        let mut imported = 0;
+        for c in cases {
+            if matches!(self.state(c), CaseState::Done(_)) {
+                continue;
+            }
+            let Some((src, r)) = by_hash.get(&c.hash) else {
+                continue;
+            };
+            let mut r = r.clone();
+            r.case = CaseId::from(c);
+            self.copy_dir_as(src, c, &r)?;
+            let pk = other
+                .join("packings")
+                .join(format!("{}.json", c.packing_key()));
+            let dst = self.packing_path(c);
+            if pk.is_file() && !dst.exists() {
+                std::fs::copy(&pk, &dst).map_err(|e| Error::io(&dst, e))?;
+            }
+            imported += 1;
+        }
+        Ok(imported)
     }
 
     /// The packing of `c` if the store has it and it matches the case.

@@ -12,9 +12,11 @@
 //! load (sweep.json, record.json, case params) -> sections:
 //!   scaling (fits, lambda, Fig. 8; curves Figs. 5, 6, 10) -> r_b check (Fig. 13)
 //!   finite_size (Fig. 9) -> protocol -> sensitivity (Figs. 11-12)
+//!   -> accuracy (issue 12: accuracy.csv, Pareto and stability charts)
 //! doc (Markdown + figures) -> report.md, report.json
 //! ```
 
+pub mod accuracy;
 pub mod definitions;
 pub mod doc;
 pub mod figures;
@@ -74,6 +76,8 @@ pub struct ReportOutcome {
     pub failed: usize,
     pub missing: usize,
     pub scaling: Vec<SetResult>,
+    /// `accuracy.csv`, when the sweep has accuracy groups.
+    pub accuracy_csv: Option<PathBuf>,
     /// Short lines for the terminal (counts, default fits).
     #[serde(skip)]
     pub summary: Vec<String>,
@@ -118,6 +122,7 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
     finite_size::section(&mut doc, &data);
     protocol::section(&mut doc, &data);
     sensitivity::section(&mut doc, &data);
+    let accuracy_csv = accuracy::section(&mut doc, &data, &md_path.with_file_name("accuracy.csv"))?;
     if !doc.skipped.is_empty() {
         doc.h2("Figures not drawn");
         let list: String = doc.skipped.iter().map(|s| format!("- {s}\n")).collect();
@@ -136,6 +141,7 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
         missing,
         summary: Vec::new(),
         scaling: results,
+        accuracy_csv,
     };
     outcome.summary = summary_lines(&data, &outcome);
     crate::io::write_atomic(&md_path, doc.md.as_bytes())?;
