@@ -308,3 +308,93 @@ fn emit_slurm_writes_an_array_of_case_tasks() {
         "nothing run"
     );
 }
+
+/// `--reuse`: a case spelled with an explicit default (another hash) is
+/// the same case as one that leaves it out, and is copied from the other
+/// sweep with its measurements; a case with other inputs is run.
+#[test]
+fn reuse_copies_twins_with_the_same_resolved_inputs_from_another_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a_cfg = write(
+        tmp.path(),
+        "a.toml",
+        r#"
+[sweep]
+name = "a"
+[defaults]
+n = 128
+passes = 100
+seeds = [1]
+[defaults.params]
+compression.strain_max = 0.03
+compression.wall_speed = 0.02
+[[group]]
+name = "points"
+points = [[0.3, 0.13]]
+"#,
+    );
+    let b_cfg = write(
+        tmp.path(),
+        "b.toml",
+        r#"
+[sweep]
+name = "b"
+[defaults]
+n = 128
+passes = 100
+seeds = [1]
+[defaults.params]
+compression.strain_max = 0.03
+compression.wall_speed = 0.02
+[[group]]
+name = "r_b"
+points = [[0.3, 0.13]]
+[[group.variant]]
+label = "rb0.5"
+params = { material = { bond_radius_ratio = 0.5 } }
+[[group.variant]]
+label = "rb0.4"
+params = { material = { bond_radius_ratio = 0.4 } }
+"#,
+    );
+    let (a, b) = (tmp.path().join("A"), tmp.path().join("B"));
+    let (ok, _) = run(&[
+        "sweep",
+        a_cfg.to_str().unwrap(),
+        "--out",
+        a.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(ok);
+    let (ok, text) = run(&[
+        "sweep",
+        b_cfg.to_str().unwrap(),
+        "--out",
+        b.to_str().unwrap(),
+        "--reuse",
+        a.to_str().unwrap(),
+    ]);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("1 complete cases with the same inputs copied"),
+        "{text}"
+    );
+    assert!(text.contains("1 run now"), "{text}");
+    let (ra, rb) = (records(&a), records(&b));
+    let find = |rs: &[serde_json::Value], v: &str| {
+        rs.iter()
+            .find(|r| r["case"]["variant"] == v)
+            .unwrap_or_else(|| panic!("no {v}"))
+            .clone()
+    };
+    let (base, copy, other) = (find(&ra, "base"), find(&rb, "rb0.5"), find(&rb, "rb0.4"));
+    // the copy carries the original's measurements (wall seconds included)
+    // under its own case, hash and directory
+    assert_eq!(copy["measured"], base["measured"]);
+    assert_ne!(copy["case"]["hash"], base["case"]["hash"]);
+    assert_eq!(copy["case"]["group"], "r_b");
+    assert_ne!(
+        other["measured"]["e_tangent"],
+        base["measured"]["e_tangent"]
+    );
+}

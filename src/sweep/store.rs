@@ -162,12 +162,15 @@ impl Store {
         self.commit(dup, &staging, record)
     }
 
-    /// Complete the `cases` not done here whose twin (same hash: same
-    /// state point, seed, N, passes and parameters) is complete in the
-    /// sweep directory `other` (another sweep's `--out`): its files are
-    /// copied under this sweep's case name, with a record naming this
-    /// sweep's case, and its packing too when this store lacks it. Returns
-    /// how many cases were imported.
+    /// Complete the `cases` not done here whose twin is complete in the
+    /// sweep directory `other` (another sweep's `--out`): the same hash, or
+    /// the same state point, seed, N, passes and *resolved* parameters
+    /// (a variant that spells out a default, `bond_radius_ratio = 0.5`, is
+    /// the case that leaves it out; the hash, of the parameter table as
+    /// written, tells them apart). The twin's files are copied under this
+    /// sweep's case name with a record naming this sweep's case, and its
+    /// packing too when this store lacks it. Returns how many cases were
+    /// imported.
     pub fn import_from(&self, other: &Path, cases: &[Case]) -> Result<usize> {
         let dir = other.join("cases");
         let rd = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -186,12 +189,25 @@ impl Store {
                 by_hash.entry(r.case.hash.clone()).or_insert((e.path(), r));
             }
         }
+        // the other sweep's cases, as its manifest's file defines them
+        let theirs = Store {
+            root: other.to_path_buf(),
+        };
+        let mut by_key: HashMap<String, (PathBuf, CaseRecord)> = HashMap::new();
+        for c in manifest_cases(other) {
+            if let (Some(k), CaseState::Done(r)) = (resolved_key(&c), theirs.state(&c)) {
+                by_key.entry(k).or_insert((theirs.case_dir(&c), *r));
+            }
+        }
         let mut imported = 0;
         for c in cases {
             if matches!(self.state(c), CaseState::Done(_)) {
                 continue;
             }
-            let Some((src, r)) = by_hash.get(&c.hash) else {
+            let twin = by_hash
+                .get(&c.hash)
+                .or_else(|| resolved_key(c).and_then(|k| by_key.get(&k)));
+            let Some((src, r)) = twin else {
                 continue;
             };
             let mut r = r.clone();
@@ -229,4 +245,37 @@ impl Store {
     pub fn save_packing(&self, c: &Case, p: &Packing) -> Result<()> {
         p.save(&self.packing_path(c))
     }
+}
+
+/// What decides a case's result, resolved: state point, seed, N, passes
+/// and the full validated parameters (defaults filled in; the thread count,
+/// which changes no bit, left out).
+fn resolved_key(c: &Case) -> Option<String> {
+    let mut p = c.experiment_params().ok()?;
+    p.solver.threads = 0;
+    Some(format!(
+        "{}|{}|{}|{}|{}|{}",
+        c.phi,
+        c.tau,
+        c.seed,
+        c.n,
+        c.passes,
+        serde_json::to_string(&p).ok()?
+    ))
+}
+
+/// The cases of the sweep in `dir`, from the file text its sweep.json
+/// keeps (none when it cannot be read or no longer parses).
+fn manifest_cases(dir: &Path) -> Vec<Case> {
+    let Ok(text) = std::fs::read_to_string(dir.join("sweep.json")) else {
+        return Vec::new();
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Vec::new();
+    };
+    v.get("config_text")
+        .and_then(|t| t.as_str())
+        .and_then(|t| super::config::SweepConfig::from_toml_str(t).ok())
+        .and_then(|cfg| cfg.cases().ok())
+        .unwrap_or_default()
 }
