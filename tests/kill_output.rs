@@ -177,3 +177,100 @@ fn a_run_killed_between_the_renames_is_undone_at_the_next_start() {
     assert!(snapshot(&out) == before, "the earlier run was not restored");
     assert!(!old.exists() && !stale.exists());
 }
+
+/// A short run into `out` that completes in about a second.
+fn spawn_short_run(p: &Path, out: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_shsdem"))
+        .args([
+            "compress",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--strain-max",
+            "0.03",
+            "--wall-velocity",
+            "0.05",
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// The kill test: SIGKILL at 20 pseudo-random moments (a fixed
+/// seed) spread over the whole life of a short run, from before the
+/// specimen exists to after the run ended, into a directory holding a
+/// complete earlier run. After each, the directory holds the earlier run
+/// byte for byte, or a complete new run (the file set of a new run and a
+/// completed summary at the new strain) — never a mixture.
+#[test]
+fn sigkill_at_random_moments_leaves_old_or_complete_new_never_a_mixture() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let runs = dir.path().join("runs");
+    std::fs::create_dir(&runs).unwrap();
+    let out = runs.join("run");
+    complete_run(&p, &out);
+    let old = snapshot(&out);
+    // how long a new run takes, and what it leaves
+    let reference = runs.join("reference");
+    let t0 = Instant::now();
+    let status = spawn_short_run(&p, &reference).wait().unwrap();
+    let duration = t0.elapsed();
+    assert!(status.success());
+    // a new run's files are those bytes, but for the wall time in its summary
+    let new_run = snapshot(&reference);
+    std::fs::remove_dir_all(&reference).unwrap();
+    assert_ne!(new_run["curve.csv"], old["curve.csv"]);
+    let mut rng: u64 = 0x9e37_79b9_7f4a_7c15;
+    let (mut kept_old, mut got_new) = (0, 0);
+    let mut current = old.clone();
+    for k in 0..20 {
+        rng = rng
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let fraction = (rng >> 11) as f64 / (1u64 << 53) as f64;
+        let delay = duration.mul_f64(1.3 * fraction);
+        let mut child = spawn_short_run(&p, &out);
+        std::thread::sleep(delay);
+        let _ = Command::new("kill")
+            .args(["-KILL", &child.id().to_string()])
+            .status();
+        let _ = child.wait();
+        let after = snapshot(&out);
+        if after == current {
+            kept_old += 1;
+            continue;
+        }
+        // not the earlier run: it must be a complete new one
+        assert_eq!(
+            after.keys().collect::<Vec<_>>(),
+            new_run.keys().collect::<Vec<_>>(),
+            "kill {k} after {delay:?}: another set of files"
+        );
+        for (name, bytes) in &after {
+            if name != "summary.json" {
+                assert!(
+                    *bytes == new_run[name],
+                    "kill {k} after {delay:?}: {name} is not the new run's (a mixture)"
+                );
+            }
+        }
+        let summary: serde_json::Value =
+            serde_json::from_slice(&after["summary.json"]).expect("a whole summary.json");
+        assert_eq!(summary["status"], "completed", "kill {k} after {delay:?}");
+        let reached = summary["strain_reached"].as_f64().unwrap();
+        // to within one step of the new run's strain_max
+        assert!((reached - 0.03).abs() < 1e-5, "kill {k}: strain {reached}");
+        got_new += 1;
+        current = after;
+    }
+    // the moments covered both outcomes (the spread is over 1.3 run times)
+    assert!(kept_old > 0 && got_new > 0, "old {kept_old}, new {got_new}");
+    // the next start tidies what the killed runs left beside the directory
+    complete_run(&p, &out);
+    assert_eq!(others(&runs, &["run"]), Vec::<String>::new());
+}
