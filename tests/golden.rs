@@ -11,6 +11,11 @@
 //! does not break it, a changed bit does. Run with `GOLDEN_PRINT=1` to print
 //! the current values instead of asserting (`cargo test --release --test
 //! golden -- --nocapture`).
+//!
+//! History: the pins changed once on purpose when JSON floats began to be
+//! read exactly (serde_json `float_roundtrip`): the default parser read a
+//! few of a packing file's 17-digit coordinates 1 ulp off, so a packing
+//! loaded from its file was not the packing that was sampled.
 
 mod common;
 use common::shsdem;
@@ -282,7 +287,7 @@ fn golden_packing_bits() {
             "positions+contacts",
             json_hash(&p, &["n", "radius", "box", "positions", "contacts", "z_c"]),
         )],
-        &[("positions+contacts", 0x13573bd6a8e07027)],
+        &[("positions+contacts", 0x52b7a0f0716f9f49)],
     );
 }
 
@@ -294,10 +299,10 @@ fn golden_compression_pfc() {
         "pfc",
         &compression_hashes(&p, dir.path(), "pfc"),
         &[
-            ("curve", 0xeae295c80aa9d635),
-            ("events", 0xe149436d5f4f3155),
-            ("bond_stress", 0xa1f1b52c28dfabec),
-            ("summary", 0xc8d5497350bb5f1a),
+            ("curve", 0x4b55f0f8f3e14841),
+            ("events", 0xc9aa0e3ff94ef09b),
+            ("bond_stress", 0x9c8a45ef3871c09a),
+            ("summary", 0x92c5b57c755315e7),
         ],
     );
 }
@@ -310,10 +315,10 @@ fn golden_compression_bpm() {
         "bpm",
         &compression_hashes(&p, dir.path(), "bpm"),
         &[
-            ("curve", 0x5abc9b16d1b8c965),
-            ("events", 0x533e5c9a96e79078),
-            ("bond_stress", 0x421ed48de3f65334),
-            ("summary", 0xc655a99f47b9de0d),
+            ("curve", 0x8c575fe415eb51ac),
+            ("events", 0x510a7ad6eba939cc),
+            ("bond_stress", 0x59a15df296c68716),
+            ("summary", 0x416e765ca2e75277),
         ],
     );
 }
@@ -326,10 +331,10 @@ fn golden_compression_central() {
         "central",
         &compression_hashes(&p, dir.path(), "central"),
         &[
-            ("curve", 0xb858b1d937d44903),
+            ("curve", 0xf1d2c9ddc8b45957),
             ("events", 0xa8c7f832281a39c5),
-            ("bond_stress", 0xac3379e15fe2a27a),
-            ("summary", 0xfb96ed520eff68d3),
+            ("bond_stress", 0x6a6fd104fb5ecdff),
+            ("summary", 0xb3e662197c2a8ba5),
         ],
     );
 }
@@ -424,8 +429,8 @@ fn golden_bench_checksums() {
             ("post-peak", grab("after the peak")),
         ],
         &[
-            ("intact", 0xd749f55c49e2678a),
-            ("post-peak", 0xfce7cc046674a017),
+            ("intact", 0xc6f793c76bd37e8e),
+            ("post-peak", 0xf6196e2573e33321),
         ],
     );
 }

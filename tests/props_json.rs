@@ -291,3 +291,33 @@ proptest! {
         }
     }
 }
+
+/// A packing written and read back is the packing that was sampled, bit
+/// for bit (the sampler's 17-digit coordinates read exactly: with the
+/// parser's default fast path some came back 1 ulp off, and a compression
+/// of the file differed from one of the sample by 0.1 % in E).
+#[test]
+fn a_saved_packing_reads_back_bit_for_bit() {
+    let cfg = SamplerConfig {
+        n: 512,
+        phi: 0.3,
+        tau: 0.13,
+        seed: 7,
+        passes: 50,
+        ..Default::default()
+    };
+    let s = sample(&cfg, |_| {}).unwrap();
+    let p = Packing::from_sample(&cfg, &s).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("p.json");
+    p.save(&f).unwrap();
+    let q = Packing::load(&f).unwrap();
+    let bits = |p: &Packing| -> Vec<u64> {
+        p.positions
+            .iter()
+            .flat_map(|x| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            .chain([p.radius.to_bits()])
+            .collect()
+    };
+    assert_eq!(bits(&q), bits(&p));
+}

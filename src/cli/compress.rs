@@ -148,13 +148,52 @@ impl RunOptions {
 
 #[derive(Args)]
 pub struct CompressArgs {
-    /// Packing file written by `shsdem pack`.
-    pub packing: PathBuf,
+    /// Packing file written by `shsdem pack` (not with --resume, which takes it from the checkpoint).
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    pub packing: Option<PathBuf>,
     /// Output directory: the run writes beside it and replaces it as a whole when the run ends (completed, interrupted or unstable); a killed run leaves it as it was.
     #[arg(long)]
     pub out: PathBuf,
+    /// Write a checkpoint, OUT.checkpoint.json, every STRAIN of axial strain (> 0): the full solver state and the outputs so far; `--resume` continues from it bit for bit. It stays after the run.
+    #[arg(long, value_name = "STRAIN", allow_negative_numbers = true)]
+    pub checkpoint_every: Option<f64>,
+    /// Continue the run a checkpoint saved (packing and parameters come from it; only --threads, --quiet and --checkpoint-every may be given). The curve, events and readings are those of the uninterrupted run.
+    #[arg(long, value_name = "CHECKPOINT.json")]
+    pub resume: Option<PathBuf>,
     #[command(flatten)]
     pub run: RunOptions,
+}
+
+/// Where `--checkpoint-every` writes: `OUT.checkpoint.json` beside the
+/// output directory (which is replaced as a whole at the end).
+pub fn checkpoint_path(out: &Path) -> PathBuf {
+    let mut name = out
+        .file_name()
+        .map_or_else(|| "run".into(), |n| n.to_os_string());
+    name.push(".checkpoint.json");
+    out.with_file_name(name)
+}
+
+/// The flags that set parameters, named as the user typed them, when
+/// given (refused with --resume).
+fn parameter_flags(o: &RunOptions) -> Vec<&'static str> {
+    [
+        ("--strain-max", o.strain_max.is_some()),
+        ("--wall-velocity", o.wall_velocity.is_some()),
+        ("--params", o.params.is_some()),
+        ("--seating", o.seating.is_some()),
+        ("--until", o.until.is_some()),
+        ("--accuracy", o.accuracy.is_some()),
+        ("--dt-factor", o.dt_factor.is_some()),
+        ("--output-interval", o.output_interval.is_some()),
+        ("--bond-stress-at", o.bond_stress_at.is_some()),
+        ("--dump-every", o.dump_every.is_some()),
+        ("--bond-law", o.bond_law.is_some()),
+        ("--bond-smooth", o.bond_smooth),
+    ]
+    .into_iter()
+    .filter_map(|(name, given)| given.then_some(name))
+    .collect()
 }
 
 #[derive(Args)]
@@ -330,6 +369,20 @@ fn run_on_terminal(
     out: &Path,
     quiet: bool,
 ) -> anyhow::Result<Outcome> {
+    run_on_terminal_with(packing, source, params, staged, out, quiet, None, None)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_on_terminal_with(
+    packing: &Packing,
+    source: &str,
+    params: &ExperimentParams,
+    staged: Staged,
+    out: &Path,
+    quiet: bool,
+    checkpoint_file: Option<experiment::CheckpointPlan>,
+    resume: Option<experiment::CompressionCheckpoint>,
+) -> anyhow::Result<Outcome> {
     let mut terminal = Terminal::new(quiet);
     let stop = terminal.stop();
     let outcome = experiment::run(
@@ -340,6 +393,8 @@ fn run_on_terminal(
         experiment::RunOptions {
             progress: Some(&mut terminal),
             stop: Some(&stop),
+            checkpoint_file,
+            resume,
             ..Default::default()
         },
     )?;
@@ -405,11 +460,72 @@ fn print_summary(s: &Summary, dir: &Path) {
 }
 
 pub fn run(a: CompressArgs) -> anyhow::Result<()> {
-    let params = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
-    let packing = Packing::load(&a.packing)?;
-    let source = a.packing.display().to_string();
+    let plan = match a.checkpoint_every {
+        None => None,
+        Some(e) if e.is_finite() && e > 0.0 => Some(experiment::CheckpointPlan {
+            path: checkpoint_path(&a.out),
+            every_strain: e,
+        }),
+        Some(e) => bail!("--checkpoint-every {e}: must be a strain > 0 (e.g. 0.05)"),
+    };
+    let (packing, source, params, resume) = match &a.resume {
+        Some(file) => {
+            let flags = parameter_flags(&a.run);
+            if !flags.is_empty() {
+                bail!(
+                    "--resume continues the run as its checkpoint set it up (packing and parameters); \
+                     {} cannot change it (only --threads, --quiet and --checkpoint-every may be given)",
+                    flags.join(", ")
+                );
+            }
+            let cp = experiment::CompressionCheckpoint::load(file)?;
+            let mut params = cp.params.clone();
+            if let Some(t) = a.run.threads {
+                // results do not depend on the thread count
+                params.solver.threads = t;
+            }
+            println!(
+                "resuming {} at strain {:.4} (step {}), written by {}",
+                cp.packing_source, cp.strain, cp.step, cp.program
+            );
+            if params.compression.dump_interval > 0 {
+                eprintln!(
+                    "note: dump.lammpstrj of the resumed run holds the frames from strain {:.4} on",
+                    cp.strain
+                );
+            }
+            (
+                cp.packing.clone(),
+                cp.packing_source.clone(),
+                params,
+                Some(cp),
+            )
+        }
+        None => {
+            let params = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
+            let file = a
+                .packing
+                .as_ref()
+                .expect("clap requires PACKING without --resume");
+            (
+                Packing::load(file)?,
+                file.display().to_string(),
+                params,
+                None,
+            )
+        }
+    };
     let staged = Staged::begin(&a.out)?;
-    run_on_terminal(&packing, &source, &params, staged, &a.out, a.run.quiet)?;
+    run_on_terminal_with(
+        &packing,
+        &source,
+        &params,
+        staged,
+        &a.out,
+        a.run.quiet,
+        plan,
+        resume,
+    )?;
     Ok(())
 }
 

@@ -48,5 +48,6 @@ pub use params::{CoulombNormal, DEFAULT_DT_FACTOR, MaterialParams, SolverParams}
 pub use state::{ParticleSpec, ParticleState};
 pub use system::{
     Bond, DEFAULT_BOND_GAP_RATIO, Energies, FailureEvent, Simulation, System, SystemBuilder,
+    SystemState,
 };
 pub use walls::Wall;

@@ -47,6 +47,14 @@ impl NeighborList {
         &self.reference
     }
 
+    /// Put back a list saved from a list of the same particles and skin
+    /// (a checkpoint): its pairs, reference positions and build count.
+    pub fn restore(&mut self, reference: Vec<Vector3<f64>>, pairs: Vec<(u32, u32)>, builds: u64) {
+        self.reference = reference;
+        self.pairs = pairs;
+        self.builds = builds;
+    }
+
     /// True when the largest squared displacement since the last build,
     /// `max_disp2`, exceeds (skin/2)^2.
     pub fn exceeded_max(&self, max_disp2: f64) -> bool {

@@ -19,10 +19,10 @@ use super::probes::{
 use super::setup::{Member, Specimen};
 use crate::analysis::compressive_strength_at_failure;
 use crate::dem::laws::FailureMode;
-use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
-use crate::dem::{FailureEvent, System};
+use crate::dem::laws::{BondLaw, LinearContact, LinearContactState, ParallelBond};
+use crate::dem::{FailureEvent, System, SystemState};
 use crate::error::Error;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -60,7 +60,7 @@ impl Schedule {
 }
 
 /// One row of `curve.csv`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CurveRow {
     /// Steps done.
     pub step: u64,
@@ -91,7 +91,7 @@ pub struct CurveRow {
 }
 
 /// One row of `events.csv`: a bond failure.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct EventRow {
     /// Step.
     pub step: u64,
@@ -118,7 +118,7 @@ pub struct EventRow {
 }
 
 /// The bond stresses at one requested strain.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BondStressSnapshot {
     /// Requested strain.
     pub target_strain: f64,
@@ -178,6 +178,14 @@ impl CompressionRun {
 pub trait Observer<B: BondLaw = ParallelBond> {
     /// A new row (the last of `rows`); `sim` is the state it was measured on.
     fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>);
+    /// After a row (not the last of the run): whether to call
+    /// [`Observer::checkpoint`] now.
+    fn checkpoint_due(&mut self, _row: &CurveRow) -> bool {
+        false
+    }
+    /// The loop's state and the system after a row, to continue the run
+    /// later ([`compress_from`]).
+    fn checkpoint(&mut self, _state: &LoopState, _sim: &System<LinearContact, B>) {}
     /// A dump step (every `dump_interval` steps when that is not 0);
     /// `packing_index` maps the spheres of `sim` to the packing's indices.
     fn frame(
@@ -301,6 +309,27 @@ fn interrupted() -> RunStatus {
     }
 }
 
+/// What the loop has measured so far: with the system's state, all a
+/// resumed run needs to continue bit for bit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LoopState {
+    pub rows: Vec<CurveRow>,
+    pub events: Vec<EventRow>,
+    pub snapshots: Vec<BondStressSnapshot>,
+    pub broken: FailureCount,
+    /// Index of the next requested bond-stress strain.
+    pub next_target: usize,
+    /// Wall-clock time of the stepping so far, s.
+    pub wall_seconds: f64,
+}
+
+/// Where a resumed run starts: the loop's state and the system's, as a
+/// checkpoint saved them.
+pub struct Resume<B: BondLaw> {
+    pub state: LoopState,
+    pub system: SystemState<LinearContactState, B::State>,
+}
+
 /// Compress the specimen to `strain_max` (or until `stop` is set or a
 /// stability check fires; the measurements so far are returned either way).
 pub fn compress<B: BondLaw>(
@@ -309,8 +338,44 @@ pub fn compress<B: BondLaw>(
     stop: &AtomicBool,
     observer: &mut dyn Observer<B>,
 ) -> CompressionRun {
-    let c = &params.compression;
     let gauge = AxialGauge::new(&spec.info, &spec.sim);
+    run_loop(spec, &gauge, params, stop, observer, None)
+}
+
+/// [`compress`], continuing from `resume`: the specimen must be the one
+/// prepared from the same packing and parameters as the run that saved it
+/// (its initial state fixes the gauge); its system is put in the saved
+/// state (refused when it does not fit) and the loop goes on from the
+/// saved row.
+pub fn compress_from<B: BondLaw>(
+    spec: &mut Specimen<B>,
+    params: &ExperimentParams,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer<B>,
+    resume: Resume<B>,
+) -> crate::error::Result<CompressionRun> {
+    // the gauge of the initial state, before the saved one replaces it
+    let gauge = AxialGauge::new(&spec.info, &spec.sim);
+    spec.sim.restore_state(resume.system)?;
+    Ok(run_loop(
+        spec,
+        &gauge,
+        params,
+        stop,
+        observer,
+        Some(resume.state),
+    ))
+}
+
+fn run_loop<B: BondLaw>(
+    spec: &mut Specimen<B>,
+    gauge: &AxialGauge,
+    params: &ExperimentParams,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer<B>,
+    resume: Option<LoopState>,
+) -> CompressionRun {
+    let c = &params.compression;
     let Schedule {
         dt,
         steps_total,
@@ -324,16 +389,22 @@ pub fn compress<B: BondLaw>(
         .collect();
     targets.sort_by(f64::total_cmp);
     targets.dedup();
-    let mut next_target = 0;
-    let mut broken = FailureCount::default();
-    let mut events = Vec::new();
-    let mut snapshots = Vec::new();
-    let mut rows = vec![measure(spec, &gauge, broken)];
+    let resumed = resume.is_some();
+    let mut ls = match resume {
+        Some(state) => state,
+        None => LoopState {
+            rows: vec![measure(spec, gauge, FailureCount::default())],
+            events: Vec::new(),
+            snapshots: Vec::new(),
+            broken: FailureCount::default(),
+            next_target: 0,
+            wall_seconds: 0.0,
+        },
+    };
     let mut status = RunStatus::Completed;
-    if c.dump_interval > 0 {
+    if c.dump_interval > 0 && !resumed {
         observer.frame(&spec.sim, &spec.member, &spec.packing_index);
     }
-    let mut wall_seconds = 0.0;
     while spec.sim.step_count() < steps_total {
         if stop.load(Ordering::Relaxed) {
             status = interrupted();
@@ -359,12 +430,12 @@ pub fn compress<B: BondLaw>(
             let piece = (until - spec.sim.step_count()).min(STOP_CHECK_STEPS);
             result = spec.sim.run(piece);
         }
-        wall_seconds += t1.elapsed().as_secs_f64();
+        ls.wall_seconds += t1.elapsed().as_secs_f64();
         let end = (spec.sim.step_count(), gauge.displacement(&spec.sim));
         for e in spec.sim.drain_failure_events() {
-            broken.record(&e);
+            ls.broken.record(&e);
             let strain = gauge.strain(travel_at(e.step, start, end));
-            events.push(event_row(&e, &spec.packing_index, strain));
+            ls.events.push(event_row(&e, &spec.packing_index, strain));
         }
         if let Err(e) = result {
             let reason = match e {
@@ -378,8 +449,8 @@ pub fn compress<B: BondLaw>(
             // the state moved past the last row: one more row, off the
             // schedule, so the curve ends where the events end
             if spec.sim.step_count() > now {
-                rows.push(measure(spec, &gauge, broken));
-                observer.row(&rows, &spec.sim);
+                ls.rows.push(measure(spec, gauge, ls.broken));
+                observer.row(&ls.rows, &spec.sim);
             }
             status = interrupted();
             break;
@@ -391,22 +462,33 @@ pub fn compress<B: BondLaw>(
         if now % steps_per_row != 0 && now != steps_total {
             continue;
         }
-        let row = measure(spec, &gauge, broken);
-        while next_target < targets.len() && row.strain >= targets[next_target] - 1e-12 {
-            snapshots.push(BondStressSnapshot {
-                target_strain: targets[next_target],
+        let row = measure(spec, gauge, ls.broken);
+        while ls.next_target < targets.len() && row.strain >= targets[ls.next_target] - 1e-12 {
+            ls.snapshots.push(BondStressSnapshot {
+                target_strain: targets[ls.next_target],
                 strain: row.strain,
                 step: spec.sim.step_count(),
                 rows: bond_stresses(&spec.sim, &spec.packing_index, &params.material),
             });
-            next_target += 1;
+            ls.next_target += 1;
         }
-        rows.push(row);
-        observer.row(&rows, &spec.sim);
-        if c.until == Until::Failure && failure_established(&rows, &params.analysis) {
+        ls.rows.push(row);
+        observer.row(&ls.rows, &spec.sim);
+        if c.until == Until::Failure && failure_established(&ls.rows, &params.analysis) {
             break;
         }
+        let last = ls.rows.last().expect("a row was just pushed");
+        if now < steps_total && observer.checkpoint_due(last) {
+            observer.checkpoint(&ls, &spec.sim);
+        }
     }
+    let LoopState {
+        rows,
+        events,
+        snapshots,
+        wall_seconds,
+        ..
+    } = ls;
     CompressionRun {
         rows,
         events,

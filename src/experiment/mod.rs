@@ -6,6 +6,7 @@
 //! [`probes`]) -> tables ([`output`]) -> [`analyse`] (E, sigma_c, lambda by
 //! [`crate::analysis`]) -> figures -> `summary.json` ([`summary`]).
 
+pub mod checkpoint;
 pub mod compression;
 pub mod laws;
 pub mod output;
@@ -15,14 +16,16 @@ pub mod probes;
 pub mod setup;
 pub mod summary;
 
+pub use checkpoint::CompressionCheckpoint;
 pub use compression::{
-    CompressionRun, CurveColumns, CurveRow, Observer, RunStatus, Schedule, Silent, compress,
+    CompressionRun, CurveColumns, CurveRow, LoopState, Observer, Resume, RunStatus, Schedule,
+    Silent, compress, compress_from,
 };
 pub use laws::AnySpecimen;
 pub use params::{
     Accuracy, AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams,
     Seating, Until,
 };
-pub use pipeline::{Outcome, Progress, RunOptions, run, run_specimen};
+pub use pipeline::{CheckpointPlan, Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};
 pub use summary::{CurveAnalysis, Summary, analyse, summarize};

@@ -7,7 +7,11 @@
 //! files, warnings) is plain data. A sweep can therefore call it from
 //! worker threads, one case per thread (each case with its own directory).
 
-use super::compression::{CompressionRun, CurveRow, Observer, RunStatus, Schedule, compress};
+use super::checkpoint::{CHECKPOINT_FORMAT, CHECKPOINT_KIND, CompressionCheckpoint};
+use super::compression::{
+    CompressionRun, CurveRow, LoopState, Observer, Resume, RunStatus, Schedule, compress,
+    compress_from,
+};
 use super::laws::{AnySpecimen, with_specimen};
 use super::output::{self, DumpWriter};
 use super::params::{BondLawKind, ExperimentParams};
@@ -49,6 +53,20 @@ pub struct RunOptions<'a> {
     /// much time since the last write, so a killed process still leaves
     /// the curve; `None`: written only at the end.
     pub checkpoint: Option<Duration>,
+    /// Write a full checkpoint (to continue the run bit for bit) every so
+    /// much strain; `None`: none.
+    pub checkpoint_file: Option<CheckpointPlan>,
+    /// Continue the run this checkpoint saved (it must come from the same
+    /// packing and parameters; [`run_specimen`] checks).
+    pub resume: Option<CompressionCheckpoint>,
+}
+
+/// Where and how often [`RunOptions::checkpoint_file`] writes.
+#[derive(Debug, Clone)]
+pub struct CheckpointPlan {
+    pub path: PathBuf,
+    /// Strain between checkpoints, > 0.
+    pub every_strain: f64,
 }
 
 impl Default for RunOptions<'_> {
@@ -57,6 +75,8 @@ impl Default for RunOptions<'_> {
             progress: None,
             stop: None,
             checkpoint: Some(CHECKPOINT_INTERVAL),
+            checkpoint_file: None,
+            resume: None,
         }
     }
 }
@@ -114,7 +134,21 @@ pub fn run_specimen(
         mut progress,
         stop,
         checkpoint,
+        checkpoint_file,
+        resume,
     } = options;
+    if let Some(cp) = &resume {
+        // the thread count changes no bit; everything else must match
+        let mut saved = cp.params.clone();
+        saved.solver.threads = params.solver.threads;
+        if saved != *params || cp.packing != *packing {
+            return Err(Error::Other(
+                "the checkpoint was written by a run of another packing or other parameters; \
+                 resume takes both from the checkpoint"
+                    .into(),
+            ));
+        }
+    }
     if let Some(p) = progress.as_deref_mut() {
         p.started(
             &info,
@@ -128,16 +162,43 @@ pub fn run_specimen(
         0 => None,
         _ => Some(DumpWriter::create(&dir.join("dump.lammpstrj"))?),
     };
+    let next_checkpoint = checkpoint_file.as_ref().map(|plan| {
+        let done = resume.as_ref().map_or(0.0, |cp| cp.strain);
+        ((done / plan.every_strain).floor() + 1.0) * plan.every_strain
+    });
     let mut recorder = Recorder {
         progress,
         curve: dir.join("curve.csv"),
         checkpoint,
         last_checkpoint: Instant::now(),
         dump,
+        full: checkpoint_file.map(|plan| FullCheckpoints {
+            next: next_checkpoint.unwrap_or(plan.every_strain),
+            plan,
+            packing: packing.clone(),
+            source: source.to_string(),
+            params: params.clone(),
+            error: None,
+        }),
     };
     let never = AtomicBool::new(false);
     let stop = stop.unwrap_or(&never);
-    let run = with_specimen!(&mut specimen, s => compress(s, params, stop, &mut recorder));
+    let run = with_specimen!(&mut specimen, s => match &resume {
+        None => compress(s, params, stop, &mut recorder),
+        Some(cp) => {
+            let system = serde_json::from_value(cp.system.clone()).map_err(|e| {
+                Error::Other(format!(
+                    "checkpoint: the solver state is not one of bond law {:?}: {e}",
+                    params.bond.law
+                ))
+            })?;
+            let resume = Resume {
+                state: cp.loop_state.clone(),
+                system,
+            };
+            compress_from(s, params, stop, &mut recorder, resume)?
+        }
+    });
     if let Some(p) = recorder.progress.as_deref_mut() {
         p.finished(&run.status);
     }
@@ -151,6 +212,9 @@ pub fn run_specimen(
     // analyse, figures
     let analysis = summary::analyse(&run, &info, params);
     let mut warnings = Vec::new();
+    if let Some(e) = recorder.full.as_ref().and_then(|f| f.error.clone()) {
+        warnings.push(format!("checkpoint not written: {e}"));
+    }
     match output::write_figures(dir, &run, &analysis) {
         Ok(f) => files.extend(f),
         Err(e) => warnings.push(format!("plots not written: {e}")),
@@ -204,13 +268,26 @@ fn check_step_count(
 }
 
 /// The loop's observer in a pipeline run: forwards rows to the progress
-/// report, checkpoints the curve, writes dump frames.
+/// report, checkpoints the curve, writes dump frames and full checkpoints.
 struct Recorder<'a> {
     progress: Option<&'a mut (dyn Progress + Send)>,
     curve: PathBuf,
     checkpoint: Option<Duration>,
     last_checkpoint: Instant,
     dump: Option<DumpWriter>,
+    full: Option<FullCheckpoints>,
+}
+
+/// The full checkpoints of a run: what each file holds besides the state.
+struct FullCheckpoints {
+    plan: CheckpointPlan,
+    /// Strain of the next one.
+    next: f64,
+    packing: Packing,
+    source: String,
+    params: ExperimentParams,
+    /// The first write error (the run goes on; the outcome warns).
+    error: Option<String>,
 }
 
 impl<B: BondLaw> Observer<B> for Recorder<'_> {
@@ -225,6 +302,41 @@ impl<B: BondLaw> Observer<B> for Recorder<'_> {
             // best effort: the final write reports errors
             let _ = write_csv(&self.curve, rows);
             self.last_checkpoint = Instant::now();
+        }
+    }
+
+    fn checkpoint_due(&mut self, row: &CurveRow) -> bool {
+        self.full
+            .as_ref()
+            .is_some_and(|f| row.strain >= f.next - 1e-12)
+    }
+
+    fn checkpoint(&mut self, state: &LoopState, sim: &System<LinearContact, B>) {
+        let Some(f) = &mut self.full else { return };
+        let last = state.rows.last();
+        let strain = last.map_or(0.0, |r| r.strain);
+        while f.next <= strain + 1e-12 {
+            f.next += f.plan.every_strain;
+        }
+        let written = serde_json::to_value(sim.save_state())
+            .map_err(|e| Error::Other(e.to_string()))
+            .and_then(|system| {
+                CompressionCheckpoint {
+                    kind: CHECKPOINT_KIND.into(),
+                    format: CHECKPOINT_FORMAT,
+                    program: crate::io::program_version(),
+                    packing_source: f.source.clone(),
+                    packing: f.packing.clone(),
+                    params: f.params.clone(),
+                    strain,
+                    step: sim.step_count(),
+                    loop_state: state.clone(),
+                    system,
+                }
+                .save(&f.plan.path)
+            });
+        if let (Err(e), None) = (written, &f.error) {
+            f.error = Some(e.to_string());
         }
     }
 

@@ -139,7 +139,7 @@ impl MechanicalEnergy {
 
 /// The stresses of one intact bond (a row of `bond_stress_<strain>.csv`,
 /// the paper's Fig. 7).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct BondStressRow {
     /// Bond index.
     pub bond: usize,
@@ -180,7 +180,7 @@ pub fn bond_stresses<B: BondLaw>(
 }
 
 /// Bonds broken so far, by mode.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct FailureCount {
     /// Broken in tension.
     pub tension: usize,

@@ -141,6 +141,8 @@ fn run_compression(
             stop: Some(stop),
             // the case's directory is a staging one: no partial curve
             checkpoint: None,
+            checkpoint_file: None,
+            resume: None,
         },
     )?;
     let info = outcome.summary.specimen.clone();

@@ -30,7 +30,7 @@ pub struct CentralSpring {
 }
 
 /// State of one central spring.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CentralSpringState {
     /// Spring constant k = kn_b A, N/m.
     pub stiffness: f64,

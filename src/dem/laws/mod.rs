@@ -20,10 +20,10 @@ pub mod linear_contact;
 pub mod parallel_bond;
 pub mod simd;
 
-pub use bpm_rotational::{BpmCoeffs, BpmRotational};
-pub use central_spring::CentralSpring;
-pub use linear_contact::LinearContact;
-pub use parallel_bond::ParallelBond;
+pub use bpm_rotational::{BpmCoeffs, BpmRotational, BpmState};
+pub use central_spring::{CentralSpring, CentralSpringState};
+pub use linear_contact::{LinearContact, LinearContactState};
+pub use parallel_bond::{ParallelBond, ParallelBondState};
 
 /// What body 2 is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -260,7 +260,13 @@ pub struct ContactOutcome {
 /// An unbonded contact law. State is the history (e.g. the shear force).
 pub trait ContactLaw: Send + Sync {
     /// Per-contact history, reset (`Default`) when the bodies separate.
-    type State: Clone + Default + Send + Sync + std::fmt::Debug;
+    type State: Clone
+        + Default
+        + Send
+        + Sync
+        + std::fmt::Debug
+        + serde::Serialize
+        + serde::de::DeserializeOwned;
     /// Forces of one step; called for listed pairs with gap < [`ContactLaw::range`]
     /// (a law should still return zero and reset the state when out of its range:
     /// the solver sums the slots of pairs out of range without looking, so their
@@ -350,8 +356,14 @@ pub struct BondReport {
 /// A cohesive bond law. State is created once, stress-free, from the
 /// kinematics at bond creation; bonds are never created during a run.
 pub trait BondLaw: Send + Sync {
-    /// Per-bond state (carried forces, reference geometry).
-    type State: Clone + Send + Sync + std::fmt::Debug;
+    /// Per-bond state (carried forces, reference geometry); serializable
+    /// for checkpoints.
+    type State: Clone
+        + Send
+        + Sync
+        + std::fmt::Debug
+        + serde::Serialize
+        + serde::de::DeserializeOwned;
     /// State of a new, stress-free bond between the pair as it is now.
     fn create(&self, k: &PairKinematics) -> Self::State;
     /// Forces of one step; `failure` set when the bond breaks in this step

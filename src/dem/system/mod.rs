@@ -68,6 +68,7 @@
 
 mod bonds;
 mod builder;
+mod checkpoint;
 mod chunks;
 mod contacts;
 mod energy;
@@ -80,6 +81,7 @@ mod timestep;
 mod topology;
 
 pub use builder::SystemBuilder;
+pub use checkpoint::SystemState;
 pub use chunks::MAX_WALLS;
 pub use energy::Energies;
 
@@ -104,7 +106,7 @@ pub type Simulation = System<LinearContact, ParallelBond>;
 pub const DEFAULT_BOND_GAP_RATIO: f64 = 0.015;
 
 /// One bond: a pair i < j, its law state, intact flag and failure (if any).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Bond<S> {
     /// First particle (i < j).
     pub i: u32,

@@ -519,9 +519,12 @@ fn pareto_figure(doc: &mut Doc, sums: &[SettingSummary<'_>]) {
     doc.figure("accuracy_pareto", &cap, &Chart::new(cap.clone(), panels));
 }
 
+/// Legend, mark, palette index and points of one verdict's layer.
+type StabilityLayer = (&'static str, Mark, usize, Vec<(f64, f64)>);
+
 fn stability_figure(doc: &mut Doc, sums: &[SettingSummary<'_>]) {
     let groups = group_by(sums.iter(), |s| s.group);
-    let mut layers: Vec<(&str, Mark, usize, Vec<(f64, f64)>)> = vec![
+    let mut layers: Vec<StabilityLayer> = vec![
         ("ok", Mark::Markers, 2, Vec::new()),
         ("warned (wrong, noted)", Mark::Hollow, 3, Vec::new()),
         ("silent (wrong, no note)", Mark::Markers, 1, Vec::new()),
