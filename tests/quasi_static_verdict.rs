@@ -64,3 +64,25 @@ fn a_non_positive_modulus_is_not_quasi_static() {
     assert_eq!(a.quasi_static, Some(false));
     assert!(a.notes.iter().any(|n| n.contains("not a modulus")));
 }
+
+#[test]
+fn a_time_step_factor_past_the_limit_is_warned() {
+    use shsdem::experiment::summary::DT_FACTOR_LIMIT;
+    let p = packing();
+    let run_at = |f: f64| {
+        let mut pr = ExperimentParams::default();
+        pr.compression.wall_speed = 0.05;
+        pr.compression.strain_max = 0.02;
+        pr.compression.bond_stress_strains = vec![];
+        pr.solver.dt_factor = f;
+        let mut spec = prepare(&p, &pr).unwrap();
+        let run = compress(&mut spec, &pr, &AtomicBool::new(false), &mut Silent);
+        analyse(&run, &spec.info, &pr)
+    };
+    let warned =
+        |a: &shsdem::experiment::CurveAnalysis| a.notes.iter().any(|n| n.starts_with("time step"));
+    assert!(!warned(&run_at(0.6)));
+    assert!(!warned(&run_at(DT_FACTOR_LIMIT)));
+    let a = run_at(1.05 * DT_FACTOR_LIMIT);
+    assert!(warned(&a), "{:?}", a.notes);
+}

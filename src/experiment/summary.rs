@@ -35,6 +35,9 @@ pub struct CurveAnalysis {
     pub kinetic_to_elastic: Option<f64>,
     /// `kinetic_to_elastic` at most [`QUASI_STATIC_BOUND`] and E positive.
     pub quasi_static: Option<bool>,
+    /// lambda positive with the Eq. 8 fit's R^2 at least
+    /// [`LAMBDA_R2_BOUND`] (None without a fit).
+    pub lambda_fit_ok: Option<bool>,
     /// Why a quantity is missing or doubtful.
     pub notes: Vec<String>,
 }
@@ -44,6 +47,33 @@ pub struct CurveAnalysis {
 /// m/s, 1.3e-2 at 0.03 m/s (E within 0.2 % of 0.01's), 1.7 at 0.1 m/s (E
 /// 8.6 % low), 2.6 at 0.3 m/s (E 55 % low); at 1 m/s E comes out negative.
 pub const QUASI_STATIC_BOUND: f64 = 0.1;
+
+/// Least R^2 of the Eq. 8 fit for lambda to count as a plasticity index.
+/// Measured over the 22 fits of the paper sweep (validation/sweeps/paper.toml,
+/// 0.01 m/s, to strain 0.5): R^2 from 0.85 to 0.996; the nonsense lambda of
+/// a 1 m/s run (-0.80) had R^2 0.10.
+pub const LAMBDA_R2_BOUND: f64 = 0.8;
+
+/// Time-step factor above which a run is warned about: the explicit limit
+/// is about 1.1 once compression makes new contacts (docs/compression.md),
+/// and f = 1.6 was seen to complete without a stop with lambda off by 2x.
+pub const DT_FACTOR_LIMIT: f64 = 1.0;
+
+/// Whether an Eq. 8 fit is a plasticity index, and the note when not.
+pub fn lambda_verdict(c: &Consolidation) -> (bool, Option<String>) {
+    if c.lambda > 0.0 && c.r2 >= LAMBDA_R2_BOUND {
+        return (true, None);
+    }
+    (
+        false,
+        Some(format!(
+            "lambda: not a plasticity index: the Eq. 8 fit gives lambda = {:.3} with R^2 = {:.3} \
+             (needs lambda > 0 and R^2 >= {LAMBDA_R2_BOUND}; R^2 0.85-0.996 at the paper's \
+             protocol): the consolidation curve is not the paper's line (a fast or unstable run)",
+            c.lambda, c.r2
+        )),
+    )
+}
 
 /// The quasi-static measure of [`CurveAnalysis::kinetic_to_elastic`].
 fn kinetic_to_elastic(run: &CompressionRun, broken: &[usize]) -> Option<f64> {
@@ -67,8 +97,17 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         consolidation: None,
         kinetic_to_elastic: None,
         quasi_static: None,
+        lambda_fit_ok: None,
         notes: Vec::new(),
     };
+    if p.solver.dt.is_none() && p.solver.dt_factor > DT_FACTOR_LIMIT {
+        notes.push(format!(
+            "time step: dt factor {} is above {DT_FACTOR_LIMIT} (the explicit limit is about 1.1 \
+             once compression makes new contacts): a run can complete with wrong numbers; use \
+             0.6 (the paper's protocol) to 0.9 (--accuracy fast)",
+            p.solver.dt_factor
+        ));
+    }
     if !info.spanning {
         notes.push(format!(
             "no bonded cluster spans the platens (largest cluster {:.1} % of the spheres): \
@@ -141,7 +180,12 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
                     ..Default::default()
                 };
                 match plasticity_index(&strain, &stress, &phi, s.sigma_c, s.index, &copts) {
-                    Ok(c) => out.consolidation = Some(c),
+                    Ok(c) => {
+                        let (ok, note) = lambda_verdict(&c);
+                        out.lambda_fit_ok = Some(ok);
+                        notes.extend(note);
+                        out.consolidation = Some(c);
+                    }
                     Err(e) => notes.push(format!("lambda: {e}")),
                 }
             }
@@ -290,5 +334,34 @@ pub fn summarize(
         packing,
         params: params.clone(),
         files,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fit(lambda: f64, r2: f64) -> Consolidation {
+        Consolidation {
+            lambda,
+            inv_phi_c: 2.0,
+            phi_c_fit: 0.5,
+            r2,
+            n: 10,
+            x: Vec::new(),
+            y: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn lambda_verdict_keeps_paper_protocol_fits_and_flags_nonsense() {
+        // the worst fit of the paper sweep, and the nonsense of a 1 m/s run
+        assert_eq!(lambda_verdict(&fit(0.977, 0.848)), (true, None));
+        let (ok, note) = lambda_verdict(&fit(-0.80, 0.10));
+        assert!(!ok);
+        assert!(note.unwrap().contains("R^2 = 0.100"));
+        // a good line with the wrong sign is not a plasticity index either
+        assert!(!lambda_verdict(&fit(-0.3, 0.99)).0);
+        assert!(!lambda_verdict(&fit(0.5, LAMBDA_R2_BOUND - 1e-9)).0);
     }
 }
