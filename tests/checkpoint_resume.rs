@@ -69,24 +69,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn pack(dir: &Path) -> std::path::PathBuf {
-    let p = dir.join("p.json");
-    let o = shsdem(&[
-        "pack",
-        "--n",
-        "256",
-        "--phi",
-        "0.3",
-        "--tau",
-        "0.13",
-        "--seed",
-        "1",
-        "--passes",
-        "200",
-        "--out",
-        p.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    p
+    common::pack_file(dir, 256, 1, 200)
 }
 
 /// The run's arguments (the same for every run of a test).

@@ -7,25 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn small_packing(dir: &Path) -> std::path::PathBuf {
-    let p = dir.join("p.json");
-    let o = shsdem(&[
-        "pack",
-        "--n",
-        "128",
-        "--phi",
-        "0.3",
-        "--tau",
-        "0.13",
-        "--seed",
-        "2",
-        "--passes",
-        "100",
-        "--out",
-        p.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    p
+    common::pack_file(dir, 128, 2, 100)
 }
 
 fn header(path: &Path) -> Vec<String> {

@@ -1,23 +1,15 @@
 //! The compression experiment: quasi-static response, the no-percolation
 //! report, interruption, the seating rule, reproducibility.
 
+mod common;
 use shsdem::experiment::{
     ExperimentParams, RunStatus, Seating, Silent, analyse, compress, prepare,
 };
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 use std::sync::atomic::AtomicBool;
 
 fn packing(n: usize, phi: f64, tau: f64, seed: u64, passes: u64) -> Packing {
-    let cfg = SamplerConfig {
-        n,
-        phi,
-        tau,
-        seed,
-        passes,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(n, phi, tau, seed, passes)
 }
 
 fn params(speed: f64, strain_max: f64) -> ExperimentParams {

@@ -3,25 +3,17 @@
 //! run with every file written, and cases run from worker threads give the
 //! same bits as one after the other (what a sweep runner does).
 
+mod common;
 use shsdem::experiment::{
     self, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunOptions, RunStatus,
     Schedule, SpecimenInfo,
 };
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 fn packing(seed: u64) -> Packing {
-    let cfg = SamplerConfig {
-        n: 128,
-        phi: 0.3,
-        tau: 0.13,
-        seed,
-        passes: 100,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(128, 0.3, 0.13, seed, 100)
 }
 
 /// A short run: to strain 0.02 at 0.02 m/s, rows every 1e-3.

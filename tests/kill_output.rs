@@ -6,33 +6,15 @@
 mod common;
 use common::shsdem;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// A process id no process can have (above Linux's largest pid_max).
 const DEAD_PID: u32 = 4_194_305;
 
-fn small_packing(dir: &Path) -> PathBuf {
-    let p = dir.join("p.json");
-    let o = shsdem(&[
-        "pack",
-        "--n",
-        "128",
-        "--phi",
-        "0.3",
-        "--tau",
-        "0.13",
-        "--seed",
-        "2",
-        "--passes",
-        "100",
-        "--out",
-        p.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    p
+fn small_packing(dir: &Path) -> std::path::PathBuf {
+    common::pack_file(dir, 128, 2, 100)
 }
 
 /// Every file of `dir` with its bytes.

@@ -11,19 +11,10 @@ use shsdem::experiment::params::BondLawKind;
 use shsdem::experiment::{ExperimentParams, prepare_with};
 use shsdem::peers::datafile::read_data_file;
 use shsdem::peers::{Peer, PeerScene, export};
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 
 fn packing() -> Packing {
-    let cfg = SamplerConfig {
-        n: 128,
-        phi: 0.3,
-        tau: 0.13,
-        seed: 5,
-        passes: 200,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(128, 0.3, 0.13, 5, 200)
 }
 
 fn scene(law: BondLawKind) -> (PeerScene, ExperimentParams) {

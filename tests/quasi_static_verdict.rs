@@ -3,22 +3,14 @@
 //! by QUASI_STATIC_BOUND, and a non-positive E, reported in the analysis
 //! instead of a bare number.
 
+mod common;
 use shsdem::experiment::summary::QUASI_STATIC_BOUND;
 use shsdem::experiment::{ExperimentParams, Silent, analyse, compress, prepare};
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 use std::sync::atomic::AtomicBool;
 
 fn packing() -> Packing {
-    let cfg = SamplerConfig {
-        n: 256,
-        phi: 0.3,
-        tau: 0.13,
-        seed: 1,
-        passes: 300,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(256, 0.3, 0.13, 1, 300)
 }
 
 fn analysed(p: &Packing, speed: f64) -> shsdem::experiment::CurveAnalysis {

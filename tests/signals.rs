@@ -3,31 +3,12 @@
 //! outputs with status `interrupted` and exits non-zero.
 
 mod common;
-use common::shsdem;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn small_packing(dir: &Path) -> PathBuf {
-    let p = dir.join("p.json");
-    let o = shsdem(&[
-        "pack",
-        "--n",
-        "128",
-        "--phi",
-        "0.3",
-        "--tau",
-        "0.13",
-        "--seed",
-        "2",
-        "--passes",
-        "100",
-        "--out",
-        p.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    p
+fn small_packing(dir: &Path) -> std::path::PathBuf {
+    common::pack_file(dir, 128, 2, 100)
 }
 
 /// A compression to strain 0.9 at 0.002 m/s with one row at the end

@@ -8,23 +8,15 @@
 //! The test pins the tangent to the band measured so that a regression in
 //! the assembly (a missing spring, a wrong lever) shows.
 
+mod common;
 use shsdem::experiment::{ExperimentParams, RunStatus, Silent, analyse, compress, prepare};
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 use shsdem::statics::{StaticsOptions, specimen_modulus};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 fn packing() -> Packing {
-    let cfg = SamplerConfig {
-        n: 256,
-        phi: 0.3,
-        tau: 0.13,
-        seed: 3,
-        passes: 300,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(256, 0.3, 0.13, 3, 300)
 }
 
 #[test]

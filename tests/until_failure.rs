@@ -2,25 +2,17 @@
 //! the run stops once sigma_c is established, and every reading that
 //! depends on the curve up to there is the one a run to strain_max gives.
 
+mod common;
 use shsdem::analysis::readings::{ReadingOptions, readings};
 use shsdem::experiment::{
     CompressionRun, CurveColumns, ExperimentParams, RunStatus, Silent, Until, analyse, compress,
     prepare,
 };
-use shsdem::shs::{self, Packing, SamplerConfig};
+use shsdem::shs::Packing;
 use std::sync::atomic::AtomicBool;
 
 fn packing() -> Packing {
-    let cfg = SamplerConfig {
-        n: 256,
-        phi: 0.3,
-        tau: 0.13,
-        seed: 3,
-        passes: 600,
-        ..Default::default()
-    };
-    let s = shs::sample(&cfg, |_| {}).unwrap();
-    Packing::from_sample(&cfg, &s).unwrap()
+    common::sampled_packing(256, 0.3, 0.13, 3, 600)
 }
 
 fn run(p: &Packing, until: Until) -> (CompressionRun, ExperimentParams, f64) {

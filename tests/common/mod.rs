@@ -117,3 +117,49 @@ pub fn omega_from_crossings(c: &[f64]) -> f64 {
     let period = 2.0 * (c[c.len() - 1] - c[0]) / half_periods;
     2.0 * PI / period
 }
+
+/// A packing of the library's sampler at (phi, tau) with `n` spheres,
+/// `seed` and `passes` (no file).
+pub fn sampled_packing(
+    n: usize,
+    phi: f64,
+    tau: f64,
+    seed: u64,
+    passes: u64,
+) -> shsdem::shs::Packing {
+    let cfg = shsdem::shs::SamplerConfig {
+        n,
+        phi,
+        tau,
+        seed,
+        passes,
+        ..Default::default()
+    };
+    let s = shsdem::shs::sample(&cfg, |_| {}).expect("sampling");
+    shsdem::shs::Packing::from_sample(&cfg, &s).expect("packing")
+}
+
+/// `shsdem pack` at (0.3, 0.13) into `dir/p.json`: `n` spheres, `seed`,
+/// `passes`. Returns the file.
+pub fn pack_file(dir: &std::path::Path, n: usize, seed: u64, passes: u64) -> std::path::PathBuf {
+    let p = dir.join("p.json");
+    let (n, seed, passes) = (n.to_string(), seed.to_string(), passes.to_string());
+    let o = shsdem(&[
+        "pack",
+        "--n",
+        &n,
+        "--phi",
+        "0.3",
+        "--tau",
+        "0.13",
+        "--seed",
+        &seed,
+        "--passes",
+        &passes,
+        "--out",
+        p.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    p
+}
