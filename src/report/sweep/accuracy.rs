@@ -421,14 +421,17 @@ pub fn section(
     // the cheapest setting as good as each reference, per reading
     let mut t = Table::new([
         "reading",
-        "cheapest setting within 1 % (no case stopped)",
+        "cheapest setting within 1 % (every case of it ok)",
         "wall s",
         "reference wall s",
     ]);
     for (k, q) in READINGS.iter().enumerate() {
+        // a setting that gets this reading right by luck while another
+        // deciding reading is wrong (a fast platen's first failure) is not
+        // one to pick: every case of it must be ok
         let cheapest = sums
             .iter()
-            .filter(|s| s.stopped == 0 && s.mean_abs_error[k].is_some_and(|e| e <= GOOD_BOUND))
+            .filter(|s| s.guards == ["ok"] && s.mean_abs_error[k].is_some_and(|e| e <= GOOD_BOUND))
             .filter_map(|s| Some((s, s.seconds?)))
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((s, secs)) = cheapest {
