@@ -73,26 +73,26 @@ fn pack(dir: &Path) -> std::path::PathBuf {
 }
 
 /// The run's arguments (the same for every run of a test).
-const RUN: [&str; 6] = [
+const RUN: [&str; 7] = [
     "--strain-max",
     "0.1",
     "--wall-velocity",
     "0.02",
     "--quiet",
     "--bond-stress-at",
+    "0.03,0.09",
 ];
 
+/// `compress` of the test's run, with `extra` arguments.
+fn compress_cmd(packing: &Path, out: &Path, extra: &[&str]) -> Command {
+    let args: Vec<&str> = RUN.iter().chain(extra).copied().collect();
+    common::compress_command(packing, out, &args)
+}
+
 fn compress(packing: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "compress",
-        packing.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend(RUN);
-    args.push("0.03,0.09");
-    args.extend(extra);
-    shsdem(&args)
+    compress_cmd(packing, out, extra)
+        .output()
+        .expect("run shsdem")
 }
 
 /// The outputs that must be bit-identical, and the summary's numbers
@@ -140,21 +140,15 @@ fn compress_killed_mid_run_resumes_to_the_uninterrupted_result() {
     // a run at 2 threads with checkpoints, killed once one exists
     let killed = tmp.path().join("killed");
     let ckpt = tmp.path().join("killed.checkpoint.json");
-    let mut args = vec![
-        "compress".to_string(),
-        p.display().to_string(),
-        "--out".into(),
-        killed.display().to_string(),
-    ];
-    args.extend(RUN.iter().map(|s| s.to_string()));
-    args.push("0.03,0.09".into());
-    args.extend(["--threads", "2", "--checkpoint-every", "0.01"].map(String::from));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = compress_cmd(
+        &p,
+        &killed,
+        &["--threads", "2", "--checkpoint-every", "0.01"],
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
     let t0 = Instant::now();
     while !ckpt.exists() && t0.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(5));

@@ -189,16 +189,7 @@ fn ctrl_c_leaves_a_consistent_partial_output() {
     let dir = tempfile::tempdir().unwrap();
     let p = small_packing(dir.path());
     let out = dir.path().join("run");
-    let child = Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args([
-            "compress",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--strain-max",
-            "0.9",
-            "--quiet",
-        ])
+    let child = common::compress_command(&p, &out, &["--strain-max", "0.9", "--quiet"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()

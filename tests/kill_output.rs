@@ -52,22 +52,18 @@ fn complete_run(p: &Path, out: &Path) {
 /// A long run into `out` (minutes): with a dump, which is opened as the
 /// run starts, so a run writing into `out` directly changes it at once.
 fn spawn_long_run(p: &Path, out: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args([
-            "compress",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--strain-max",
-            "0.9",
-            "--dump-every",
-            "50",
-            "--output-interval",
-            "0.0005",
-            "--threads",
-            "1",
-            "--quiet",
-        ])
+    let args = [
+        "--strain-max",
+        "0.9",
+        "--dump-every",
+        "50",
+        "--output-interval",
+        "0.0005",
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    common::compress_command(p, out, &args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -162,20 +158,16 @@ fn a_run_killed_between_the_renames_is_undone_at_the_next_start() {
 
 /// A short run into `out` that completes in about a second.
 fn spawn_short_run(p: &Path, out: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args([
-            "compress",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--strain-max",
-            "0.03",
-            "--wall-velocity",
-            "0.05",
-            "--threads",
-            "1",
-            "--quiet",
-        ])
+    let args = [
+        "--strain-max",
+        "0.03",
+        "--wall-velocity",
+        "0.05",
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    common::compress_command(p, out, &args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

@@ -16,12 +16,10 @@ fn small_packing(dir: &Path) -> std::path::PathBuf {
 /// far longer than the test waits; at 0.01 m/s with rows 0.3 apart the
 /// first row came within the 1 s the test waits).
 fn spawn_long_run(p: &Path, out: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
-        .args([
-            "compress",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
+    common::compress_command(
+        p,
+        out,
+        &[
             "--strain-max",
             "0.9",
             "--wall-velocity",
@@ -31,11 +29,12 @@ fn spawn_long_run(p: &Path, out: &Path) -> Child {
             "--threads",
             "1",
             "--quiet",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+        ],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap()
 }
 
 /// Send `signal` once the run prints its specimen line... (the binary

@@ -163,3 +163,19 @@ pub fn pack_file(dir: &std::path::Path, n: usize, seed: u64, passes: u64) -> std
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     p
 }
+
+/// The command `shsdem compress PACKING --out OUT ARGS...`, for the caller
+/// to give its output handling and spawn (a run to kill or signal) or run.
+pub fn compress_command(
+    packing: &std::path::Path,
+    out: &std::path::Path,
+    args: &[&str],
+) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_shsdem"));
+    c.arg("compress")
+        .arg(packing)
+        .arg("--out")
+        .arg(out)
+        .args(args);
+    c
+}
