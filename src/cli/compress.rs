@@ -176,7 +176,7 @@ pub fn checkpoint_path(out: &Path) -> PathBuf {
 
 /// The flags that set parameters, named as the user typed them, when
 /// given (refused with --resume).
-fn parameter_flags(o: &RunOptions) -> Vec<&'static str> {
+pub(super) fn parameter_flags(o: &RunOptions) -> Vec<&'static str> {
     [
         ("--strain-max", o.strain_max.is_some()),
         ("--wall-velocity", o.wall_velocity.is_some()),

@@ -1,8 +1,11 @@
-//! `shsdem export`: the scene `compress` would run, written for a peer code.
+//! `shsdem export`: the scene `compress` would run, written for a peer code;
+//! or, with `--checkpoint`, the state of a native run's checkpoint, for the
+//! peer to continue it.
 
-use super::compress::{RunOptions, params_from};
+use super::compress::{RunOptions, parameter_flags, params_from};
+use anyhow::bail;
 use clap::{Args, ValueEnum};
-use shsdem::experiment::ExperimentParams;
+use shsdem::experiment::{CompressionCheckpoint, ExperimentParams};
 use shsdem::peers::{self, Peer};
 use shsdem::shs::Packing;
 use std::path::PathBuf;
@@ -30,8 +33,12 @@ impl From<PeerArg> for Peer {
 
 #[derive(Args)]
 pub struct ExportArgs {
-    /// Packing file written by `shsdem pack`.
-    pub packing: PathBuf,
+    /// Packing file written by `shsdem pack` (not with --checkpoint).
+    #[arg(required_unless_present = "checkpoint", conflicts_with = "checkpoint")]
+    pub packing: Option<PathBuf>,
+    /// A checkpoint of `compress --checkpoint-every`: export its state (positions, velocities, intact bonds, the wall where it stands, the remaining steps) so the peer continues the native run; what the peer's files cannot hold (the bpm bonds' reference state, contact shear histories) is stated in params.in and on the screen. Parameters come from the checkpoint.
+    #[arg(long, value_name = "CHECKPOINT.json")]
+    pub checkpoint: Option<PathBuf>,
     /// Peer code: lammps (BPM wheel), lammps-debian, liggghts.
     #[arg(long, value_enum)]
     pub to: PeerArg,
@@ -44,12 +51,38 @@ pub struct ExportArgs {
 
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     let peer = Peer::from(a.to);
-    let base = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
-    let law = a.run.chosen_law(&base);
-    let params = peers::peer_params(base, peer, law)?;
-    let packing = Packing::load(&a.packing)?;
-    let source = a.packing.display().to_string();
-    let (scene, files) = peers::export_compression(&packing, &source, &params, peer, &a.out)?;
+    let (scene, files) = match &a.checkpoint {
+        Some(file) => {
+            let flags = parameter_flags(&a.run);
+            if !flags.is_empty() {
+                bail!(
+                    "--checkpoint exports the run as its checkpoint set it up (packing and \
+                     parameters); {} cannot change it",
+                    flags.join(", ")
+                );
+            }
+            let cp = CompressionCheckpoint::load(file)?;
+            let source = file.display().to_string();
+            let (scene, files) = peers::export_checkpoint(&cp, &source, peer, &a.out)?;
+            println!(
+                "checkpoint {source}: strain {:.4}, step {}, written by {}",
+                cp.strain, cp.step, cp.program
+            );
+            (scene, files)
+        }
+        None => {
+            let base = params_from(&a.run, ExperimentParams::default().compression.strain_max)?;
+            let law = a.run.chosen_law(&base);
+            let params = peers::peer_params(base, peer, law)?;
+            let file = a
+                .packing
+                .as_ref()
+                .expect("clap requires PACKING without --checkpoint");
+            let packing = Packing::load(file)?;
+            let source = file.display().to_string();
+            peers::export_compression(&packing, &source, &params, peer, &a.out)?
+        }
+    };
     println!(
         "exported N = {}, {} bonds, dt = {:.4e} s, {} steps ({} per row) for {}:",
         scene.n(),
@@ -61,6 +94,15 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     );
     for f in files {
         println!("  {}", f.display());
+    }
+    if let Some(c) = &scene.continuation {
+        println!(
+            "continues the native run at step {} (strain {:.4}); not carried:",
+            c.step0, c.strain0
+        );
+        for l in &c.lost {
+            println!("  - {l}");
+        }
     }
     println!(
         "run it: cd {} && {} -in in.compress",

@@ -86,12 +86,32 @@ pub fn data_file(scene: &PeerScene, layout: DataLayout, atom_types: usize, title
             }
         }
     }
-    // the top grips move from step 0 on, as in the native run (their velocity
-    // enters the first force evaluation through the dashpots)
     let _ = writeln!(s, "\nVelocities\n");
-    for (k, t) in scene.types.iter().enumerate() {
-        let vz = if *t == 3 { -scene.wall_speed } else { 0.0 };
-        let _ = writeln!(s, "{} 0 0 {vz:e} 0 0 0", k + 1);
+    match &scene.continuation {
+        // a continued run: the velocities of its checkpoint
+        Some(c) => {
+            for (k, (v, w)) in c.velocities.iter().zip(&c.angular_velocities).enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{} {:e} {:e} {:e} {:e} {:e} {:e}",
+                    k + 1,
+                    v[0],
+                    v[1],
+                    v[2],
+                    w[0],
+                    w[1],
+                    w[2]
+                );
+            }
+        }
+        // the top grips move from step 0 on, as in the native run (their
+        // velocity enters the first force evaluation through the dashpots)
+        None => {
+            for (k, t) in scene.types.iter().enumerate() {
+                let vz = if *t == 3 { -scene.wall_speed } else { 0.0 };
+                let _ = writeln!(s, "{} 0 0 {vz:e} 0 0 0", k + 1);
+            }
+        }
     }
     if nb > 0 {
         let _ = writeln!(s, "\nBonds\n");
@@ -129,6 +149,8 @@ mod read_back {
         /// Bonds (0-based i, j, rest length from `Bond Coeffs` or NaN when the
         /// file has none).
         pub bonds: Vec<SceneBond>,
+        /// `Velocities` rows by atom id: vx vy vz (m/s), wx wy wz (rad/s).
+        pub velocities: Vec<[f64; 6]>,
     }
 
     fn bad(path: &Path, reason: impl Into<String>) -> Error {
@@ -138,8 +160,7 @@ mod read_back {
         }
     }
 
-    /// Parse a data file written by [`data_file`](super::data_file) (either layout; the
-    /// `Velocities` section is skipped).
+    /// Parse a data file written by [`data_file`](super::data_file) (either layout).
     pub fn read_data_file(path: &Path) -> Result<DataContents> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let mut lines = text.lines().skip(1).peekable();
@@ -182,6 +203,7 @@ mod read_back {
             densities: vec![0.0; n_atoms],
             types: vec![0; n_atoms],
             bonds: Vec::with_capacity(n_bonds),
+            velocities: vec![[0.0; 6]; n_atoms],
         };
         let mut rest: Vec<f64> = Vec::new();
         let mut seen = vec![false; n_atoms];
@@ -244,6 +266,20 @@ mod read_back {
                         out.densities[k] = rho;
                         out.types[k] = t as u8;
                         seen[k] = true;
+                    }
+                }
+                "Velocities" => {
+                    for w in rows {
+                        if w.len() < 7 {
+                            return Err(bad(path, "Velocities row needs 7 columns"));
+                        }
+                        let id = int(w[0])?;
+                        if id == 0 || id > n_atoms {
+                            return Err(bad(path, format!("atom id {id} outside 1..={n_atoms}")));
+                        }
+                        for (c, t) in w[1..7].iter().enumerate() {
+                            out.velocities[id - 1][c] = num(t)?;
+                        }
                     }
                 }
                 "Bond Coeffs" => {

@@ -1,7 +1,9 @@
 //! `shsdem export`: a [`PeerScene`] written as a peer's data file, its
 //! parameters as commented `variable` lines (`params.in`) and the input
 //! script template from `lammps_inputs/` (copied verbatim, it `include`s
-//! params.in), plus `scene.json` (the scene as the native side sees it).
+//! params.in), plus `scene.json` (the scene as the native side sees it);
+//! for a run continued in LAMMPS BPM from a checkpoint, also `state.in`
+//! ([`super::continuation`]).
 
 use super::Peer;
 use super::datafile::{DataLayout, data_file};
@@ -15,6 +17,8 @@ use std::path::{Path, PathBuf};
 
 /// Template of the LAMMPS BPM compression (bond_style bpm/rotational).
 pub const TEMPLATE_LAMMPS_BPM: &str = include_str!("../../lammps_inputs/compress_bpm.in");
+/// Template of a native run continued in LAMMPS BPM from its checkpoint.
+pub const TEMPLATE_LAMMPS_BPM_CONTINUE: &str = include_str!("../../lammps_inputs/continue_bpm.in");
 /// Template of the Debian LAMMPS compression (harmonic central bonds).
 pub const TEMPLATE_LAMMPS_CENTRAL: &str = include_str!("../../lammps_inputs/compress_central.in");
 /// Template of the LIGGGHTS compression (harmonic central bonds, mesh top wall).
@@ -26,6 +30,8 @@ pub const SCRIPT: &str = "in.compress";
 pub const DATA: &str = "data.compress";
 /// Parameter file name.
 pub const PARAMS: &str = "params.in";
+/// The checkpoint's state of a continued LAMMPS BPM scene.
+pub const STATE: &str = "state.in";
 /// The curve the script writes.
 pub const CURVE: &str = "curve.txt";
 
@@ -54,6 +60,22 @@ pub fn params_in(scene: &PeerScene, peer: Peer, header: &str) -> String {
         v.0,
         "# Parameters of the scene, SI units, mapped from shsdem's laws (see validation/cross_code.md).\n"
     );
+    if let Some(k) = &scene.continuation {
+        let _ = writeln!(
+            v.0,
+            "# A native run continued from its checkpoint. What these files cannot hold:"
+        );
+        for l in &k.lost {
+            let _ = writeln!(v.0, "#  - {l}");
+        }
+        let _ = writeln!(v.0);
+        v.int("step0", k.step0, "native step at this run's step 0");
+        v.num(
+            "strain0",
+            k.strain0,
+            "axial strain at step 0 (strain = strain0 + v dt step / height)",
+        );
+    }
     let c = &scene.contact;
     v.num("dt", scene.dt, "time step, s (the native run's)");
     v.int("steps", scene.steps, "steps to the final strain");
@@ -201,7 +223,11 @@ pub fn wall_stl(lx: f64, ly: f64, z: f64) -> String {
 /// Write the export of `scene` for `peer` into `dir`; returns the files.
 pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let continued = scene.continuation.as_ref();
     let (layout, types, template) = match peer {
+        Peer::Lammps if continued.is_some() => {
+            (DataLayout::BpmSphere, 3, TEMPLATE_LAMMPS_BPM_CONTINUE)
+        }
         Peer::Lammps => (DataLayout::BpmSphere, 3, TEMPLATE_LAMMPS_BPM),
         Peer::LammpsDebian => (DataLayout::HybridSphereBond, 3, TEMPLATE_LAMMPS_CENTRAL),
         Peer::Liggghts => (DataLayout::HybridSphereBond, 4, TEMPLATE_LIGGGHTS),
@@ -219,6 +245,9 @@ pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result
     )?;
     put(PARAMS, &params_in(scene, peer, header))?;
     put(SCRIPT, template)?;
+    if let (Peer::Lammps, Some(c)) = (peer, continued) {
+        put(STATE, &super::continuation::state_in(c, header))?;
+    }
     if peer == Peer::Liggghts {
         put(
             "top_wall.stl",

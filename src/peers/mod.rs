@@ -1,5 +1,6 @@
 //! The peer codes: the scene a peer runs ([`scene`]), its data file
-//! ([`datafile`]), the export ([`mod@export`]), running a peer and reading its
+//! ([`datafile`]), the export ([`mod@export`]; of a native checkpoint:
+//! [`continuation`]), running a peer and reading its
 //! curve back ([`run`]), the agreement metrics ([`compare`]) and the
 //! validation pipeline with the peer policy ([`mod@validate`]).
 //!
@@ -10,6 +11,7 @@
 //! | `liggghts` | Debian's LIGGGHTS-PUBLIC 3.8.0 (`/usr/bin/liggghts`) | harmonic central springs (native `central`) |
 
 pub mod compare;
+pub mod continuation;
 pub mod datafile;
 pub mod export;
 pub mod run;
@@ -19,6 +21,7 @@ pub mod validate;
 use crate::experiment::params::BondLawKind;
 use serde::{Deserialize, Serialize};
 
+pub use continuation::{Continuation, export_checkpoint};
 pub use export::{export, export_compression};
 pub use run::{PeerRun, find_executable, run_peer};
 pub use scene::PeerScene;

@@ -99,11 +99,14 @@ pub struct PeerRun {
 }
 
 /// Read `curve.txt` of a run of `scene` (when it has no row at step 0, one
-/// with zero stress and all bonds intact is prepended: the scene starts unloaded).
+/// with zero stress and all bonds intact is prepended: the scene starts
+/// unloaded; not for a continued run, whose strains start at its checkpoint's).
 pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<Curve> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut c = Curve::default();
-    let strain_of = |step: u64| scene.wall_speed * step as f64 * scene.dt / scene.height;
+    // a continued run's step 0 is at the checkpoint's strain
+    let strain0 = scene.continuation.as_ref().map_or(0.0, |c| c.strain0);
+    let strain_of = |step: u64| strain0 + scene.wall_speed * step as f64 * scene.dt / scene.height;
     for (k, l) in text.lines().enumerate() {
         let l = l.trim();
         if l.is_empty() || l.starts_with('#') {
@@ -124,7 +127,7 @@ pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<Curve> {
         let fg: f64 = w[1].parse().map_err(|_| bad())?;
         let fw: f64 = w[2].parse().map_err(|_| bad())?;
         let nb: f64 = w[3].parse().map_err(|_| bad())?;
-        if c.step.is_empty() && step > 0 {
+        if c.step.is_empty() && step > 0 && scene.continuation.is_none() {
             // the peer printed no row at step 0: the scene starts unloaded
             c.step.push(0);
             c.strain.push(0.0);

@@ -6,6 +6,7 @@
 //! Taken from a prepared [`Specimen`], so the bond set, the grips and the
 //! time step are the native run's own, not recomputed.
 
+use super::continuation::Continuation;
 use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
 use crate::experiment::laws::with_specimen;
 use crate::experiment::params::{BondLawKind, ExperimentParams};
@@ -70,7 +71,8 @@ pub struct PeerScene {
     pub zlo: f64,
     /// See `zlo`.
     pub zhi: f64,
-    /// Centres, m.
+    /// Centres of the data file, m (a continued scene: the checkpoint's,
+    /// except for LAMMPS BPM, which reads them at creation).
     pub positions: Vec<[f64; 3]>,
     /// Atom type per sphere ([`atom_type`]).
     pub types: Vec<u8>,
@@ -101,6 +103,11 @@ pub struct PeerScene {
     /// bpm/rotational coefficients of the parallel bond (peers.md mapping,
     /// dampings 0; also kept for other laws, for reference).
     pub bpm: BpmCoeffs,
+    /// A native run continued from its checkpoint ([`super::continuation`]):
+    /// velocities, the step and strain offset and what the peer loses;
+    /// `None` for a run from step 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<Continuation>,
 }
 
 impl PeerScene {
@@ -165,6 +172,7 @@ impl PeerScene {
             bond_law: params.bond.law,
             smooth: params.bond.smooth,
             bpm,
+            continuation: None,
         }
     }
 
