@@ -111,6 +111,8 @@ fn measured(c: &Case) -> Measured {
         elastic_regime: true,
         collapse_before_densification: true,
         notes: Vec::new(),
+        quasi_static: Some(true),
+        warnings: Some(Vec::new()),
         strain_reached: 0.1,
         steps: 1000,
         dt: 1e-6,

@@ -89,6 +89,21 @@ fn quick_accuracy_study_tabulates_reports_instability_and_resumes() {
     let v = row(&rows, "wall speed", "v0.08");
     assert!(num(v, "e_tangent_error").abs() > 0.05, "{v:?}");
     assert_eq!(v["guard"], "warned", "{v:?}");
+    // what decides is the run's validity verdicts, not its notes: the
+    // converged reference notes why it has no lambda (too short a curve
+    // past failure) and carries no warning
+    let reference = std::fs::read_dir(out.join("cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.to_string_lossy().contains("-f0.6-"))
+        .expect("the f0.6 case");
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(reference.join("record.json")).unwrap())
+            .unwrap();
+    let m = &rec["measured"];
+    assert!(m["notes"].to_string().contains("lambda:"), "{m}");
+    assert_eq!(m["warnings"], serde_json::json!([]), "{m}");
+    assert_eq!(m["quasi_static"], true, "{m}");
     // the report and its figures
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Accuracy against cost"));

@@ -358,6 +358,14 @@ impl Progress for Terminal {
     }
 }
 
+/// The checkpoints of a run: where and how often to write them, and the
+/// one it continues (none for the demo).
+#[derive(Default)]
+struct Checkpoints {
+    plan: Option<experiment::CheckpointPlan>,
+    resume: Option<experiment::CompressionCheckpoint>,
+}
+
 /// Compress `packing` into the staging directory on the terminal, replace
 /// `--out` with it, print the result; an interrupted or unstable run has
 /// written every file and is an error.
@@ -368,21 +376,9 @@ fn run_on_terminal(
     staged: Staged,
     out: &Path,
     quiet: bool,
+    checkpoints: Checkpoints,
 ) -> anyhow::Result<Outcome> {
-    run_on_terminal_with(packing, source, params, staged, out, quiet, None, None)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn run_on_terminal_with(
-    packing: &Packing,
-    source: &str,
-    params: &ExperimentParams,
-    staged: Staged,
-    out: &Path,
-    quiet: bool,
-    checkpoint_file: Option<experiment::CheckpointPlan>,
-    resume: Option<experiment::CompressionCheckpoint>,
-) -> anyhow::Result<Outcome> {
+    let Checkpoints { plan, resume } = checkpoints;
     let mut terminal = Terminal::new(quiet);
     let stop = terminal.stop();
     let outcome = experiment::run(
@@ -393,7 +389,7 @@ fn run_on_terminal_with(
         experiment::RunOptions {
             progress: Some(&mut terminal),
             stop: Some(&stop),
-            checkpoint_file,
+            checkpoint_file: plan,
             resume,
             ..Default::default()
         },
@@ -516,15 +512,14 @@ pub fn run(a: CompressArgs) -> anyhow::Result<()> {
         }
     };
     let staged = Staged::begin(&a.out)?;
-    run_on_terminal_with(
+    run_on_terminal(
         &packing,
         &source,
         &params,
         staged,
         &a.out,
         a.run.quiet,
-        plan,
-        resume,
+        Checkpoints { plan, resume },
     )?;
     Ok(())
 }
@@ -561,6 +556,7 @@ pub fn run_demo(a: DemoArgs) -> anyhow::Result<()> {
         staged,
         &a.out,
         a.run.quiet,
+        Checkpoints::default(),
     )?;
     println!("demo done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())

@@ -164,7 +164,7 @@ pub fn run_specimen(
     };
     let next_checkpoint = checkpoint_file.as_ref().map(|plan| {
         let done = resume.as_ref().map_or(0.0, |cp| cp.strain);
-        ((done / plan.every_strain).floor() + 1.0) * plan.every_strain
+        next_checkpoint_after(done, plan.every_strain)
     });
     let mut recorder = Recorder {
         progress,
@@ -244,6 +244,16 @@ pub fn run_specimen(
     })
 }
 
+/// Rows within this strain of a checkpoint strain count as at it.
+const CHECKPOINT_STRAIN_TOLERANCE: f64 = 1e-12;
+
+/// The first multiple of `every` past `strain` (a row at a multiple, to
+/// [`CHECKPOINT_STRAIN_TOLERANCE`], is past it): where the next checkpoint
+/// is due, whether a run starts, resumes or has just written one.
+fn next_checkpoint_after(strain: f64, every: f64) -> f64 {
+    (((strain + CHECKPOINT_STRAIN_TOLERANCE) / every).floor() + 1.0) * every
+}
+
 /// The most steps a run may take: 1e9 steps are days even for a few
 /// hundred spheres; more means a wall speed, a box or a time step off by
 /// orders of magnitude (a run that would never end).
@@ -308,16 +318,14 @@ impl<B: BondLaw> Observer<B> for Recorder<'_> {
     fn checkpoint_due(&mut self, row: &CurveRow) -> bool {
         self.full
             .as_ref()
-            .is_some_and(|f| row.strain >= f.next - 1e-12)
+            .is_some_and(|f| row.strain >= f.next - CHECKPOINT_STRAIN_TOLERANCE)
     }
 
     fn checkpoint(&mut self, state: &LoopState, sim: &System<LinearContact, B>) {
         let Some(f) = &mut self.full else { return };
         let last = state.rows.last();
         let strain = last.map_or(0.0, |r| r.strain);
-        while f.next <= strain + 1e-12 {
-            f.next += f.plan.every_strain;
-        }
+        f.next = next_checkpoint_after(strain, f.plan.every_strain);
         let written = serde_json::to_value(sim.save_state())
             .map_err(|e| Error::Other(e.to_string()))
             .and_then(|system| {

@@ -40,6 +40,34 @@ pub struct CurveAnalysis {
     pub lambda_fit_ok: Option<bool>,
     /// Why a quantity is missing or doubtful.
     pub notes: Vec<String>,
+    /// The notes that say a number of this run is not the material's (time
+    /// step above its limit, not quasi-static, a non-positive E, no spanning
+    /// cluster: [`is_validity_warning`]); the others say why a reading is
+    /// missing or how it was taken.
+    pub warnings: Vec<String>,
+}
+
+/// How the notes that are validity warnings begin (each is written by
+/// [`analyse`] with exactly this start).
+const VALIDITY_NOTES: [&str; 4] = [
+    "time step: dt factor",
+    "no bonded cluster spans the platens",
+    "E: not a modulus",
+    "not quasi-static:",
+];
+
+/// Whether an analysis note says a number of the run is not the
+/// material's (also used on notes stored before `warnings` existed).
+pub fn is_validity_warning(note: &str) -> bool {
+    VALIDITY_NOTES.iter().any(|p| note.starts_with(p))
+}
+
+fn validity_warnings(notes: &[String]) -> Vec<String> {
+    notes
+        .iter()
+        .filter(|n| is_validity_warning(n))
+        .cloned()
+        .collect()
 }
 
 /// Bound on the kinetic over elastic energy in the intact window. Measured
@@ -99,6 +127,7 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         quasi_static: None,
         lambda_fit_ok: None,
         notes: Vec::new(),
+        warnings: Vec::new(),
     };
     if p.solver.dt.is_none() && p.solver.dt_factor > DT_FACTOR_LIMIT {
         notes.push(format!(
@@ -116,6 +145,7 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
              (shsdem py)",
             100.0 * info.largest_cluster_fraction
         ));
+        out.warnings = validity_warnings(&notes);
         out.notes = notes;
         return out;
     }
@@ -193,6 +223,7 @@ pub fn analyse(run: &CompressionRun, info: &SpecimenInfo, p: &ExperimentParams) 
         }
         Err(e) => notes.push(format!("sigma_c: {e}")),
     }
+    out.warnings = validity_warnings(&notes);
     out.notes = notes;
     out
 }

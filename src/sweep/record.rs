@@ -104,6 +104,15 @@ pub struct Measured {
     pub elastic_regime: bool,
     pub collapse_before_densification: bool,
     pub notes: Vec<String>,
+    /// The run's own verdicts (summary.json `analysis`): whether the
+    /// kinetic energy stayed below the quasi-static bound, and its validity
+    /// warnings (time step, quasi-static, E sign, spanning). None in
+    /// records written before they were kept here: the report then reads
+    /// them from the case's summary.json.
+    #[serde(default)]
+    pub quasi_static: Option<bool>,
+    #[serde(default)]
+    pub warnings: Option<Vec<String>>,
     /// Largest strain reached.
     pub strain_reached: f64,
     pub steps: u64,

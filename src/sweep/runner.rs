@@ -146,6 +146,10 @@ fn run_compression(
         },
     )?;
     let info = outcome.summary.specimen.clone();
+    let verdicts = (
+        outcome.summary.analysis.quasi_static,
+        outcome.summary.analysis.warnings.clone(),
+    );
     let run = outcome.run;
     let CurveColumns {
         strain,
@@ -199,6 +203,8 @@ fn run_compression(
         elastic_regime: false,
         collapse_before_densification: false,
         notes: Vec::new(),
+        quasi_static: verdicts.0,
+        warnings: Some(verdicts.1),
         strain_reached: run.rows.last().map_or(0.0, |r| r.strain),
         steps: run.steps,
         dt: run.dt,

@@ -10,11 +10,14 @@
 //! steps, and the run's fate as the guards reported it:
 //!
 //! - `ok`: completed, every error within [`WRONG_BOUND`];
-//! - `warned`: completed with a larger error, and the run said something
-//!   (a note in its record: not quasi-static, no elastic regime, ...);
-//! - `silent`: completed with a larger error and no note — a failure of
-//!   the guards to report (the case the issue names: a wrong answer with
-//!   exit 0);
+//! - `warned`: completed with a larger error, and the run warned that its
+//!   numbers are not the material's (its validity warnings: time step
+//!   above the limit, not quasi-static, E not positive, no spanning
+//!   cluster; `experiment::summary::is_validity_warning`);
+//! - `silent`: completed with a larger error and no such warning — a
+//!   failure of the guards to report (the case the issue names: a wrong
+//!   answer with exit 0). Notes that say how a reading was taken (no
+//!   lambda in a run stopped at failure, no sustained drop) do not count;
 //! - `stopped`: the run stopped itself (unstable, with the check that
 //!   fired) or failed with an error.
 //!
@@ -27,6 +30,7 @@ use super::doc::Doc;
 use super::format::{Table, sig3};
 use super::load::{CaseEntry, CaseStatus, SweepData};
 use super::stats::group_by;
+use crate::analysis::scaling::spread;
 use crate::error::{Error, Result};
 use crate::report::chart::{Axis, Chart, Layer, Legend, Mark, Panel};
 use crate::sweep::Measured;
@@ -208,10 +212,12 @@ pub fn rows(data: &SweepData) -> Vec<AccuracyRow> {
                             .any(|(q, v)| q.decides && v.is_none() && (q.value)(r).is_some())
                     });
                     let wrong = wrong || lost;
-                    match (wrong, m.notes.is_empty()) {
+                    let warned = m.quasi_static == Some(false)
+                        || m.warnings.as_ref().is_some_and(|w| !w.is_empty());
+                    match (wrong, warned) {
                         (false, _) => "ok",
-                        (true, false) => "warned",
-                        (true, true) => "silent",
+                        (true, true) => "warned",
+                        (true, false) => "silent",
                     }
                 }
             };
@@ -314,9 +320,9 @@ struct SettingSummary<'a> {
     mean_abs_error: Vec<Option<f64>>,
 }
 
+/// The mean of the finite values (the sweeps' one spread rule).
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
+    spread(&v.collect::<Vec<_>>()).map(|s| s.mean)
 }
 
 fn summaries(rows: &[AccuracyRow]) -> Vec<SettingSummary<'_>> {
@@ -382,7 +388,8 @@ pub fn section(
         "Each setting against its group's reference setting at the same state point, seed and seating: \
          mean |relative error| over the cases that have the reading, mean compression wall time and steps. \
          Guard verdicts: ok (E tangent and first failure within {} of the reference), warned (a larger error, \
-         and the run's record carries a note), silent (a larger error and no note: the guards missed it), \
+         and the run warned that its numbers are not the material's: time step, quasi-static, E sign, \
+         spanning), silent (a larger error and no such warning: the guards missed it), \
          stopped (the run stopped itself as unstable, or failed). Every case: `{}`.",
         pct(Some(WRONG_BOUND)),
         csv_path.file_name().map_or("accuracy.csv".into(), |n| n.to_string_lossy().into_owned())
@@ -529,8 +536,8 @@ fn stability_figure(doc: &mut Doc, sums: &[SettingSummary<'_>]) {
     let groups = group_by(sums.iter(), |s| s.group);
     let mut layers: Vec<StabilityLayer> = vec![
         ("ok", Mark::Markers, 2, Vec::new()),
-        ("warned (wrong, noted)", Mark::Hollow, 3, Vec::new()),
-        ("silent (wrong, no note)", Mark::Markers, 1, Vec::new()),
+        ("warned (wrong, warned)", Mark::Hollow, 3, Vec::new()),
+        ("silent (wrong, no warning)", Mark::Markers, 1, Vec::new()),
         ("stopped (unstable or failed)", Mark::Hollow, 6, Vec::new()),
     ];
     let mut legend = Vec::new();

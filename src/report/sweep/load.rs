@@ -168,6 +168,31 @@ fn params_from_case_json(dir: &Path) -> Option<ExperimentParams> {
     ExperimentParams::from_toml_str(&toml::to_string(&table).ok()?).ok()
 }
 
+/// A record from before the run's verdicts were kept in it: take them
+/// from the case's summary.json (its `analysis.quasi_static`, and those of
+/// its notes that are validity warnings); a record without a readable
+/// summary keeps `None`.
+fn with_verdicts(mut m: Measured, dir: &Path) -> Measured {
+    if m.warnings.is_some() {
+        return m;
+    }
+    let summary = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    if let Some(a) = summary.as_ref().and_then(|v| v.get("analysis")) {
+        m.quasi_static = a.get("quasi_static").and_then(|q| q.as_bool());
+        m.warnings = a.get("notes").and_then(|n| n.as_array()).map(|notes| {
+            notes
+                .iter()
+                .filter_map(|n| n.as_str())
+                .filter(|n| crate::experiment::summary::is_validity_warning(n))
+                .map(str::to_string)
+                .collect()
+        });
+    }
+    m
+}
+
 /// Read `root/sweep.json` and the cases it lists.
 pub fn load(root: &Path) -> Result<SweepData> {
     let mpath = root.join("sweep.json");
@@ -230,7 +255,10 @@ pub fn load(root: &Path) -> Result<SweepData> {
                 ),
                 Ok(r) => match (r.error, r.measured) {
                     (Some(e), _) => (CaseStatus::Failed(e), Some(r.case)),
-                    (None, Some(m)) => (CaseStatus::Complete(Box::new(m)), Some(r.case)),
+                    (None, Some(m)) => (
+                        CaseStatus::Complete(Box::new(with_verdicts(m, &dir))),
+                        Some(r.case),
+                    ),
                     (None, None) => (
                         CaseStatus::Failed("record without measurements".into()),
                         Some(r.case),
