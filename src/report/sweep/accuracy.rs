@@ -19,7 +19,10 @@
 //!   answer with exit 0). Notes that say how a reading was taken (no
 //!   lambda in a run stopped at failure, no sustained drop) do not count;
 //! - `stopped`: the run stopped itself (unstable, with the check that
-//!   fired) or failed with an error.
+//!   fired) or failed with an error;
+//! - `other packing`: a setting of N farther than the bound from the
+//!   reference N: a different packing, whose difference (realization and
+//!   size) no guard of a run can see; `finite_size.toml` measures it.
 //!
 //! Writes `accuracy.csv` beside the report, a table per group, the
 //! cheapest setting within 1 % per reading, and two figures: error against
@@ -119,7 +122,7 @@ pub struct AccuracyRow {
     /// completed | unstable | interrupted | failed.
     pub status: String,
     pub reason: String,
-    /// ok | warned | silent | stopped | no reference.
+    /// ok | warned | silent | stopped | other packing | no reference.
     pub guard: String,
     pub steps: Option<u64>,
     pub compression_seconds: Option<f64>,
@@ -212,12 +215,19 @@ pub fn rows(data: &SweepData) -> Vec<AccuracyRow> {
                             .any(|(q, v)| q.decides && v.is_none() && (q.value)(r).is_some())
                     });
                     let wrong = wrong || lost;
-                    let warned = m.quasi_static == Some(false)
-                        || m.warnings.as_ref().is_some_and(|w| !w.is_empty());
-                    match (wrong, warned) {
-                        (false, _) => "ok",
-                        (true, true) => "warned",
-                        (true, false) => "silent",
+                    // another N is another packing: its difference is the
+                    // realization and the size, not an error a guard of the
+                    // run could see
+                    if varies_n && wrong {
+                        "other packing"
+                    } else {
+                        let warned = m.quasi_static == Some(false)
+                            || m.warnings.as_ref().is_some_and(|w| !w.is_empty());
+                        match (wrong, warned) {
+                            (false, _) => "ok",
+                            (true, true) => "warned",
+                            (true, false) => "silent",
+                        }
                     }
                 }
             };
@@ -389,7 +399,8 @@ pub fn section(
          mean |relative error| over the cases that have the reading, mean compression wall time and steps. \
          Guard verdicts: ok (E tangent and first failure within {} of the reference), warned (a larger error, \
          and the run warned that its numbers are not the material's: time step, quasi-static, E sign, \
-         spanning), silent (a larger error and no such warning: the guards missed it), \
+         spanning), silent (a larger error and no such warning: the guards missed it), other packing (a setting of N: \
+         a different packing, whose difference no run can see; see the finite-size sweep), \
          stopped (the run stopped itself as unstable, or failed). Every case: `{}`.",
         pct(Some(WRONG_BOUND)),
         csv_path.file_name().map_or("accuracy.csv".into(), |n| n.to_string_lossy().into_owned())
@@ -539,6 +550,12 @@ fn stability_figure(doc: &mut Doc, sums: &[SettingSummary<'_>]) {
         ("warned (wrong, warned)", Mark::Hollow, 3, Vec::new()),
         ("silent (wrong, no warning)", Mark::Markers, 1, Vec::new()),
         ("stopped (unstable or failed)", Mark::Hollow, 6, Vec::new()),
+        (
+            "other packing (a setting of N)",
+            Mark::Hollow,
+            4,
+            Vec::new(),
+        ),
     ];
     let mut legend = Vec::new();
     for (row, (group, s)) in groups.iter().enumerate() {
@@ -555,6 +572,8 @@ fn stability_figure(doc: &mut Doc, sums: &[SettingSummary<'_>]) {
                 2
             } else if x.guards.contains(&"warned") {
                 1
+            } else if x.guards.contains(&"other packing") {
+                4
             } else {
                 0
             };
