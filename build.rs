@@ -24,14 +24,24 @@ fn main() {
     };
     println!("cargo:rustc-env=SHSDEM_GIT_COMMIT={value}");
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
-        // HEAD and the branch ref only: git refreshes the index on every
-        // `git status`, and watching it relinked every test binary each time
-        // (the +dirty mark is therefore as of the last commit or build.rs
-        // change)
+        // HEAD and the branch ref, not the index: git refreshes the index on
+        // every `git status`, and watching it relinked every test binary each
+        // time. The sources compiled into the binary are watched too, so a
+        // rebuild after an uncommitted edit is marked +dirty (it recompiles
+        // the crate anyway); an edit elsewhere (docs, tests) changes no bit
+        // of the binary and leaves the mark as it was
         println!("cargo:rerun-if-changed={dir}/HEAD");
         if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
             println!("cargo:rerun-if-changed={dir}/{r}");
         }
+    }
+    for compiled in [
+        "src",
+        "Cargo.toml",
+        "lammps_inputs",
+        "validation/sweeps",
+    ] {
+        println!("cargo:rerun-if-changed={compiled}");
     }
     println!("cargo:rerun-if-changed=build.rs");
 }
