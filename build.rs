@@ -35,12 +35,7 @@ fn main() {
             println!("cargo:rerun-if-changed={dir}/{r}");
         }
     }
-    for compiled in [
-        "src",
-        "Cargo.toml",
-        "lammps_inputs",
-        "validation/sweeps",
-    ] {
+    for compiled in ["src", "Cargo.toml", "lammps_inputs", "validation/sweeps"] {
         println!("cargo:rerun-if-changed={compiled}");
     }
     println!("cargo:rerun-if-changed=build.rs");
