@@ -227,21 +227,32 @@ fn checkpoint_export_refusals_name_the_cause() {
     assert!(!out.exists(), "nothing written");
 }
 
-/// Native rows from the checkpoint on, at the peer's rows (same steps).
+/// (strain, native stress, peer stress) at the peer's rows, the native
+/// rows from the checkpoint on (same steps).
 fn paired(
     native: &[(u64, f64, f64)],
     scene: &PeerScene,
-    peer: &[(u64, f64)],
+    peer: &shsdem::peers::compare::Curve,
 ) -> Vec<(f64, f64, f64)> {
     let step0 = scene.continuation.as_ref().unwrap().step0;
-    peer.iter()
-        .filter_map(|&(s, sp)| {
+    peer.step
+        .iter()
+        .zip(&peer.stress)
+        .filter_map(|(&s, &sp)| {
             native
                 .iter()
                 .find(|r| r.0 == step0 + s)
                 .map(|r| (r.1, r.2, sp))
         })
         .collect()
+}
+
+/// The largest native stress of the rows, and the RMS difference of the
+/// two curves over it.
+fn nrmse(rows: &[(f64, f64, f64)]) -> (f64, f64) {
+    let scale = rows.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+    let rmse = (rows.iter().map(|r| (r.2 - r.1).powi(2)).sum::<f64>() / rows.len() as f64).sqrt();
+    (scale, rmse / scale)
 }
 
 #[test]
@@ -265,14 +276,7 @@ fn debian_lammps_continues_a_central_run() {
         "no central bond breaks; rest lengths at creation"
     );
     let run = run_peer(Peer::LammpsDebian, &e, &scene, 1).unwrap();
-    let peer: Vec<(u64, f64)> = run
-        .curve
-        .step
-        .iter()
-        .zip(&run.curve.stress)
-        .map(|(&s, &p)| (s, p))
-        .collect();
-    let rows = paired(&native, &scene, &peer);
+    let rows = paired(&native, &scene, &run.curve);
     assert!(rows.len() > 50, "{} rows paired", rows.len());
     // the strains of the peer's curve are the native ones
     let c0 = scene.continuation.as_ref().unwrap();
@@ -280,14 +284,8 @@ fn debian_lammps_continues_a_central_run() {
     // the curve goes on where the native one was: the same tolerance as
     // the central validation of a whole run (tests/peers_validate.rs),
     // relative to the largest stress of the window
-    let scale = rows.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
-    let rmse = (rows.iter().map(|r| (r.2 - r.1).powi(2)).sum::<f64>() / rows.len() as f64).sqrt();
-    assert!(
-        rmse / scale < 0.05,
-        "nrmse {} over {} rows",
-        rmse / scale,
-        rows.len()
-    );
+    let (scale, e) = nrmse(&rows);
+    assert!(e < 0.05, "nrmse {e} over {} rows", rows.len());
     // and starts on it (the state is the checkpoint's, bonds included)
     assert!(
         (rows[0].2 - rows[0].1).abs() < 0.02 * scale,
@@ -303,14 +301,7 @@ fn lammps_bpm_continues_a_bpm_run() {
     let e = dir.path().join("export");
     let (cp, scene) = export(&cp_path, Peer::Lammps, &e);
     let run = run_peer(Peer::Lammps, &e, &scene, 1).unwrap();
-    let peer: Vec<(u64, f64)> = run
-        .curve
-        .step
-        .iter()
-        .zip(&run.curve.stress)
-        .map(|(&s, &p)| (s, p))
-        .collect();
-    let rows = paired(&native, &scene, &peer);
+    let rows = paired(&native, &scene, &run.curve);
     assert!(rows.len() > 20, "{} rows paired", rows.len());
     assert_eq!(rows[0].0, cp.strain, "the peer's step 0 is the checkpoint");
     // the curve goes on where the native one was: within the tolerance of
@@ -318,14 +309,8 @@ fn lammps_bpm_continues_a_bpm_run() {
     // Only the contact shear forces restart at zero: the first row is ~10 %
     // low and the gap decays as the contacts shear again (when written:
     // 1.9 % at most past the first fifth of the window, 0.2 % at its end)
-    let scale = rows.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
-    let rmse = (rows.iter().map(|r| (r.2 - r.1).powi(2)).sum::<f64>() / rows.len() as f64).sqrt();
-    assert!(
-        rmse / scale < 0.02,
-        "nrmse {} over {} rows",
-        rmse / scale,
-        rows.len()
-    );
+    let (_, e) = nrmse(&rows);
+    assert!(e < 0.02, "nrmse {e} over {} rows", rows.len());
     for r in &rows[rows.len() / 5..] {
         assert!(
             (r.2 / r.1 - 1.0).abs() < 0.025,
