@@ -42,8 +42,19 @@ pub fn post_peak(base: &Simulation) -> Simulation {
 /// box: gap-rule bonds, bottom wall touching the lowest sphere, top wall the
 /// highest, the top one moving at [`BENCH_WALL_VELOCITY`].
 pub fn bench_system(positions: &[Vector3<f64>], radius: f64) -> Result<Simulation> {
+    bench_system_in_box(positions, radius, [1.0; 3])
+}
+
+/// [`bench_system`] in a box of sides `lengths` (m), periodic in x and y:
+/// the scene of the size-scaling benchmark, whose packings are tilings of
+/// the unit-box one.
+pub fn bench_system_in_box(
+    positions: &[Vector3<f64>],
+    radius: f64,
+    lengths: [f64; 3],
+) -> Result<Simulation> {
     let bx = PeriodicBox {
-        lengths: [1.0; 3],
+        lengths,
         periodic: [true, true, false],
     };
     let zmin = positions.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - radius;
@@ -86,14 +97,14 @@ struct Row {
     version: String,
 }
 
-struct Timing {
-    ns_particle_step: f64,
-    ns_particle_step_mean: f64,
-    ns_bond: f64,
-    positions: Vec<Vector3<f64>>,
-    broken: usize,
-    contacts: usize,
-    checksum: u64,
+pub(crate) struct Timing {
+    pub(crate) ns_particle_step: f64,
+    pub(crate) ns_particle_step_mean: f64,
+    pub(crate) ns_bond: f64,
+    pub(crate) positions: Vec<Vector3<f64>>,
+    pub(crate) broken: usize,
+    pub(crate) contacts: usize,
+    pub(crate) checksum: u64,
 }
 
 /// FNV-1a over the bits of positions, velocities, angular velocities and
@@ -119,7 +130,7 @@ fn state_checksum(s: &Simulation) -> u64 {
     h
 }
 
-fn time_at(
+pub(crate) fn time_at(
     threads: usize,
     base: &Simulation,
     warm: u64,
@@ -173,7 +184,10 @@ fn time_at(
 /// sampled now at the paper's reference point (N = 2048, phi = 0.3,
 /// tau = 0.13, seed 1, default passes; N = 512 and 300 passes when `quick`).
 /// Returns centres (spatially sorted), radius and a description.
-fn bench_packing(packing: Option<&Path>, quick: bool) -> Result<(Vec<Vector3<f64>>, f64, String)> {
+pub(crate) fn bench_packing(
+    packing: Option<&Path>,
+    quick: bool,
+) -> Result<(Vec<Vector3<f64>>, f64, String)> {
     let p = match packing {
         Some(path) => crate::shs::Packing::load(path)?,
         None => {

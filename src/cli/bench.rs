@@ -9,6 +9,8 @@ pub enum Target {
     Shs,
     /// DEM: ns per particle-step and per bond evaluation, 1 and 2 threads.
     Dem,
+    /// DEM: ns per particle-step from N = 2048 to 65536 (tilings of one packing), 1 and 2 threads.
+    Scaling,
     /// Beside LAMMPS BPM on the same scene: per step (1 and 2 threads / MPI ranks) and time to E and sigma_c with each code's cheapest settings.
     Peers,
 }
@@ -23,7 +25,7 @@ pub struct BenchArgs {
     /// A shorter run (smoke test, numbers not for quoting).
     #[arg(long)]
     pub quick: bool,
-    /// DEM and peers: benchmark on this SHS packing (unit box for dem) instead of sampling one.
+    /// DEM, scaling and peers: benchmark on this SHS packing (unit box for dem) instead of sampling one.
     #[arg(long)]
     pub packing: Option<PathBuf>,
 }
@@ -32,6 +34,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.target {
         Target::Shs => shsdem::bench::shs::run(&a.out, a.quick)?,
         Target::Dem => shsdem::bench::dem::run(&a.out, a.quick, a.packing.as_deref())?,
+        Target::Scaling => shsdem::bench::scaling::run(&a.out, a.quick, a.packing.as_deref())?,
         Target::Peers => shsdem::bench::peers::run(&a.out, a.quick, a.packing.as_deref())?,
     }
     Ok(())
