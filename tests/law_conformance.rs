@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use shsdem::dem::MaterialParams;
 use shsdem::dem::laws::{
     BondLaw, BpmRotational, CentralSpring, ContactLaw, Failure, LinearContact, PairForce, PairKind,
-    PairKinematics, PairKinematics4, ParallelBond,
+    PairKinematics, PairKinematics4, ParallelBond, Stiffness,
 };
 use std::f64::consts::PI;
 
@@ -244,6 +244,31 @@ struct BondSpec {
     /// loading rotation): 0 where spinning in place loads a term that is
     /// not a potential.
     energy_spin: f64,
+    /// Resolution of the law's angles near zero, rad (0: exact; see
+    /// [`BPM_ANGLE_FLOOR`]).
+    angle_floor: f64,
+}
+
+/// The angle floor of a law that takes its angles as acos(c) of a cosine c
+/// computed to a relative error of n u (u = 2^-53, n = 16 roundings: the
+/// dot product, the norms and the quaternion rotation before it): an angle
+/// of ~0 reads as up to sqrt(2 n u) = 6.0e-8 rad, with the direction of
+/// the (accurate) cross products. BpmRotational ports LAMMPS's acos op by op
+/// (as LAMMPS, it cannot resolve a bond angle below this), so its loads
+/// carry a floor of stiffness x this angle that differs between two frames
+/// and is not the gradient of the energy, whose changes along a
+/// perturbation are resolved.
+const BPM_ANGLE_FLOOR: f64 = 5.96e-8;
+
+/// The force and the torque (per body) that a spurious angle `a` (rad) can
+/// carry in a bond of stiffnesses `k` and length `r` (m): the direction
+/// shear Ks r a plus the bending term's Ks r a / 2, and the torques
+/// Ks r^2 a / 2 + Ks r^2 a / 4 + Kb a (Kb: the larger rotational stiffness).
+fn floor_loads(k: &Stiffness, r: f64, a: f64) -> (f64, f64) {
+    (
+        1.5 * k.shear * r * a,
+        (0.75 * k.shear * r * r + k.rotation) * a,
+    )
 }
 
 /// Materials: the default, and one with strengths a tenth (failures within
@@ -405,7 +430,8 @@ fn bond_stress_free<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec: BondS
 /// (c) Objectivity: a 25-step loading history and the same history in a
 /// frame rotated by a random Q (positions, velocities, spins, orientations:
 /// both [`Frame`]s where the law accepts any creation orientation) give
-/// F' = Q F and T' = Q T within `objectivity_tol` of the load.
+/// F' = Q F and T' = Q T within `objectivity_tol` of the load plus the
+/// loads of the law's angle floor in each frame ([`floor_loads`]).
 fn bond_objective<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec: BondSpec) {
     let mut rng = ChaCha8Rng::seed_from_u64(1432);
     let law = make(&unbreakable());
@@ -437,6 +463,11 @@ fn bond_objective<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec: BondSpe
                     + (g.torque1 - rot * f.torque1).norm()
                     + (g.torque2 - rot * f.torque2).norm();
                 let scale = load_norm(&f);
+                // the floor of each frame's spurious angles (two frames, a
+                // force and two torques: see floor_loads)
+                let (ff, ft) =
+                    floor_loads(&law.stiffness(&s), (b2.x - b1.x).norm(), spec.angle_floor);
+                let floor = 2.0 * (ff + 2.0 * ft);
                 if scale < 1e-12 {
                     // a mode the law carries no load in (CentralSpring in
                     // bending and twist: round-off only, the histories'
@@ -444,22 +475,26 @@ fn bond_objective<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec: BondSpe
                     assert!(load_norm(&g) < 1e-12, "pair {i} ({mode:?}) step {step}");
                     continue;
                 }
-                worst = worst.max(err / scale);
+                worst = worst.max(err / (spec.objectivity_tol * scale + floor));
                 assert!(
-                    err <= spec.objectivity_tol * scale,
-                    "pair {i} ({mode:?}, {frame:?}) step {step}: |F' - Q F| = {err:e} of load {scale:e}"
+                    err <= spec.objectivity_tol * scale + floor,
+                    "pair {i} ({mode:?}, {frame:?}) step {step}: |F' - Q F| = {err:e} of load {scale:e} (angle floor {floor:e})"
                 );
             }
         }
     }
-    println!("objectivity: worst relative error {worst:.2e}");
+    println!("objectivity: worst error {worst:.2e} of the bound");
 }
 
 /// (d) Energy consistency: from a state loaded by a 25-step history in
 /// each of `energy_modes`, the central difference of the reported energy
 /// over one step of +-h along a random 12-vector of displacements and
 /// rotations of both bodies equals minus the virtual work of the base
-/// loads, F.(dx2 - dx1) + T1.dth1 + T2.dth2, within 1e-6 of |work|.
+/// loads, F.(dx2 - dx1) + T1.dth1 + T2.dth2, within 1e-6 of |work| plus
+/// twice the work of the angle floor's loads ([`floor_loads`]; for
+/// BpmRotational the measured mismatch, 5e-6 to 9e-6 of the work, is the
+/// same fraction for h from 1e-2 to 10 times the default: a first-order
+/// term, the spurious base loads, not truncation or round-off of dE).
 /// h is 1e-4 of the loading displacement: the truncation error is
 /// O(h^2) ~ 1e-8 relative and the round-off eps E / (h F) ~ 1e-11.
 fn bond_energy_is_potential<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec: BondSpec) {
@@ -512,15 +547,22 @@ fn bond_energy_is_potential<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spe
         let scale = base.force.norm() * (dx2 - dx1).norm()
             + base.torque1.norm() * dt1.norm()
             + base.torque2.norm() * dt2.norm();
-        let err = (de + work).abs() / scale;
-        worst = worst.max(err);
+        // the work of the base state's spurious-angle loads, which the
+        // energy's resolved changes do not see (twice: either side may err)
+        let (ff, ft) = floor_loads(&law.stiffness(&s), (b2.x - b1.x).norm(), spec.angle_floor);
+        let floor = 2.0 * (ff * (dx2 - dx1).norm() + ft * (dt1.norm() + dt2.norm()));
+        let bound = 1e-6 * scale + floor;
+        let err = (de + work).abs();
+        worst = worst.max(err / bound);
         assert!(
-            err <= 1e-6,
-            "pair {i} ({mode:?}): dE = {de:e} J, -work = {:e} J (relative error {err:e})",
-            -work
+            err <= bound,
+            "pair {i} ({mode:?}): dE = {de:e} J, -work = {:e} J (error {:e} of the work scale, angle floor {:e})",
+            -work,
+            err / scale,
+            floor / scale
         );
     }
-    println!("energy: worst relative error {worst:.2e}");
+    println!("energy: worst error {worst:.2e} of the bound");
 }
 
 /// (e) Zero load after failure: a bond driven past its strength in each
@@ -574,6 +616,7 @@ const PFC: BondSpec = BondSpec {
     objectivity_tol: 1e-9,
     energy_modes: &MODES,
     energy_spin: 0.2,
+    angle_floor: 0.0,
 };
 
 /// BpmRotational: the energy is the quadratic analogue of the total form,
@@ -589,6 +632,7 @@ const BPM: BondSpec = BondSpec {
     objectivity_tol: 1e-6,
     energy_modes: &[Mode::Tension, Mode::Compression, Mode::Twist],
     energy_spin: 0.0,
+    angle_floor: BPM_ANGLE_FLOOR,
 };
 
 /// CentralSpring: no moments, no failure (so (e) does not apply); rotations
@@ -601,6 +645,7 @@ const CENTRAL: BondSpec = BondSpec {
     objectivity_tol: 1e-9,
     energy_modes: &[Mode::Tension, Mode::Compression, Mode::Shear, Mode::Mixed],
     energy_spin: 0.2,
+    angle_floor: 0.0,
 };
 
 fn pfc(m: &MaterialParams) -> ParallelBond {
@@ -645,12 +690,10 @@ fn bpm_stress_free_at_creation() {
     bond_stress_free(bpm, BPM);
 }
 #[test]
-#[ignore = "open (issue 14): |F' - Q F| = 1.8e-6 of the load (pair 6, tension) against 1e-6, and 3e-5 (2e-9 absolute) at the first step of a twist history where the load is small: an absolute error, as the acos of LAMMPS's near-zero bond angles (ported op by op) turns round-off into angles of ~sqrt(eps); the bound needs that floor, not yet derived"]
 fn bpm_objective() {
     bond_objective(bpm, BPM);
 }
 #[test]
-#[ignore = "open (issue 14): measured relative error 4.8e-6 in twist (pair 5) against 1e-6, far above the central difference's 1e-8: the twist energy and moment differ at that order; cause not yet found"]
 fn bpm_energy_is_potential() {
     bond_energy_is_potential(bpm, BPM);
 }
