@@ -94,6 +94,76 @@ fn rel(v: Option<f64>, reference: Option<f64>) -> Option<f64> {
     }
 }
 
+/// One code's run in a row: where it ended, its cost and its readings.
+struct Side {
+    /// Strain reached.
+    strain: f64,
+    /// Steps run (0: no time stepping, the static tangent).
+    steps: u64,
+    /// Wall seconds.
+    seconds: f64,
+    /// E and sigma_c, Pa, by the native rules.
+    e: Option<f64>,
+    sigma_c: Option<f64>,
+}
+
+impl Side {
+    /// ns per particle-step (NaN without steps).
+    fn ns(&self, n: usize) -> f64 {
+        if self.steps == 0 {
+            f64::NAN
+        } else {
+            ns(self.seconds, n, self.steps)
+        }
+    }
+}
+
+/// What a row is: part, native law, protocol, threads, N and bonds.
+struct RowKind {
+    part: &'static str,
+    law: &'static str,
+    protocol: &'static str,
+    threads: usize,
+    n: usize,
+    bonds: usize,
+}
+
+impl PeerBenchRow {
+    /// The row of a native and a peer run; errors against `reference` (the
+    /// same codes' paper-protocol row) where given.
+    fn new(k: RowKind, native: Side, peer: Side, reference: Option<&PeerBenchRow>) -> Self {
+        let err = |v: Option<f64>, pick: fn(&PeerBenchRow) -> Option<f64>| {
+            reference.and_then(|r| rel(v, pick(r)))
+        };
+        PeerBenchRow {
+            program: program_version(),
+            part: k.part,
+            law: k.law,
+            protocol: k.protocol,
+            threads: k.threads,
+            n: k.n,
+            bonds: k.bonds,
+            strain_native: native.strain,
+            strain_peer: peer.strain,
+            steps_native: native.steps,
+            steps_peer: peer.steps,
+            seconds_native: native.seconds,
+            seconds_peer: peer.seconds,
+            ns_per_particle_step_native: native.ns(k.n),
+            ns_per_particle_step_peer: peer.ns(k.n),
+            peer_over_native: peer.seconds / native.seconds,
+            e_native: native.e,
+            e_peer: peer.e,
+            sigma_c_native: native.sigma_c,
+            sigma_c_peer: peer.sigma_c,
+            e_error_native: err(native.e, |r| r.e_native),
+            e_error_peer: err(peer.e, |r| r.e_peer),
+            sigma_c_error_native: err(native.sigma_c, |r| r.sigma_c_native),
+            sigma_c_error_peer: err(peer.sigma_c, |r| r.sigma_c_peer),
+        }
+    }
+}
+
 /// The benchmark's packing: `packing`, or N = 2048 (256 quick) at
 /// (0.3, 0.13), seed 1, sampled here.
 pub fn bench_packing(packing: Option<&Path>, quick: bool) -> Result<(Packing, String)> {
@@ -159,32 +229,31 @@ pub fn run_peer_bench(
             let (n, steps) = (v.scene.n(), v.native.summary.steps);
             // what LAMMPS ran (`run ${steps}`; its rows are every steps_per_row)
             let peer_steps = v.scene.steps;
-            let row = PeerBenchRow {
-                program: program_version(),
-                part: "per step",
-                law: law.name(),
-                protocol: "paper",
-                threads: t,
-                n,
-                bonds: v.scene.bonds.len(),
-                strain_native: v.native.summary.strain_reached,
-                strain_peer: *peer.strain.last().unwrap_or(&0.0),
-                steps_native: steps,
-                steps_peer: peer_steps,
-                seconds_native: v.native.summary.wall_seconds,
-                seconds_peer: v.peer_run.wall_seconds,
-                ns_per_particle_step_native: ns(v.native.summary.wall_seconds, n, steps),
-                ns_per_particle_step_peer: ns(v.peer_run.wall_seconds, n, peer_steps),
-                peer_over_native: v.peer_run.wall_seconds / v.native.summary.wall_seconds,
-                e_native: native.modulus(),
-                e_peer: peer.modulus(),
-                sigma_c_native: native.strength(&strengths),
-                sigma_c_peer: peer.strength(&strengths),
-                e_error_native: None,
-                e_error_peer: None,
-                sigma_c_error_native: None,
-                sigma_c_error_peer: None,
-            };
+            let row = PeerBenchRow::new(
+                RowKind {
+                    part: "per step",
+                    law: law.name(),
+                    protocol: "paper",
+                    threads: t,
+                    n,
+                    bonds: v.scene.bonds.len(),
+                },
+                Side {
+                    strain: v.native.summary.strain_reached,
+                    steps,
+                    seconds: v.native.summary.wall_seconds,
+                    e: native.modulus(),
+                    sigma_c: native.strength(&strengths),
+                },
+                Side {
+                    strain: *peer.strain.last().unwrap_or(&0.0),
+                    steps: peer_steps,
+                    seconds: v.peer_run.wall_seconds,
+                    e: peer.modulus(),
+                    sigma_c: peer.strength(&strengths),
+                },
+                None,
+            );
             if reference.is_none() {
                 reference = Some(row.clone());
             }
@@ -192,8 +261,6 @@ pub fn run_peer_bench(
             rows.push(row);
         }
         let reference = reference.ok_or_else(|| Error::Other("no thread count to run".into()))?;
-        let (e_ref_n, e_ref_p) = (reference.e_native, reference.e_peer);
-        let (s_ref_n, s_ref_p) = (reference.sigma_c_native, reference.sigma_c_peer);
 
         // 2. time to an answer: the fast protocol, the native run stopped
         // at failure, LAMMPS run to where it stopped
@@ -219,36 +286,34 @@ pub fn run_peer_bench(
         let peer = &peer_run.curve;
         let n = scene.n();
         let peer_steps = scene.steps;
-        let (e_n, e_p) = (nc.modulus(), peer.modulus());
-        let (s_n, s_p) = (nc.strength(&strengths), peer.strength(&strengths));
-        let row = PeerBenchRow {
-            program: program_version(),
-            part: "time to answer",
+        let peer_side = || Side {
+            strain: *peer.strain.last().unwrap_or(&0.0),
+            steps: peer_steps,
+            seconds: peer_run.wall_seconds,
+            e: peer.modulus(),
+            sigma_c: peer.strength(&strengths),
+        };
+        let kind = |part, protocol| RowKind {
+            part,
             law: law.name(),
-            protocol: "fast",
+            protocol,
             threads: 1,
             n,
             bonds: scene.bonds.len(),
-            strain_native: stop,
-            strain_peer: *peer.strain.last().unwrap_or(&0.0),
-            steps_native: native.summary.steps,
-            steps_peer: peer_steps,
-            seconds_native: native.summary.wall_seconds,
-            seconds_peer: peer_run.wall_seconds,
-            ns_per_particle_step_native: ns(native.summary.wall_seconds, n, native.summary.steps),
-            ns_per_particle_step_peer: ns(peer_run.wall_seconds, n, peer_steps),
-            peer_over_native: peer_run.wall_seconds / native.summary.wall_seconds,
-            e_native: e_n,
-            e_peer: e_p,
-            sigma_c_native: s_n,
-            sigma_c_peer: s_p,
-            e_error_native: rel(e_n, e_ref_n),
-            e_error_peer: rel(e_p, e_ref_p),
-            sigma_c_error_native: rel(s_n, s_ref_n),
-            sigma_c_error_peer: rel(s_p, s_ref_p),
         };
+        let row = PeerBenchRow::new(
+            kind("time to answer", "fast"),
+            Side {
+                strain: stop,
+                steps: native.summary.steps,
+                seconds: native.summary.wall_seconds,
+                e: nc.modulus(),
+                sigma_c: nc.strength(&strengths),
+            },
+            peer_side(),
+            Some(&reference),
+        );
         print_row(&row);
-        let peer_fast_seconds = row.seconds_peer;
         rows.push(row);
 
         // the static tangent (pfc only): E without time stepping
@@ -266,32 +331,19 @@ pub fn run_peer_bench(
             let m = crate::statics::specimen_modulus(&spec, &sopts)
                 .map_err(|e| Error::Other(format!("static modulus: {e}")))?;
             let seconds = t0.elapsed().as_secs_f64() - (m.seconds - m.seconds_tangent);
-            let row = PeerBenchRow {
-                program: program_version(),
-                part: "static tangent",
-                law: law.name(),
-                protocol: "static",
-                threads: 1,
-                n,
-                bonds: scene.bonds.len(),
-                strain_native: 0.0,
-                strain_peer: *peer.strain.last().unwrap_or(&0.0),
-                steps_native: 0,
-                steps_peer: peer_steps,
-                seconds_native: seconds,
-                seconds_peer: peer_fast_seconds,
-                ns_per_particle_step_native: f64::NAN,
-                ns_per_particle_step_peer: ns(peer_fast_seconds, n, peer_steps),
-                peer_over_native: peer_fast_seconds / seconds,
-                e_native: Some(m.tangent_modulus),
-                e_peer: e_p,
-                sigma_c_native: None,
-                sigma_c_peer: s_p,
-                e_error_native: rel(Some(m.tangent_modulus), e_ref_n),
-                e_error_peer: rel(e_p, e_ref_p),
-                sigma_c_error_native: None,
-                sigma_c_error_peer: rel(s_p, s_ref_p),
-            };
+            // beside LAMMPS's fast run (its time and readings)
+            let row = PeerBenchRow::new(
+                kind("static tangent", "static"),
+                Side {
+                    strain: 0.0,
+                    steps: 0,
+                    seconds,
+                    e: Some(m.tangent_modulus),
+                    sigma_c: None,
+                },
+                peer_side(),
+                Some(&reference),
+            );
             print_row(&row);
             rows.push(row);
         }
