@@ -270,6 +270,57 @@ points = [[0.3, 0.13], [0.35, 0.13]]
     assert_eq!(recs[1]["case"]["group"], "b");
 }
 
+/// Twins by resolved inputs within one sweep: variants of two groups that
+/// both equal the default protocol, one leaving the wall speed to the
+/// defaults and one spelling it out (other tables, other hashes), run once;
+/// the other is copied (a rerun would differ at least in its measured wall
+/// seconds). A variant with another speed runs.
+#[test]
+fn variants_that_resolve_alike_run_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+[defaults]
+n = 128
+passes = 50
+[defaults.params]
+compression.strain_max = 0.02
+compression.wall_speed = 0.02
+[[group]]
+name = "speed"
+points = [[0.3, 0.13]]
+[[group.variant]]
+label = "v0.02"
+params = { compression = { wall_speed = 0.02 } }
+[[group.variant]]
+label = "v0.04"
+params = { compression = { wall_speed = 0.04 } }
+[[group]]
+name = "damping"
+points = [[0.3, 0.13]]
+[[group.variant]]
+label = "d0"
+params = { solver = { local_damping = 0.0 } }
+"#;
+    let cfg = write(dir.path(), "t.toml", text);
+    let out = dir.path().join("out");
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{msg}");
+    let recs = records(&out);
+    assert_eq!(recs.len(), 3);
+    assert_ne!(recs[0]["case"]["hash"], recs[2]["case"]["hash"]);
+    assert_eq!(
+        recs[0]["measured"], recs[2]["measured"],
+        "d0 copied from v0.02"
+    );
+    assert_eq!(recs[2]["case"]["group"], "damping");
+    assert_ne!(recs[0]["measured"], recs[1]["measured"], "v0.04 ran");
+}
+
 #[test]
 fn emit_slurm_writes_an_array_of_case_tasks() {
     let dir = tempfile::tempdir().unwrap();

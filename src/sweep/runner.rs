@@ -5,7 +5,7 @@
 
 use super::config::Case;
 use super::record::{CaseId, CaseRecord, Measured};
-use super::store::{CaseState, Store};
+use super::store::{CaseState, Store, resolved_key};
 use crate::analysis::{ReadingOptions, readings};
 use crate::error::{Error, Result};
 use crate::experiment::{self, CompressionRun, CurveColumns, RunStatus};
@@ -296,21 +296,27 @@ pub fn run_among(
             _ => true,
         })
         .collect();
-    // a case whose twin (same hash) is complete is copied, not rerun; of
-    // twins still to run, only the first runs
-    let mut first_of: HashMap<&str, &Case> = HashMap::new();
+    // a case whose twin is complete is copied, not rerun; of twins still
+    // to run, only the first runs. Twins: the same resolved inputs (state
+    // point, seed, N, passes, validated parameters with defaults filled
+    // in), so the variants of several groups that all equal the reference
+    // protocol (v0.01, f0.6, rho1e4: other hashes, the tables differ) run
+    // once; the hash where the parameters do not resolve.
+    let twin_key = |c: &Case| resolved_key(c).unwrap_or_else(|| c.hash.clone());
+    let mut first_of: HashMap<String, &Case> = HashMap::new();
     for c in all.iter().chain(cases) {
         if matches!(store.state(c), CaseState::Done(_)) {
-            first_of.entry(c.hash.as_str()).or_insert(c);
+            first_of.entry(twin_key(c)).or_insert(c);
         }
     }
     let mut todo: Vec<&Case> = Vec::new();
-    let mut twins: Vec<&Case> = Vec::new();
+    let mut twins: Vec<(&Case, String)> = Vec::new();
     for c in pending.drain(..) {
-        if first_of.contains_key(c.hash.as_str()) {
-            twins.push(c);
+        let key = twin_key(c);
+        if first_of.contains_key(&key) {
+            twins.push((c, key));
         } else {
-            first_of.insert(&c.hash, c);
+            first_of.insert(key, c);
             todo.push(c);
         }
     }
@@ -372,8 +378,8 @@ pub fn run_among(
     out.completed = done.into_inner();
     out.failed = failed.into_inner();
     out.not_started = todo.len() - out.completed - out.failed;
-    for dup in twins {
-        let src = first_of[dup.hash.as_str()];
+    for (dup, key) in twins {
+        let src = first_of[&key];
         match store.state(src) {
             CaseState::Done(r) => {
                 let mut r = *r;

@@ -250,7 +250,7 @@ impl Store {
 /// What decides a case's result, resolved: state point, seed, N, passes
 /// and the full validated parameters (defaults filled in; the thread count,
 /// which changes no bit, left out).
-fn resolved_key(c: &Case) -> Option<String> {
+pub(crate) fn resolved_key(c: &Case) -> Option<String> {
     let mut p = c.experiment_params().ok()?;
     p.solver.threads = 0;
     Some(format!(
