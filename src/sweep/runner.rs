@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::experiment::{self, CompressionRun, CurveColumns, RunStatus};
 use crate::shs::{self, Packing, SamplerConfig};
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -312,12 +313,12 @@ pub fn run_among(
     let mut todo: Vec<&Case> = Vec::new();
     let mut twins: Vec<(&Case, String)> = Vec::new();
     for c in pending.drain(..) {
-        let key = twin_key(c);
-        if first_of.contains_key(&key) {
-            twins.push((c, key));
-        } else {
-            first_of.insert(key, c);
-            todo.push(c);
+        match first_of.entry(twin_key(c)) {
+            Entry::Occupied(e) => twins.push((c, e.key().clone())),
+            Entry::Vacant(e) => {
+                e.insert(c);
+                todo.push(c);
+            }
         }
     }
     // realizations in rounds: every case of the first seed before any of
