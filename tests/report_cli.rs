@@ -65,6 +65,15 @@ fn sweep_then_report() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("# Sweep report: tiny"), "{md}");
     assert!(md.contains("tiny.toml"));
+    // provenance: the build that made the cases' records, with their count
+    let runs_row = md
+        .lines()
+        .find(|l| l.starts_with("| cases run by |"))
+        .unwrap_or_else(|| panic!("no 'cases run by' row\n{md}"));
+    assert!(
+        runs_row.contains("shsdem ") && runs_row.contains(" (4)"),
+        "{runs_row}"
+    );
     // two state points: a fit, but no bootstrap (fewer than 3 clusters)
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

@@ -65,6 +65,8 @@ pub struct CaseEntry {
     /// The experiment parameters of the case, when the sweep file (or its
     /// case.json) gives them.
     pub params: Option<ExperimentParams>,
+    /// The program that made its record (None without a readable one).
+    pub program: Option<String>,
 }
 
 impl CaseEntry {
@@ -241,6 +243,7 @@ pub fn load(root: &Path) -> Result<SweepData> {
         let dir = root.join("cases").join(&mc.dir);
         let plan = planned.get(&(mc.index, mc.hash.as_str())).copied();
         let record = std::fs::read_to_string(dir.join("record.json"));
+        let mut program = None;
         let (status, from_record) = match record {
             Err(_) if dir.exists() => (CaseStatus::Missing("no record.json".into()), None),
             Err(_) => (CaseStatus::Missing("not run".into()), None),
@@ -253,17 +256,20 @@ pub fn load(root: &Path) -> Result<SweepData> {
                     CaseStatus::Missing("record of other inputs (hash differs)".into()),
                     None,
                 ),
-                Ok(r) => match (r.error, r.measured) {
-                    (Some(e), _) => (CaseStatus::Failed(e), Some(r.case)),
-                    (None, Some(m)) => (
-                        CaseStatus::Complete(Box::new(with_verdicts(m, &dir))),
-                        Some(r.case),
-                    ),
-                    (None, None) => (
-                        CaseStatus::Failed("record without measurements".into()),
-                        Some(r.case),
-                    ),
-                },
+                Ok(r) => {
+                    program = Some(r.program);
+                    match (r.error, r.measured) {
+                        (Some(e), _) => (CaseStatus::Failed(e), Some(r.case)),
+                        (None, Some(m)) => (
+                            CaseStatus::Complete(Box::new(with_verdicts(m, &dir))),
+                            Some(r.case),
+                        ),
+                        (None, None) => (
+                            CaseStatus::Failed("record without measurements".into()),
+                            Some(r.case),
+                        ),
+                    }
+                }
             },
         };
         let id = from_record
@@ -289,6 +295,7 @@ pub fn load(root: &Path) -> Result<SweepData> {
             dir,
             status,
             params,
+            program,
         });
     }
     for c in &cases {

@@ -179,7 +179,25 @@ fn header(doc: &mut Doc, data: &SweepData, opts: &ReportOptions) {
     t.row(["report by".to_string(), crate::io::program_version()]);
     t.row(["git commit".to_string(), opts.commit.clone()]);
     t.row(["sweep file".to_string(), format!("`{}`", m.config_path)]);
-    t.row(["sweep run by".to_string(), m.program.clone()]);
+    t.row(["sweep last run by".to_string(), m.program.clone()]);
+    // the programs that made the cases' records (a resumed sweep's cases
+    // can come from several builds; the row above is only the last)
+    let mut programs: Vec<(String, usize)> = Vec::new();
+    for p in data.cases.iter().filter_map(|c| c.program.as_deref()) {
+        match programs.iter_mut().find(|(q, _)| q == p) {
+            Some((_, k)) => *k += 1,
+            None => programs.push((p.to_string(), 1)),
+        }
+    }
+    let programs: Vec<String> = programs.iter().map(|(p, k)| format!("{p} ({k})")).collect();
+    t.row([
+        "cases run by".to_string(),
+        if programs.is_empty() {
+            "-".to_string()
+        } else {
+            programs.join("; ")
+        },
+    ]);
     t.row([
         "cases".to_string(),
         format!(
