@@ -6,8 +6,9 @@ use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
-    self, Accuracy, BondLawKind, CurveRow, ExperimentParams, Outcome, Progress, RunStatus,
-    Schedule, Seating, SpecimenInfo, Summary, Until,
+    self, Accuracy, BondLawKind, CONSOLIDATION_RAMP_STRAIN, Consolidation, CurveRow,
+    ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating, SpecimenInfo, Summary,
+    Until,
 };
 use shsdem::shs::{self, Packing, SamplerConfig};
 use std::path::{Path, PathBuf};
@@ -115,6 +116,9 @@ pub struct RunOptions {
     /// Time-step factor f in dt = f min sqrt(m / sum k).
     #[arg(long, allow_negative_numbers = true)]
     pub dt_factor: Option<f64>,
+    /// Once sigma_c is established, speed the platen up to this speed (m/s, at least the wall speed; ramped over 0.02 of strain) for the consolidation (lambda) to --strain-max; E and sigma_c are the one-speed run's bit for bit. Runs to --strain-max (it overrides the fast preset's end at failure).
+    #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true)]
+    pub consolidation_speed: Option<f64>,
     /// Rayon threads (0 = all cores). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -239,6 +243,19 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
     if let Some(u) = o.until {
         p.compression.until = u.into();
     }
+    if let Some(v) = o.consolidation_speed {
+        let ramp = p
+            .compression
+            .consolidation
+            .map_or(CONSOLIDATION_RAMP_STRAIN, |c| c.ramp_strain);
+        p.compression.consolidation = Some(Consolidation {
+            speed: v,
+            ramp_strain: ramp,
+        });
+        if o.until.is_none() {
+            p.compression.until = Until::StrainMax;
+        }
+    }
     if let Some(v) = o.dt_factor {
         p.solver.dt_factor = v;
         p.solver.dt = None;
@@ -265,12 +282,16 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
     Ok(p)
 }
 
+/// Resolution of the progress bar (by strain).
+const PROGRESS_TICKS: u64 = 10_000;
+
 /// The terminal's view of a run: the specimen line, a progress bar
 /// (unless quiet), and the stop flag Ctrl-C sets.
 pub struct Terminal {
     bar: Option<ProgressBar>,
     started: Instant,
     n: usize,
+    schedule: Option<Schedule>,
     stop: Arc<AtomicBool>,
 }
 
@@ -294,6 +315,7 @@ impl Terminal {
             bar,
             started: Instant::now(),
             n: 0,
+            schedule: None,
             stop,
         }
     }
@@ -330,14 +352,15 @@ impl Progress for Terminal {
         }
         self.n = info.n;
         self.started = Instant::now();
+        self.schedule = Some(*schedule);
         if let Some(b) = &self.bar {
-            b.set_length(schedule.steps_total);
+            b.set_length(PROGRESS_TICKS);
         }
     }
 
     fn row(&mut self, r: &CurveRow) {
-        if let Some(b) = &self.bar {
-            b.set_position(r.step);
+        if let (Some(b), Some(s)) = (&self.bar, &self.schedule) {
+            b.set_position((s.progress(r) * PROGRESS_TICKS as f64) as u64);
             let el = self.started.elapsed().as_secs_f64();
             let ns = el * 1e9 / (r.step.max(1) as f64 * self.n as f64);
             b.set_message(format!(

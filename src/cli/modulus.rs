@@ -64,6 +64,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         until: None,
         accuracy: None,
         dt_factor: None,
+        consolidation_speed: None,
         threads: None,
         output_interval: None,
         bond_stress_at: None,

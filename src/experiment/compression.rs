@@ -38,6 +38,8 @@ pub struct Schedule {
     pub steps_total: u64,
     /// Steps between rows (`output_strain_interval`, rounded, at least 1).
     pub steps_per_row: u64,
+    /// The final strain (the protocol's `strain_max`).
+    pub strain_max: f64,
 }
 
 impl Schedule {
@@ -50,7 +52,15 @@ impl Schedule {
             steps_total: (protocol.strain_max * height / (v * dt)).ceil() as u64,
             steps_per_row: ((protocol.output_strain_interval * height / (v * dt)).round() as u64)
                 .max(1),
+            strain_max: protocol.strain_max,
         }
+    }
+
+    /// The fraction of the run done at `row`, by strain (a two-speed run,
+    /// [`super::params::Consolidation`], takes fewer steps than
+    /// `steps_total`), in [0, 1].
+    pub fn progress(&self, row: &CurveRow) -> f64 {
+        (row.strain / self.strain_max).clamp(0.0, 1.0)
     }
 
     /// The schedule of `protocol` on a prepared specimen.
@@ -161,6 +171,9 @@ pub struct CompressionRun {
     pub steps_per_row: u64,
     /// Wall-clock time of the stepping, s.
     pub wall_seconds: f64,
+    /// Strain where the platen started to speed up for the consolidation
+    /// (`compression.consolidation`); `None` for a one-speed run.
+    pub consolidation_from: Option<f64>,
 }
 
 impl CompressionRun {
@@ -321,6 +334,10 @@ pub struct LoopState {
     pub next_target: usize,
     /// Wall-clock time of the stepping so far, s.
     pub wall_seconds: f64,
+    /// Strain of the row where the platen started to speed up for the
+    /// consolidation ([`super::params::Consolidation`]); `None` before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub consolidation_from: Option<f64>,
 }
 
 /// Where a resumed run starts: the loop's state and the system's, as a
@@ -380,6 +397,7 @@ fn run_loop<B: BondLaw>(
         dt,
         steps_total,
         steps_per_row,
+        ..
     } = Schedule::of(spec, c);
     let mut targets: Vec<f64> = c
         .bond_stress_strains
@@ -399,21 +417,47 @@ fn run_loop<B: BondLaw>(
             broken: FailureCount::default(),
             next_target: 0,
             wall_seconds: 0.0,
+            consolidation_from: None,
         },
     };
     let mut status = RunStatus::Completed;
     if c.dump_interval > 0 && !resumed {
         observer.frame(&spec.sim, &spec.member, &spec.packing_index);
     }
-    while spec.sim.step_count() < steps_total {
+    loop {
+        let now = spec.sim.step_count();
+        // this row interval ends at `row_end`, the run at `last`
+        let (row_end, last) = match (ls.consolidation_from, &c.consolidation) {
+            (Some(from), Some(k)) => {
+                // after the switch: the speed of this interval from the
+                // strain reached, rows every output interval at that speed
+                let disp = gauge.displacement(&spec.sim);
+                let left = c.strain_max * spec.info.height - disp;
+                if left <= 1e-12 * spec.info.height {
+                    break;
+                }
+                let v = k.speed_at(c.wall_speed, from, gauge.strain(disp));
+                set_platen_speed(spec, v);
+                let per_row = ((c.output_strain_interval * spec.info.height / (v * dt)).round()
+                    as u64)
+                    .max(1);
+                let steps_left = ((left / (v * dt)).ceil() as u64).max(1);
+                (now + per_row.min(steps_left), now + steps_left)
+            }
+            _ => {
+                if now >= steps_total {
+                    break;
+                }
+                let next_row = (now / steps_per_row + 1) * steps_per_row;
+                (next_row.min(steps_total), steps_total)
+            }
+        };
         if stop.load(Ordering::Relaxed) {
             status = interrupted();
             break;
         }
-        let now = spec.sim.step_count();
         let start = (now, gauge.displacement(&spec.sim));
-        let next_row = (now / steps_per_row + 1) * steps_per_row;
-        let mut until = next_row.min(steps_total);
+        let mut until = row_end;
         if let Some(k) = now.checked_div(c.dump_interval) {
             until = until.min((k + 1) * c.dump_interval);
         }
@@ -459,7 +503,7 @@ fn run_loop<B: BondLaw>(
         if c.dump_interval > 0 && now % c.dump_interval == 0 {
             observer.frame(&spec.sim, &spec.member, &spec.packing_index);
         }
-        if now % steps_per_row != 0 && now != steps_total {
+        if now != row_end {
             continue;
         }
         let row = measure(spec, gauge, ls.broken);
@@ -477,8 +521,14 @@ fn run_loop<B: BondLaw>(
         if c.until == Until::Failure && failure_established(&ls.rows, &params.analysis) {
             break;
         }
-        let last = ls.rows.last().expect("a row was just pushed");
-        if now < steps_total && observer.checkpoint_due(last) {
+        if c.consolidation.is_some()
+            && ls.consolidation_from.is_none()
+            && failure_established(&ls.rows, &params.analysis)
+        {
+            ls.consolidation_from = ls.rows.last().map(|r| r.strain);
+        }
+        let row = ls.rows.last().expect("a row was just pushed");
+        if now < last && observer.checkpoint_due(row) {
             observer.checkpoint(&ls, &spec.sim);
         }
     }
@@ -487,6 +537,7 @@ fn run_loop<B: BondLaw>(
         events,
         snapshots,
         wall_seconds,
+        consolidation_from,
         ..
     } = ls;
     CompressionRun {
@@ -498,5 +549,28 @@ fn run_loop<B: BondLaw>(
         dt,
         steps_per_row,
         wall_seconds,
+        consolidation_from,
+    }
+}
+
+/// Move the top wall and the spheres the top platen grips down at `speed`
+/// (m/s) from the next step on (the same speed as the specimen was built
+/// with, [`super::setup`], when unchanged).
+fn set_platen_speed<B: BondLaw>(spec: &mut Specimen<B>, speed: f64) {
+    let top = &mut spec.sim.walls_mut()[super::probes::TOP_WALL];
+    if top.velocity.z == -speed {
+        return;
+    }
+    top.velocity.z = -speed;
+    let v = nalgebra::Vector3::new(0.0, 0.0, -speed);
+    let gripped: Vec<usize> = (0..spec.member.len())
+        .filter(|&i| spec.member[i] == Member::Top)
+        .collect();
+    if gripped.is_empty() {
+        return;
+    }
+    let state = spec.sim.state_mut();
+    for i in gripped {
+        state.velocity[i] = v;
     }
 }

@@ -23,8 +23,8 @@ pub use compression::{
 };
 pub use laws::AnySpecimen;
 pub use params::{
-    Accuracy, AnalysisParams, BondLawKind, BondParams, CompressionParams, ExperimentParams,
-    Seating, Until,
+    Accuracy, AnalysisParams, BondLawKind, BondParams, CONSOLIDATION_RAMP_STRAIN,
+    CompressionParams, Consolidation, ExperimentParams, Seating, Until,
 };
 pub use pipeline::{CheckpointPlan, Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};

@@ -109,6 +109,55 @@ pub struct CompressionParams {
     /// When the run ends: at `strain_max`, or as soon as sigma_c is
     /// established (see [`Until`]).
     pub until: Until,
+    /// A faster platen once sigma_c is established, for the consolidation
+    /// curve (lambda, Eq. 8) at a fraction of the cost; none by default (the
+    /// paper's one speed). See [`Consolidation`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub consolidation: Option<Consolidation>,
+}
+
+/// The two-speed protocol: the platen moves at `wall_speed` until the
+/// default sigma_c reading is settled (as for [`Until::Failure`]), then its
+/// speed rises linearly in strain over `ramp_strain` to `speed` and stays
+/// there to `strain_max`. Every reading of the curve up to that row (E by
+/// all definitions, sigma_c, the first failure) is bit for bit the
+/// one-speed run's; only the consolidation is loaded faster. Why it is
+/// sound: lambda is read on ln sigma over sigma_c, and it moved by 3-6 %
+/// (its chaotic floor) between 0.005 and 0.2 m/s runs to 0.5 at (0.3, 0.13)
+/// (validation/speed_accuracy.md, "lambda against the loading"), while E
+/// is off by 64 % at 0.2 m/s: so only the part after the failure is sped
+/// up. The ramp keeps each speed change to a fraction of the paper's own
+/// start from rest (the speed is set at every row, so a step is at most
+/// `speed` x `output_strain_interval` / `ramp_strain`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Consolidation {
+    /// Platen speed after the ramp, m/s, at least `wall_speed`.
+    pub speed: f64,
+    /// Axial strain over which the speed rises from `wall_speed` to
+    /// `speed` (0: at once). Default [`CONSOLIDATION_RAMP_STRAIN`].
+    #[serde(default = "default_ramp_strain")]
+    pub ramp_strain: f64,
+}
+
+/// Default ramp of [`Consolidation`]: 0.02 of strain, 40 rows at the
+/// default output interval.
+pub const CONSOLIDATION_RAMP_STRAIN: f64 = 0.02;
+
+fn default_ramp_strain() -> f64 {
+    CONSOLIDATION_RAMP_STRAIN
+}
+
+impl Consolidation {
+    /// The platen speed at `strain`, m/s, for a switch at `from` (strain)
+    /// and a first speed `wall_speed`.
+    pub fn speed_at(&self, wall_speed: f64, from: f64, strain: f64) -> f64 {
+        if self.ramp_strain <= 0.0 {
+            return self.speed;
+        }
+        let t = ((strain - from) / self.ramp_strain).clamp(0.0, 1.0);
+        wall_speed + (self.speed - wall_speed) * t
+    }
 }
 
 /// The end of a compression run.
@@ -142,6 +191,7 @@ impl Default for CompressionParams {
             bond_stress_strains: vec![0.1, 0.3, 0.5, 0.7],
             dump_interval: 0,
             until: Until::StrainMax,
+            consolidation: None,
         }
     }
 }
@@ -173,7 +223,30 @@ impl CompressionParams {
             &self.bond_stress_strains,
             Range::NON_NEGATIVE,
             "(values above strain_max are skipped)",
-        )
+        )?;
+        if let Some(k) = &self.consolidation {
+            check_noted(
+                "consolidation.speed",
+                k.speed,
+                Range::at_least(self.wall_speed),
+                "m/s (at least wall_speed: the platen speeds up after the failure)",
+            )?;
+            check_noted(
+                "consolidation.ramp_strain",
+                k.ramp_strain,
+                Range::closed_open(0.0, self.strain_max),
+                "(below strain_max)",
+            )?;
+            if self.until == Until::Failure {
+                return Err(Error::invalid(
+                    "consolidation",
+                    "set with until = \"failure\"",
+                    "only with until = \"strain_max\": a run stopped at the failure has no \
+                     consolidation to speed up",
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

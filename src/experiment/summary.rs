@@ -307,6 +307,10 @@ pub struct Summary {
     pub dt: f64,
     pub wall_seconds: f64,
     pub ns_per_particle_step: f64,
+    /// Strain where the platen sped up for the consolidation
+    /// (`compression.consolidation`); absent for a one-speed run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub consolidation_from_strain: Option<f64>,
     pub bonds_broken_tension: usize,
     pub bonds_broken_shear: usize,
     pub paper_prediction: PaperPrediction,
@@ -350,6 +354,7 @@ pub fn summarize(
         dt: run.dt,
         wall_seconds: run.wall_seconds,
         ns_per_particle_step: run.ns_per_particle_step(info.n),
+        consolidation_from_strain: run.consolidation_from,
         bonds_broken_tension: last.map(|r| r.broken_tension).unwrap_or(0),
         bonds_broken_shear: last.map(|r| r.broken_shear).unwrap_or(0),
         paper_prediction: PaperPrediction {

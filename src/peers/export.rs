@@ -269,10 +269,26 @@ pub fn export_compression(
     peer: Peer,
     dir: &Path,
 ) -> Result<(PeerScene, Vec<PathBuf>)> {
+    one_speed(params)?;
     let specimen = AnySpecimen::prepare(packing, params)?;
     let scene = PeerScene::of_any(&specimen, params);
     let files = export(&scene, peer, dir, &header(packing, source, params))?;
     Ok((scene, files))
+}
+
+/// Refuse a two-speed protocol (`compression.consolidation`): an exported
+/// scene runs the platen at one speed for a fixed number of steps, and
+/// the switch waits for the native sigma_c reading.
+pub fn one_speed(params: &ExperimentParams) -> Result<()> {
+    if params.compression.consolidation.is_some() {
+        return Err(Error::invalid(
+            "consolidation",
+            "set",
+            "unset for a peer: the exported scenes run one platen speed (the switch \
+             to the consolidation speed waits for the native sigma_c reading)",
+        ));
+    }
+    Ok(())
 }
 
 /// The header line of exported files: program, version, packing and law.

@@ -37,6 +37,7 @@ pub fn peer_params(
     peer: Peer,
     law: Option<BondLawKind>,
 ) -> Result<ExperimentParams> {
+    super::export::one_speed(&base)?;
     base.material.coulomb_normal = CoulombNormal::Total;
     base.bond.law = law.unwrap_or(peer.matching_law());
     if !peer.supports(base.bond.law) {

@@ -99,7 +99,7 @@ impl Packings {
 struct CaseProgress<'a> {
     case: &'a Case,
     progress: &'a dyn Progress,
-    steps_total: u64,
+    schedule: Option<experiment::compression::Schedule>,
 }
 
 impl experiment::Progress for CaseProgress<'_> {
@@ -109,11 +109,12 @@ impl experiment::Progress for CaseProgress<'_> {
         _law: experiment::BondLawKind,
         schedule: &experiment::compression::Schedule,
     ) {
-        self.steps_total = schedule.steps_total.max(1);
+        self.schedule = Some(*schedule);
     }
     fn row(&mut self, row: &experiment::CurveRow) {
-        let f = row.step as f64 / self.steps_total.max(1) as f64;
-        self.progress.advanced(self.case, f.min(1.0));
+        if let Some(s) = &self.schedule {
+            self.progress.advanced(self.case, s.progress(row));
+        }
     }
 }
 
@@ -130,7 +131,7 @@ fn run_compression(
     let mut case_progress = CaseProgress {
         case: c,
         progress,
-        steps_total: 1,
+        schedule: None,
     };
     let outcome = experiment::run(
         packing,
