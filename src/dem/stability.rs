@@ -53,7 +53,10 @@ pub fn check_overlap(step: u64, max_ratio: f64, limit: f64) -> Result<(), Error>
                 "overlap check: a contact overlap reached {max_ratio:.3} of the smaller radius (limit `max_overlap_ratio` = {limit})"
             ),
             advice: format!(
-                "{ADVICE_DT}, or reduce the loading rate (wall velocity, external forces)"
+                "{ADVICE_DT}, or reduce the loading rate (wall velocity, external forces); \
+                 if the run was quasi-static up to here, the contact is too soft for the \
+                 load it carries: raise `contact_modulus` (E_u; an overlap of F / kn at a \
+                 contact force F, kn = pi E_u R / 2 between spheres)"
             ),
         });
     }
@@ -80,4 +83,18 @@ pub fn check_energy(
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlap_check_fires_above_the_limit_and_names_both_causes() {
+        assert!(check_overlap(7, 0.5, 0.5).is_ok());
+        let e = check_overlap(7, 1.001, 1.0).unwrap_err().to_string();
+        // an overshooting step and a contact too soft for its load
+        assert!(e.contains("step 7") && e.contains("1.001"), "{e}");
+        assert!(e.contains("dt_factor") && e.contains("contact_modulus"), "{e}");
+    }
 }
