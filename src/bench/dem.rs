@@ -97,14 +97,19 @@ struct Row {
     version: String,
 }
 
+/// One timed run of [`time_at`]: what the size scaling reads is
+/// crate-visible, the rest serves `bench dem` here.
 pub(crate) struct Timing {
+    /// Best chunk, ns per particle-step.
     pub(crate) ns_particle_step: f64,
+    /// Mean over the chunks, ns per particle-step.
     pub(crate) ns_particle_step_mean: f64,
-    pub(crate) ns_bond: f64,
-    pub(crate) positions: Vec<Vector3<f64>>,
-    pub(crate) broken: usize,
-    pub(crate) contacts: usize,
-    pub(crate) checksum: u64,
+    /// ns per bond of the bond pass alone (NaN when not timed).
+    ns_bond: f64,
+    positions: Vec<Vector3<f64>>,
+    broken: usize,
+    contacts: usize,
+    checksum: u64,
 }
 
 /// FNV-1a over the bits of positions, velocities, angular velocities and
@@ -157,21 +162,25 @@ pub(crate) fn time_at(
             total += el;
         }
         let n = s.state().len() as f64;
-        let mut b = s.clone();
-        let reps_per = (bond_reps / chunks as usize).max(1);
-        let mut best_b = f64::INFINITY;
-        for _ in 0..chunks {
-            let t1 = Instant::now();
-            b.bench_bond_pass(reps_per);
-            best_b = best_b.min(t1.elapsed().as_secs_f64());
-        }
-        let el = best;
-        let eb = best_b;
+        // the bond pass alone, on a copy (bond_reps = 0: not timed, no copy)
+        let ns_bond = if bond_reps == 0 {
+            f64::NAN
+        } else {
+            let mut b = s.clone();
+            let reps_per = (bond_reps / chunks as usize).max(1);
+            let mut best_b = f64::INFINITY;
+            for _ in 0..chunks {
+                let t1 = Instant::now();
+                b.bench_bond_pass(reps_per);
+                best_b = best_b.min(t1.elapsed().as_secs_f64());
+            }
+            best_b * 1e9 / (s.bonds().len().max(1) as f64 * reps_per as f64)
+        };
         let mean_ns = total * 1e9 / (n * (per * chunks) as f64);
         Ok(Timing {
-            ns_particle_step: el * 1e9 / (n * per as f64),
+            ns_particle_step: best * 1e9 / (n * per as f64),
             ns_particle_step_mean: mean_ns,
-            ns_bond: eb * 1e9 / (s.bonds().len().max(1) as f64 * reps_per as f64),
+            ns_bond,
             positions: s.state().position.clone(),
             broken: s.broken_bonds(),
             contacts: s.touching_contacts(),

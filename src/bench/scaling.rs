@@ -108,7 +108,7 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
     for round in 0..rounds {
         for (k, (tiles, base)) in systems.iter().enumerate() {
             for threads in [1, 2] {
-                let t = time_at(threads, base, warm, steps, 10)?;
+                let t = time_at(threads, base, warm, steps, 0)?;
                 best[k][threads - 1] = best[k][threads - 1].min(t.ns_particle_step);
                 mean_sum[k][threads - 1] += t.ns_particle_step_mean;
                 eprintln!(
@@ -129,6 +129,7 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
     for (k, (tiles, base)) in systems.iter().enumerate() {
         for threads in [1, 2] {
             let mean = mean_sum[k][threads - 1] / rounds as f64;
+            let mean_first = mean_sum[0][threads - 1] / rounds as f64;
             let row = Row {
                 n: base.state().len(),
                 tiles: format!("{}x{}x{}", tiles[0], tiles[1], tiles[2]),
@@ -138,7 +139,7 @@ pub fn run(out: &Path, quick: bool, packing: Option<&Path>) -> Result<()> {
                 ns_particle_step: best[k][threads - 1],
                 ns_particle_step_mean: mean,
                 growth: best[k][threads - 1] / best[0][threads - 1],
-                growth_mean: mean * rounds as f64 / mean_sum[0][threads - 1],
+                growth_mean: mean / mean_first,
                 version: version.clone(),
             };
             println!(

@@ -95,6 +95,9 @@ mod tests {
         let e = check_overlap(7, 1.001, 1.0).unwrap_err().to_string();
         // an overshooting step and a contact too soft for its load
         assert!(e.contains("step 7") && e.contains("1.001"), "{e}");
-        assert!(e.contains("dt_factor") && e.contains("contact_modulus"), "{e}");
+        assert!(
+            e.contains("dt_factor") && e.contains("contact_modulus"),
+            "{e}"
+        );
     }
 }
