@@ -56,7 +56,7 @@ impl From<UntilArg> for Until {
 pub enum AccuracyArg {
     /// The paper's protocol: 0.01 m/s, dt factor 0.6, to --strain-max.
     Paper,
-    /// 0.02 m/s, dt factor 0.9, stopped at failure: E within 0.4 %, sigma_c within 2.6 %, 3x fewer steps, no lambda.
+    /// 0.02 m/s, dt factor 0.9, stopped at failure: E within 0.4 %, sigma_c within 2.6 % at (0.3, 0.13), 3x fewer steps, no lambda; not quasi-static in loose states (phi0 = 0.2: E off by ~9 %, the run warns): use paper there.
     Fast,
 }
 

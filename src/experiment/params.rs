@@ -319,7 +319,13 @@ pub const COMPRESSION_MAX_OVERLAP: f64 = 1.0;
 /// 2.6 % (past the first failure the trajectory is chaotic: any change of
 /// the protocol moves it by realization-like amounts), with 3.1x fewer
 /// steps to failure and no lambda; the initial slope is 10-16 % low there
-/// (the start-up transient of a faster platen).
+/// (the start-up transient of a faster platen). Across the paper's 13
+/// state points (validation/sweeps/paper_fast.toml, 39 cases against the
+/// paper's protocol) it holds where phi0 >= 0.25 (E tangent median 0.14 %,
+/// max 5.6 %; first failure max 2.9 %) but not in the loose phi0 = 0.2
+/// states, where 0.02 m/s is not quasi-static: E off by 8.6 % (median, to
+/// 18 %), and the run says so ("not quasi-static", 8 of 9 cases); use
+/// `Paper` there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Accuracy {
