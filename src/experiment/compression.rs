@@ -19,7 +19,7 @@ use super::probes::{
 use super::setup::{Member, Specimen};
 use crate::analysis::compressive_strength_at_failure;
 use crate::dem::laws::FailureMode;
-use crate::dem::laws::{BondLaw, LinearContact, LinearContactState, ParallelBond};
+use crate::dem::laws::{BondLaw, ContactLaw, LinearContact, ParallelBond};
 use crate::dem::{FailureEvent, System, SystemState};
 use crate::error::Error;
 use serde::{Deserialize, Serialize};
@@ -64,7 +64,10 @@ impl Schedule {
     }
 
     /// The schedule of `protocol` on a prepared specimen.
-    pub fn of<B: BondLaw>(spec: &Specimen<B>, protocol: &CompressionParams) -> Self {
+    pub fn of<B: BondLaw, C: ContactLaw>(
+        spec: &Specimen<B, C>,
+        protocol: &CompressionParams,
+    ) -> Self {
         Self::new(protocol, spec.info.height, spec.sim.dt())
     }
 }
@@ -188,9 +191,9 @@ impl CompressionRun {
 
 /// Called after every row and at every dump step of [`compress`]: the
 /// loop's hook for what needs the solver state (dump frames, checkpoints).
-pub trait Observer<B: BondLaw = ParallelBond> {
+pub trait Observer<B: BondLaw = ParallelBond, C: ContactLaw = LinearContact> {
     /// A new row (the last of `rows`); `sim` is the state it was measured on.
-    fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, B>);
+    fn row(&mut self, rows: &[CurveRow], sim: &System<C, B>);
     /// After a row (not the last of the run): whether to call
     /// [`Observer::checkpoint`] now.
     fn checkpoint_due(&mut self, _row: &CurveRow) -> bool {
@@ -198,27 +201,25 @@ pub trait Observer<B: BondLaw = ParallelBond> {
     }
     /// The loop's state and the system after a row, to continue the run
     /// later ([`compress_from`]).
-    fn checkpoint(&mut self, _state: &LoopState, _sim: &System<LinearContact, B>) {}
+    fn checkpoint(&mut self, _state: &LoopState, _sim: &System<C, B>) {}
     /// A dump step (every `dump_interval` steps when that is not 0);
     /// `packing_index` maps the spheres of `sim` to the packing's indices.
-    fn frame(
-        &mut self,
-        _sim: &System<LinearContact, B>,
-        _member: &[Member],
-        _packing_index: &[usize],
-    ) {
-    }
+    fn frame(&mut self, _sim: &System<C, B>, _member: &[Member], _packing_index: &[usize]) {}
 }
 
 /// An observer that does nothing.
 pub struct Silent;
 
-impl<B: BondLaw> Observer<B> for Silent {
-    fn row(&mut self, _: &[CurveRow], _: &System<LinearContact, B>) {}
+impl<B: BondLaw, C: ContactLaw> Observer<B, C> for Silent {
+    fn row(&mut self, _: &[CurveRow], _: &System<C, B>) {}
 }
 
 /// One row of the curve from the probes.
-fn measure<B: BondLaw>(spec: &Specimen<B>, gauge: &AxialGauge, broken: FailureCount) -> CurveRow {
+fn measure<B: BondLaw, C: ContactLaw>(
+    spec: &Specimen<B, C>,
+    gauge: &AxialGauge,
+    broken: FailureCount,
+) -> CurveRow {
     let sim = &spec.sim;
     let area = spec.info.area;
     let disp = gauge.displacement(sim);
@@ -342,18 +343,18 @@ pub struct LoopState {
 
 /// Where a resumed run starts: the loop's state and the system's, as a
 /// checkpoint saved them.
-pub struct Resume<B: BondLaw> {
+pub struct Resume<B: BondLaw, C: ContactLaw = LinearContact> {
     pub state: LoopState,
-    pub system: SystemState<LinearContactState, B::State>,
+    pub system: SystemState<C::State, B::State>,
 }
 
 /// Compress the specimen to `strain_max` (or until `stop` is set or a
 /// stability check fires; the measurements so far are returned either way).
-pub fn compress<B: BondLaw>(
-    spec: &mut Specimen<B>,
+pub fn compress<B: BondLaw, C: ContactLaw>(
+    spec: &mut Specimen<B, C>,
     params: &ExperimentParams,
     stop: &AtomicBool,
-    observer: &mut dyn Observer<B>,
+    observer: &mut dyn Observer<B, C>,
 ) -> CompressionRun {
     let gauge = AxialGauge::new(&spec.info, &spec.sim);
     run_loop(spec, &gauge, params, stop, observer, None)
@@ -364,12 +365,12 @@ pub fn compress<B: BondLaw>(
 /// (its initial state fixes the gauge); its system is put in the saved
 /// state (refused when it does not fit) and the loop goes on from the
 /// saved row.
-pub fn compress_from<B: BondLaw>(
-    spec: &mut Specimen<B>,
+pub fn compress_from<B: BondLaw, C: ContactLaw>(
+    spec: &mut Specimen<B, C>,
     params: &ExperimentParams,
     stop: &AtomicBool,
-    observer: &mut dyn Observer<B>,
-    resume: Resume<B>,
+    observer: &mut dyn Observer<B, C>,
+    resume: Resume<B, C>,
 ) -> crate::error::Result<CompressionRun> {
     // the gauge of the initial state, before the saved one replaces it
     let gauge = AxialGauge::new(&spec.info, &spec.sim);
@@ -384,12 +385,12 @@ pub fn compress_from<B: BondLaw>(
     ))
 }
 
-fn run_loop<B: BondLaw>(
-    spec: &mut Specimen<B>,
+fn run_loop<B: BondLaw, C: ContactLaw>(
+    spec: &mut Specimen<B, C>,
     gauge: &AxialGauge,
     params: &ExperimentParams,
     stop: &AtomicBool,
-    observer: &mut dyn Observer<B>,
+    observer: &mut dyn Observer<B, C>,
     resume: Option<LoopState>,
 ) -> CompressionRun {
     let c = &params.compression;
@@ -556,7 +557,7 @@ fn run_loop<B: BondLaw>(
 /// Move the top wall and the spheres the top platen grips down at `speed`
 /// (m/s) from the next step on (the same speed as the specimen was built
 /// with, [`super::setup`], when unchanged).
-fn set_platen_speed<B: BondLaw>(spec: &mut Specimen<B>, speed: f64) {
+fn set_platen_speed<B: BondLaw, C: ContactLaw>(spec: &mut Specimen<B, C>, speed: f64) {
     let top = &mut spec.sim.walls_mut()[super::probes::TOP_WALL];
     if top.velocity.z == -speed {
         return;

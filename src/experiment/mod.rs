@@ -27,5 +27,5 @@ pub use params::{
     CompressionParams, Consolidation, ExperimentParams, Seating, Until,
 };
 pub use pipeline::{CheckpointPlan, Outcome, Progress, RunOptions, run, run_specimen};
-pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with};
+pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with, prepare_with_laws};
 pub use summary::{CurveAnalysis, Summary, analyse, summarize};

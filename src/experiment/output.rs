@@ -8,7 +8,7 @@ use super::compression::{BondStressSnapshot, CompressionRun};
 use super::setup::Member;
 use super::summary::CurveAnalysis;
 use crate::dem::System;
-use crate::dem::laws::{BondLaw, LinearContact};
+use crate::dem::laws::{BondLaw, ContactLaw};
 use crate::error::{Error, Result};
 use crate::io::{write_atomic, write_csv};
 use serde::Serialize;
@@ -95,9 +95,9 @@ impl DumpWriter {
     }
 
     /// Append one frame.
-    pub fn frame<B: BondLaw>(
+    pub fn frame<C: ContactLaw, B: BondLaw>(
         &mut self,
-        sim: &System<LinearContact, B>,
+        sim: &System<C, B>,
         member: &[Member],
         packing_index: &[usize],
     ) {
@@ -109,9 +109,9 @@ impl DumpWriter {
         }
     }
 
-    fn write_frame<B: BondLaw>(
+    fn write_frame<C: ContactLaw, B: BondLaw>(
         &mut self,
-        sim: &System<LinearContact, B>,
+        sim: &System<C, B>,
         member: &[Member],
         packing_index: &[usize],
     ) -> std::io::Result<()> {

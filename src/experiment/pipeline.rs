@@ -18,7 +18,7 @@ use super::params::{BondLawKind, ExperimentParams};
 use super::setup::{Member, SpecimenInfo};
 use super::summary::{self, PackingInfo, Summary};
 use crate::dem::System;
-use crate::dem::laws::{BondLaw, LinearContact};
+use crate::dem::laws::{BondLaw, ContactLaw};
 use crate::error::{Error, Result};
 use crate::io::{write_csv, write_json};
 use crate::shs::Packing;
@@ -300,8 +300,8 @@ struct FullCheckpoints {
     error: Option<String>,
 }
 
-impl<B: BondLaw> Observer<B> for Recorder<'_> {
-    fn row(&mut self, rows: &[CurveRow], _sim: &System<LinearContact, B>) {
+impl<B: BondLaw, C: ContactLaw> Observer<B, C> for Recorder<'_> {
+    fn row(&mut self, rows: &[CurveRow], _sim: &System<C, B>) {
         if let (Some(p), Some(r)) = (self.progress.as_deref_mut(), rows.last()) {
             p.row(r);
         }
@@ -321,7 +321,7 @@ impl<B: BondLaw> Observer<B> for Recorder<'_> {
             .is_some_and(|f| row.strain >= f.next - CHECKPOINT_STRAIN_TOLERANCE)
     }
 
-    fn checkpoint(&mut self, state: &LoopState, sim: &System<LinearContact, B>) {
+    fn checkpoint(&mut self, state: &LoopState, sim: &System<C, B>) {
         let Some(f) = &mut self.full else { return };
         let last = state.rows.last();
         let strain = last.map_or(0.0, |r| r.strain);
@@ -348,12 +348,7 @@ impl<B: BondLaw> Observer<B> for Recorder<'_> {
         }
     }
 
-    fn frame(
-        &mut self,
-        sim: &System<LinearContact, B>,
-        member: &[Member],
-        packing_index: &[usize],
-    ) {
+    fn frame(&mut self, sim: &System<C, B>, member: &[Member], packing_index: &[usize]) {
         if let Some(d) = &mut self.dump {
             d.frame(sim, member, packing_index);
         }

@@ -5,7 +5,7 @@
 //! count).
 
 use super::setup::{Member, SpecimenInfo};
-use crate::dem::laws::{BondLaw, FailureMode, LinearContact};
+use crate::dem::laws::{BondLaw, ContactLaw, FailureMode};
 use crate::dem::{FailureEvent, MaterialParams, System};
 use serde::Serialize;
 
@@ -22,7 +22,7 @@ pub struct PlatenReactions {
 
 impl PlatenReactions {
     /// Read them off `sim`; `member` says which platen grips each sphere.
-    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>, member: &[Member]) -> Self {
+    pub fn measure<C: ContactLaw, B: BondLaw>(sim: &System<C, B>, member: &[Member]) -> Self {
         let wf = sim.wall_forces();
         let force = &sim.state().force;
         let (mut top, mut bottom) = (wf[1].z, -wf[0].z);
@@ -56,7 +56,7 @@ pub struct AxialGauge {
 impl AxialGauge {
     /// The gauge of a specimen whose loading starts now (`sim` in its
     /// initial state).
-    pub fn new<B: BondLaw>(info: &SpecimenInfo, sim: &System<LinearContact, B>) -> Self {
+    pub fn new<C: ContactLaw, B: BondLaw>(info: &SpecimenInfo, sim: &System<C, B>) -> Self {
         Self {
             height: info.height,
             phi0: info.phi0,
@@ -66,7 +66,7 @@ impl AxialGauge {
 
     /// Travel of the top platen of `sim` since the start, m, compression
     /// positive.
-    pub fn displacement<B: BondLaw>(&self, sim: &System<LinearContact, B>) -> f64 {
+    pub fn displacement<C: ContactLaw, B: BondLaw>(&self, sim: &System<C, B>) -> f64 {
         self.top_wall_z0 - sim.walls()[TOP_WALL].point.z
     }
 
@@ -107,7 +107,7 @@ pub struct Coordination {
 
 impl Coordination {
     /// Count on `sim`.
-    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>) -> Self {
+    pub fn measure<C: ContactLaw, B: BondLaw>(sim: &System<C, B>) -> Self {
         let bonds = sim.intact_bonds();
         Self {
             bonds,
@@ -128,7 +128,7 @@ pub struct MechanicalEnergy {
 
 impl MechanicalEnergy {
     /// Read off `sim`.
-    pub fn measure<B: BondLaw>(sim: &System<LinearContact, B>) -> Self {
+    pub fn measure<C: ContactLaw, B: BondLaw>(sim: &System<C, B>) -> Self {
         let e = sim.energies();
         Self {
             kinetic: e.kinetic_translational + e.kinetic_rotational,
@@ -157,8 +157,8 @@ pub struct BondStressRow {
 
 /// The stresses of every intact bond of `sim`, over the strengths of
 /// `material`; `packing_index` names the spheres by their packing index.
-pub fn bond_stresses<B: BondLaw>(
-    sim: &System<LinearContact, B>,
+pub fn bond_stresses<C: ContactLaw, B: BondLaw>(
+    sim: &System<C, B>,
     packing_index: &[usize],
     material: &MaterialParams,
 ) -> Vec<BondStressRow> {

@@ -7,7 +7,7 @@
 //! a platen on each side, by the [`Seating`] rule.
 
 use super::params::{ExperimentParams, Seating};
-use crate::dem::laws::{BondLaw, LinearContact, ParallelBond};
+use crate::dem::laws::{BondLaw, ContactLaw, LinearContact, ParallelBond};
 use crate::dem::{ParticleSpec, System, SystemBuilder, Wall};
 use crate::error::{Error, Result};
 use crate::shs::Packing;
@@ -59,11 +59,11 @@ pub struct SpecimenInfo {
     pub largest_cluster_fraction: f64,
 }
 
-/// A specimen ready to compress, with bond law `B` (the paper's parallel
-/// bond by default).
-pub struct Specimen<B: BondLaw = ParallelBond> {
+/// A specimen ready to compress, with bond law `B` and contact law `C`
+/// (the paper's parallel bond and linear contact by default).
+pub struct Specimen<B: BondLaw = ParallelBond, C: ContactLaw = LinearContact> {
     /// The DEM system (walls 0 = bottom, 1 = top).
-    pub sim: System<LinearContact, B>,
+    pub sim: System<C, B>,
     /// Platen membership per sphere.
     pub member: Vec<Member>,
     /// Per sphere of `sim`: its index in the packing. The specimen orders
@@ -116,12 +116,24 @@ pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Specimen>
     prepare_with(packing, params, ParallelBond::new(&params.material))
 }
 
-/// [`prepare`] with any bond law (the contact law stays the linear one).
+/// [`prepare`] with any bond law and the linear contact of
+/// `params.material`.
 pub fn prepare_with<B: BondLaw>(
     packing: &Packing,
     params: &ExperimentParams,
     bond: B,
 ) -> Result<Specimen<B>> {
+    prepare_with_laws(packing, params, LinearContact::new(&params.material), bond)
+}
+
+/// [`prepare`] with any contact and bond law (`params.material` still
+/// gives the density and the validated parameter set).
+pub fn prepare_with_laws<B: BondLaw, C: ContactLaw>(
+    packing: &Packing,
+    params: &ExperimentParams,
+    contact: C,
+    bond: B,
+) -> Result<Specimen<B, C>> {
     params.validate()?;
     let n = packing.positions.len();
     if n == 0 || n != packing.n {
@@ -217,7 +229,7 @@ pub fn prepare_with<B: BondLaw>(
         .bonds_by_gap(params.compression.bond_gap_ratio)
         .wall(Wall::bottom(wall_bottom, 0.0))
         .wall(Wall::top(wall_top, -v))
-        .build_with(LinearContact::new(&params.material), bond)?;
+        .build_with(contact, bond)?;
     let bond_pairs: Vec<(usize, usize)> =
         sim.bonds().map(|b| (b.i as usize, b.j as usize)).collect();
     let (spanning, largest) = clusters(n, &bond_pairs, &bottom_layer, &top_layer);
