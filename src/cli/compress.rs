@@ -119,6 +119,9 @@ pub struct RunOptions {
     /// Once sigma_c is established, speed the platen up to this speed (m/s, at least the wall speed; ramped over 0.02 of strain) for the consolidation (lambda) to --strain-max; E and sigma_c are the one-speed run's bit for bit. Runs to --strain-max (it overrides the fast preset's end at failure).
     #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true)]
     pub consolidation_speed: Option<f64>,
+    /// Start from rest: the platen accelerates at a constant rate and reaches the wall speed after this axial strain (in (0, --strain-max)); without it the platen starts at full speed (the paper's).
+    #[arg(long, value_name = "STRAIN", allow_negative_numbers = true)]
+    pub start_ramp: Option<f64>,
     /// Rayon threads (0 = all cores). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -242,6 +245,9 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
     }
     if let Some(u) = o.until {
         p.compression.until = u.into();
+    }
+    if let Some(r) = o.start_ramp {
+        p.compression.start_ramp_strain = Some(r);
     }
     if let Some(v) = o.consolidation_speed {
         let ramp = p

@@ -65,6 +65,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         accuracy: None,
         dt_factor: None,
         consolidation_speed: None,
+        start_ramp: None,
         threads: None,
         output_interval: None,
         bond_stress_at: None,

@@ -11,7 +11,7 @@
 //! travel (from its position) over the initial height H0, phi = N V_sphere
 //! / (A H), with H = H0 - travel.
 
-use super::params::{AnalysisParams, CompressionParams, ExperimentParams, Until};
+use super::params::{AnalysisParams, CompressionParams, ExperimentParams, Until, start_ramp_speed};
 use super::probes::{
     AxialGauge, BondStressRow, Coordination, FailureCount, MechanicalEnergy, PlatenReactions,
     bond_stresses, travel_at,
@@ -428,16 +428,24 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
     loop {
         let now = spec.sim.step_count();
         // this row interval ends at `row_end`, the run at `last`
-        let (row_end, last) = match (ls.consolidation_from, &c.consolidation) {
-            (Some(from), Some(k)) => {
-                // after the switch: the speed of this interval from the
-                // strain reached, rows every output interval at that speed
-                let disp = gauge.displacement(&spec.sim);
+        let disp = gauge.displacement(&spec.sim);
+        let strain = gauge.strain(disp);
+        // a speed that varies with the strain (after the consolidation
+        // switch, or in a run with a ramped start): rows by strain
+        let variable = match (ls.consolidation_from, &c.consolidation) {
+            (Some(from), Some(k)) => Some(k.speed_at(c.wall_speed, from, strain)),
+            _ => c
+                .start_ramp_strain
+                .map(|r| start_ramp_speed(c.wall_speed, r, c.output_strain_interval, strain)),
+        };
+        let (row_end, last) = match variable {
+            Some(v) => {
+                // the speed of this interval from the strain reached, rows
+                // every output interval at that speed
                 let left = c.strain_max * spec.info.height - disp;
                 if left <= 1e-12 * spec.info.height {
                     break;
                 }
-                let v = k.speed_at(c.wall_speed, from, gauge.strain(disp));
                 set_platen_speed(spec, v);
                 let per_row = ((c.output_strain_interval * spec.info.height / (v * dt)).round()
                     as u64)
@@ -445,7 +453,7 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
                 let steps_left = ((left / (v * dt)).ceil() as u64).max(1);
                 (now + per_row.min(steps_left), now + steps_left)
             }
-            _ => {
+            None => {
                 if now >= steps_total {
                     break;
                 }

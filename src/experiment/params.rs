@@ -114,6 +114,15 @@ pub struct CompressionParams {
     /// paper's one speed). See [`Consolidation`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub consolidation: Option<Consolidation>,
+    /// A ramped start: the platen accelerates at a constant rate from rest
+    /// and reaches `wall_speed` after this axial strain (speed set at every
+    /// row, at the ramp's speed of the row's middle, so the first row moves
+    /// at wall_speed sqrt(interval / (2 ramp))); none by default (the
+    /// paper's start at full speed). Meant for the start-up transient of a
+    /// fast platen: the stress wave a jump to full speed sends through the
+    /// sample (issue 12).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_ramp_strain: Option<f64>,
 }
 
 /// The two-speed protocol: the platen moves at `wall_speed` until the
@@ -146,6 +155,14 @@ pub const CONSOLIDATION_RAMP_STRAIN: f64 = 0.02;
 
 fn default_ramp_strain() -> f64 {
     CONSOLIDATION_RAMP_STRAIN
+}
+
+/// The platen speed at `strain` (m/s) of a ramped start that reaches
+/// `wall_speed` at `ramp` (strain) with a constant acceleration (so the
+/// speed goes as the square root of the travel), evaluated for a row that
+/// starts at `strain` and spans `interval`: at its middle.
+pub fn start_ramp_speed(wall_speed: f64, ramp: f64, interval: f64, strain: f64) -> f64 {
+    wall_speed * ((strain + 0.5 * interval) / ramp).clamp(0.0, 1.0).sqrt()
 }
 
 impl Consolidation {
@@ -192,6 +209,7 @@ impl Default for CompressionParams {
             dump_interval: 0,
             until: Until::StrainMax,
             consolidation: None,
+            start_ramp_strain: None,
         }
     }
 }
@@ -224,6 +242,14 @@ impl CompressionParams {
             Range::NON_NEGATIVE,
             "(values above strain_max are skipped)",
         )?;
+        if let Some(r) = self.start_ramp_strain {
+            check_noted(
+                "start_ramp_strain",
+                r,
+                Range::open(0.0, self.strain_max),
+                "(a strain below strain_max; leave it out for the paper's start at full speed)",
+            )?;
+        }
         if let Some(k) = &self.consolidation {
             check_noted(
                 "consolidation.speed",

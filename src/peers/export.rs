@@ -276,10 +276,18 @@ pub fn export_compression(
     Ok((scene, files))
 }
 
-/// Refuse a two-speed protocol (`compression.consolidation`): an exported
+/// Refuse a platen speed that varies (`compression.consolidation`,
+/// `compression.start_ramp_strain`): an exported
 /// scene runs the platen at one speed for a fixed number of steps, and
 /// the switch waits for the native sigma_c reading.
 pub fn one_speed(params: &ExperimentParams) -> Result<()> {
+    if params.compression.start_ramp_strain.is_some() {
+        return Err(Error::invalid(
+            "start_ramp_strain",
+            "set",
+            "unset for a peer: the exported scenes run one platen speed from the first step",
+        ));
+    }
     if params.compression.consolidation.is_some() {
         return Err(Error::invalid(
             "consolidation",
