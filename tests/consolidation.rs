@@ -1,4 +1,6 @@
-//! The two-speed protocol (`compression.consolidation`, issue 12): the
+//! The platen speed that varies (issue 12): the two-speed protocol
+//! (`compression.consolidation`) and a ramped start
+//! (`compression.start_ramp_strain`). Two-speed: the
 //! platen runs at the wall speed until sigma_c is established, then speeds
 //! up for the consolidation. Up to the switch the run is the one-speed run
 //! bit for bit (so E and sigma_c are its readings); after it the platen
@@ -264,4 +266,81 @@ fn the_parameter_file_takes_it_with_a_default_ramp() {
     // case keys are those written before the option existed
     let text = serde_json::to_string(&ExperimentParams::default()).unwrap();
     assert!(!text.contains("consolidation"), "{text}");
+}
+
+#[test]
+fn a_ramped_start_accelerates_from_rest_to_the_wall_speed() {
+    let p = packing();
+    let ramp = 0.01;
+    let mut pr = params(Until::StrainMax, None);
+    pr.compression.strain_max = 0.05;
+    pr.compression.start_ramp_strain = Some(ramp);
+    pr.validate().unwrap();
+    let (run, _, _) = run(&p, &pr);
+    let interval = pr.compression.output_strain_interval;
+    // each row at the constant-acceleration ramp's speed of its middle,
+    // then the wall speed
+    for w in run.rows.windows(2).take(run.rows.len() - 2) {
+        let v = speed(&w[0], &w[1]);
+        let want = shsdem::experiment::params::start_ramp_speed(V1, ramp, interval, w[0].strain);
+        assert!(
+            (v / want - 1.0).abs() < 1e-9,
+            "row at {}: {v} against {want}",
+            w[0].strain
+        );
+        if w[0].strain >= ramp {
+            assert!((v / V1 - 1.0).abs() < 1e-9, "{v} after the ramp");
+        }
+    }
+    assert!(
+        speed(&run.rows[0], &run.rows[1]) < 0.2 * V1,
+        "the first row is not slow"
+    );
+    // the ramp's time: the staircase of row speeds (each interval is
+    // rounded to whole steps), within 8 % of a constant acceleration's
+    // (twice the time at full speed; the staircase at the middle of each
+    // row is quicker in the first rows, where the speed is ~ sqrt(strain))
+    let t_ramp = run
+        .rows
+        .iter()
+        .find(|r| r.strain >= ramp - 1e-12)
+        .map(|r| r.time)
+        .unwrap();
+    let rows_in_ramp = (ramp / interval).round() as usize;
+    let staircase: f64 = (0..rows_in_ramp)
+        .map(|k| {
+            interval
+                / shsdem::experiment::params::start_ramp_speed(
+                    V1,
+                    ramp,
+                    interval,
+                    k as f64 * interval,
+                )
+        })
+        .sum();
+    assert!(
+        (t_ramp / staircase - 1.0).abs() < 0.01,
+        "ramp took {t_ramp} s against the staircase's {staircase} s"
+    );
+    let constant = 2.0 * ramp / V1; // H0 = 1 m
+    assert!(
+        (t_ramp / constant - 1.0).abs() < 0.08,
+        "ramp took {t_ramp} s against {constant} s"
+    );
+    let end = run.rows.last().unwrap().strain;
+    assert!(
+        end >= 0.05 - 1e-12 && end <= 0.05 + V1 * run.dt,
+        "ended at {end}"
+    );
+    // refused out of range, and by the peers
+    for bad in [0.0, 0.05, -0.01] {
+        let mut q = pr.clone();
+        q.compression.start_ramp_strain = Some(bad);
+        let e = q.validate().unwrap_err().to_string();
+        assert!(e.contains("start_ramp_strain"), "{bad}: {e}");
+    }
+    let e = shsdem::peers::validate::peer_params(pr, shsdem::peers::Peer::Lammps, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("start_ramp_strain"), "{e}");
 }
