@@ -1,5 +1,8 @@
 //! The uniaxial compression run: the top platen moves down at the wall
-//! speed, the bottom one is fixed; every output interval the probes
+//! speed (or at a speed that varies with the strain: a ramped start,
+//! [`super::params::CompressionParams::start_ramp_strain`], or a faster
+//! consolidation after the failure, [`super::params::Consolidation`]), the
+//! bottom one is fixed; every output interval the probes
 //! ([`super::probes`]) record a row of the curve, failures are collected as
 //! events, and the stresses of all intact bonds are kept at requested
 //! strains.

@@ -264,11 +264,11 @@ impl CompressionParams {
                 "(below strain_max)",
             )?;
             if self.until == Until::Failure {
-                return Err(Error::invalid(
-                    "consolidation",
-                    "set with until = \"failure\"",
-                    "only with until = \"strain_max\": a run stopped at the failure has no \
-                     consolidation to speed up",
+                return Err(Error::Other(
+                    "parameter `consolidation` needs until = \"strain_max\" (--until strain-max): \
+                     a run stopped at the failure (until = \"failure\") has no consolidation to \
+                     speed up"
+                        .into(),
                 ));
             }
         }

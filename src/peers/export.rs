@@ -282,18 +282,18 @@ pub fn export_compression(
 /// the switch waits for the native sigma_c reading.
 pub fn one_speed(params: &ExperimentParams) -> Result<()> {
     if params.compression.start_ramp_strain.is_some() {
-        return Err(Error::invalid(
-            "start_ramp_strain",
-            "set",
-            "unset for a peer: the exported scenes run one platen speed from the first step",
+        return Err(Error::Other(
+            "parameter `start_ramp_strain` must be left out for a peer: the exported scenes \
+             run one platen speed from the first step"
+                .into(),
         ));
     }
     if params.compression.consolidation.is_some() {
-        return Err(Error::invalid(
-            "consolidation",
-            "set",
-            "unset for a peer: the exported scenes run one platen speed (the switch \
-             to the consolidation speed waits for the native sigma_c reading)",
+        return Err(Error::Other(
+            "parameter `consolidation` must be left out for a peer: the exported scenes run \
+             one platen speed (the switch to the consolidation speed waits for the native \
+             sigma_c reading)"
+                .into(),
         ));
     }
     Ok(())
