@@ -266,6 +266,7 @@ fn the_parameter_file_takes_it_with_a_default_ramp() {
     // case keys are those written before the option existed
     let text = serde_json::to_string(&ExperimentParams::default()).unwrap();
     assert!(!text.contains("consolidation"), "{text}");
+    assert!(!text.contains("start_ramp_strain"), "{text}");
 }
 
 #[test]
