@@ -430,7 +430,6 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
     }
     loop {
         let now = spec.sim.step_count();
-        // this row interval ends at `row_end`, the run at `last`
         let disp = gauge.displacement(&spec.sim);
         let strain = gauge.strain(disp);
         // a speed that varies with the strain (after the consolidation
@@ -441,6 +440,7 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
                 .start_ramp_strain
                 .map(|r| start_ramp_speed(c.wall_speed, r, c.output_strain_interval, strain)),
         };
+        // this row interval ends at `row_end`, the run at `last`
         let (row_end, last) = match variable {
             Some(v) => {
                 // the speed of this interval from the strain reached, rows
@@ -468,7 +468,7 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
             status = interrupted();
             break;
         }
-        let start = (now, gauge.displacement(&spec.sim));
+        let start = (now, disp);
         let mut until = row_end;
         if let Some(k) = now.checked_div(c.dump_interval) {
             until = until.min((k + 1) * c.dump_interval);
@@ -574,15 +574,15 @@ fn set_platen_speed<B: BondLaw, C: ContactLaw>(spec: &mut Specimen<B, C>, speed:
         return;
     }
     top.velocity.z = -speed;
-    let v = nalgebra::Vector3::new(0.0, 0.0, -speed);
-    let gripped: Vec<usize> = (0..spec.member.len())
-        .filter(|&i| spec.member[i] == Member::Top)
-        .collect();
-    if gripped.is_empty() {
+    // touch seating grips nothing: leave the particle state untouched
+    if !spec.member.contains(&Member::Top) {
         return;
     }
+    let v = nalgebra::Vector3::new(0.0, 0.0, -speed);
     let state = spec.sim.state_mut();
-    for i in gripped {
-        state.velocity[i] = v;
+    for (vel, m) in state.velocity.iter_mut().zip(&spec.member) {
+        if *m == Member::Top {
+            *vel = v;
+        }
     }
 }
