@@ -113,10 +113,7 @@ impl Progress for Bar {
 }
 
 pub fn run(a: SweepArgs) -> anyhow::Result<()> {
-    let text = std::fs::read_to_string(&a.config)
-        .with_context(|| format!("reading {}", a.config.display()))?;
-    let cfg = SweepConfig::from_toml_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: invalid sweep file: {e}", a.config.display()))?;
+    let (cfg, text) = SweepConfig::load(&a.config)?;
     let all = cfg.cases()?;
     let cases: Vec<Case> = match a.case {
         Some(k) if k >= all.len() => bail!(

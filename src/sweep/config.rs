@@ -23,6 +23,11 @@
 //! params = { material = { bond_modulus = 5e6, contact_modulus = 5e6 } }
 //! ```
 //!
+//! A file may also run the groups of other sweep files first, with a
+//! parameter overlay (`[[base]] file = "../sensitivity.toml"`, `params =
+//! {...}`; see [`BaseSweep`]): the same study under another protocol
+//! without copying it.
+//!
 //! A group expands to state points x n x seating x variants x seeds, in
 //! that order; the cases of all groups are numbered from 0 in file order
 //! (the `--case k` and Slurm array index). Each case's identity is a hash of
@@ -36,7 +41,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// One value or a list of them.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum OneOrMany<T> {
     One(T),
@@ -53,7 +58,7 @@ impl<T: Clone> OneOrMany<T> {
 }
 
 /// `[sweep]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepHeader {
     /// Name of the sweep (report title, Slurm job name).
@@ -65,19 +70,24 @@ pub struct SweepHeader {
 }
 
 /// Fields a group may set (`[defaults]` has the same, without points).
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaseFields {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub n: Option<OneOrMany<usize>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub passes: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub seeds: Option<OneOrMany<u64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub seating: Option<OneOrMany<String>>,
     /// Parameter overrides (the `compress --params` TOML as a table).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub params: Option<toml::Table>,
 }
 
 /// A parameter variant of a group.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Variant {
     /// Short label (file names, report tables).
@@ -88,24 +98,24 @@ pub struct Variant {
 }
 
 /// `[[group]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Group {
     /// Name (report sections).
     pub name: String,
     /// Explicit (phi, tau) state points.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub points: Vec<[f64; 2]>,
     /// phi values of a phi x tau product.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub phi: Vec<f64>,
     /// tau values of a phi x tau product.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tau: Vec<f64>,
     #[serde(flatten)]
     pub fields: CaseFields,
     /// Parameter variants (default: one, without overrides).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub variant: Vec<Variant>,
     /// How `shsdem report` presents the group.
     #[serde(default)]
@@ -146,17 +156,41 @@ pub struct GroupReport {
     pub reference: Option<String>,
 }
 
+/// `[[base]]`: another sweep file whose groups this one runs, with a
+/// parameter overlay. The overlay sits between the base file's
+/// `[defaults.params]` and its groups' and variants' params, so a variant
+/// keeps what it varies: `base = "../sensitivity.toml"` with
+/// `params = { compression = { wall_speed = 0.02 } }` runs every
+/// sensitivity case at 0.02 m/s.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseSweep {
+    /// The base sweep file, relative to the file that names it.
+    pub file: String,
+    /// Parameters over the base file's defaults.
+    #[serde(default)]
+    pub params: toml::Table,
+}
+
 /// The whole file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepConfig {
     #[serde(default)]
     pub sweep: SweepHeader,
+    /// Other sweep files whose groups come first, in order (see
+    /// [`SweepConfig::load`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub base: Vec<BaseSweep>,
     #[serde(default)]
     pub defaults: CaseFields,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub group: Vec<Group>,
 }
+
+/// How deep `[[base]]` files may name further bases (a guard against a
+/// file that names itself).
+const MAX_BASE_DEPTH: usize = 4;
 
 /// A sweep-file entry out of range (the entry's path is built at run time,
 /// so it cannot be an [`Error::InvalidParameter`]).
@@ -299,18 +333,119 @@ impl SweepConfig {
         toml::from_str(text).map_err(|e| e.to_string())
     }
 
-    /// Read a sweep file.
+    /// Read a sweep file, its `[[base]]` files resolved.
     pub fn from_file(path: &Path) -> Result<Self> {
+        Self::load(path).map(|(cfg, _)| cfg)
+    }
+
+    /// Read a sweep file and resolve its `[[base]]` files: the result has
+    /// no bases and no defaults, every group carries its own fields, and
+    /// its cases are the base files' cases (same parameters, same hashes
+    /// where an overlay is empty) followed by this file's. Also returns the
+    /// text to keep in the manifest: the file as written when it names no
+    /// base, else the resolved sweep as TOML (self-contained).
+    pub fn load(path: &Path) -> Result<(Self, String)> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Self::from_toml_str(&text).map_err(|e| Error::Format {
+        let cfg = Self::from_toml_str(&text).map_err(|e| Error::Format {
             path: path.to_path_buf(),
             reason: format!("invalid sweep file: {e}"),
+        })?;
+        if cfg.base.is_empty() {
+            return Ok((cfg, text));
+        }
+        let resolved = cfg.resolve(path)?;
+        let resolved_text = toml::to_string(&resolved).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            reason: format!("resolving its [[base]] files: {e}"),
+        })?;
+        Ok((resolved, resolved_text))
+    }
+
+    /// This file with its bases' groups before its own, every group
+    /// flattened (see [`SweepConfig::load`]).
+    fn resolve(self, path: &Path) -> Result<Self> {
+        let header = self.sweep.clone();
+        let groups = self.groups_under(path, 0, &[])?;
+        let mut names = std::collections::HashSet::new();
+        for g in &groups {
+            if !names.insert(g.name.clone()) {
+                return Err(bad(
+                    format!("{}: group name", path.display()),
+                    &g.name,
+                    "unique across the file and its [[base]] files (the report's sections)",
+                ));
+            }
+        }
+        Ok(Self {
+            sweep: header,
+            base: Vec::new(),
+            defaults: CaseFields::default(),
+            group: groups,
         })
+    }
+
+    /// The groups of this file's bases, then its own, with the defaults
+    /// folded in: fields a group leaves out take this file's defaults, and
+    /// its params are defaults < `overlays` (in order: the overlay of the
+    /// entry that named this file first, the top file's last) < group
+    /// (variants and seating still come after, in `cases`). So an overlay
+    /// nearer the top wins, and a variant keeps what it varies.
+    fn groups_under(
+        self,
+        path: &Path,
+        depth: usize,
+        overlays: &[toml::Table],
+    ) -> Result<Vec<Group>> {
+        if depth > MAX_BASE_DEPTH {
+            return Err(bad(
+                format!("{}: [[base]]", path.display()),
+                format!("nesting deeper than {MAX_BASE_DEPTH}"),
+                "a chain of at most 4 base files (does a file name itself?)",
+            ));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut groups = Vec::new();
+        for b in &self.base {
+            let file = dir.join(&b.file);
+            let text = std::fs::read_to_string(&file).map_err(|e| Error::io(&file, e))?;
+            let base = Self::from_toml_str(&text).map_err(|e| Error::Format {
+                path: file.clone(),
+                reason: format!("invalid sweep file (a [[base]] of {}): {e}", path.display()),
+            })?;
+            let mut chain = vec![b.params.clone()];
+            chain.extend_from_slice(overlays);
+            groups.extend(base.groups_under(&file, depth + 1, &chain)?);
+        }
+        let d = self.defaults;
+        groups.extend(self.group.into_iter().map(|mut g| {
+            let f = &mut g.fields;
+            f.n = f.n.take().or_else(|| d.n.clone());
+            f.passes = f.passes.or(d.passes);
+            f.seeds = f.seeds.take().or_else(|| d.seeds.clone());
+            f.seating = f.seating.take().or_else(|| d.seating.clone());
+            let mut params = d.params.clone().unwrap_or_default();
+            for o in overlays {
+                merge_tables(&mut params, o);
+            }
+            if let Some(p) = &f.params {
+                merge_tables(&mut params, p);
+            }
+            f.params = (!params.is_empty()).then_some(params);
+            g
+        }));
+        Ok(groups)
     }
 
     /// All cases, numbered in file order; every case's parameters are
     /// validated (an error names the group and the case).
     pub fn cases(&self) -> Result<Vec<Case>> {
+        if !self.base.is_empty() {
+            return Err(Error::Other(
+                "a sweep with [[base]] files must be read with SweepConfig::load, \
+                 which resolves them"
+                    .into(),
+            ));
+        }
         if self.group.is_empty() {
             return Err(Error::invalid(
                 "group",
@@ -564,5 +699,93 @@ params = { material = { bond_modulus = 2e7 }, compression = { strain_max = 0.3 }
         let e = c.cases().unwrap_err().to_string();
         assert!(e.contains("friction") && e.contains("case 0"), "{e}");
         assert!(SweepConfig::from_toml_str("").unwrap().cases().is_err());
+    }
+
+    /// A file with bases: the bases' cases first with their own defaults
+    /// and the overlay between those and the groups' params; the resolved
+    /// manifest text parses back to the same cases; an empty overlay keeps
+    /// the base's hashes.
+    #[test]
+    fn a_base_file_runs_its_groups_under_the_overlay() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        std::fs::write(dir.path().join("base.toml"), TEXT).unwrap();
+        let top = r#"
+[sweep]
+name = "fast"
+[[base]]
+file = "../base.toml"
+params = { compression = { wall_speed = 0.02, strain_max = 0.4 }, material = { bond_modulus = 1e6 } }
+[defaults]
+seeds = 7
+[[group]]
+name = "own"
+points = [[0.25, 0.11]]
+"#;
+        let path = dir.path().join("sub/fast.toml");
+        std::fs::write(&path, top).unwrap();
+        let (cfg, text) = SweepConfig::load(&path).unwrap();
+        let cases = cfg.cases().unwrap();
+        let plain = SweepConfig::from_toml_str(TEXT).unwrap().cases().unwrap();
+        assert_eq!(cases.len(), plain.len() + 1);
+        for (c, p) in cases.iter().zip(&plain) {
+            assert_eq!(
+                (c.group.as_str(), c.n, c.seed),
+                (p.group.as_str(), p.n, p.seed)
+            );
+            let e = c.experiment_params().unwrap();
+            assert_eq!(e.compression.wall_speed, 0.02);
+            // a variant keeps what it varies; the base's defaults yield
+            let expect_e = match c.variant.as_str() {
+                "soft" => 5e6,
+                "stiff" => 2e7,
+                _ => 1e6,
+            };
+            assert_eq!(e.material.bond_modulus, expect_e, "{}", c.label());
+            let strain = if c.variant == "stiff" { 0.3 } else { 0.4 };
+            assert_eq!(e.compression.strain_max, strain, "{}", c.label());
+        }
+        let own = cases.last().unwrap();
+        assert_eq!((own.group.as_str(), own.seed, own.n), ("own", 7, DEFAULT_N));
+        // the manifest's text stands alone
+        let again = SweepConfig::from_toml_str(&text).unwrap().cases().unwrap();
+        assert_eq!(again, cases);
+        // an empty overlay: the base's own cases, hash for hash
+        let same = dir.path().join("same.toml");
+        std::fs::write(&same, "[[base]]\nfile = \"base.toml\"\n").unwrap();
+        let (cfg, _) = SweepConfig::load(&same).unwrap();
+        let hashes: Vec<_> = cfg.cases().unwrap().into_iter().map(|c| c.hash).collect();
+        let expect: Vec<_> = plain.into_iter().map(|c| c.hash).collect();
+        assert_eq!(hashes, expect);
+    }
+
+    #[test]
+    fn bad_base_files_are_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.toml");
+        std::fs::write(&path, "[[base]]\nfile = \"missing.toml\"\n").unwrap();
+        let e = SweepConfig::load(&path).unwrap_err().to_string();
+        assert!(e.contains("missing.toml"), "{e}");
+        // a file that names itself
+        std::fs::write(&path, "[[base]]\nfile = \"a.toml\"\n").unwrap();
+        let e = SweepConfig::load(&path).unwrap_err().to_string();
+        assert!(e.contains("nesting"), "{e}");
+        // the same group twice
+        std::fs::write(dir.path().join("b.toml"), TEXT).unwrap();
+        std::fs::write(
+            &path,
+            "[[base]]\nfile = \"b.toml\"\n[[base]]\nfile = \"b.toml\"\n",
+        )
+        .unwrap();
+        let e = SweepConfig::load(&path).unwrap_err().to_string();
+        assert!(e.contains("group name = a"), "{e}");
+        // an unresolved file's cases are refused, not silently short
+        let c = SweepConfig::from_toml_str("[[base]]\nfile = \"b.toml\"\n").unwrap();
+        assert!(
+            c.cases()
+                .unwrap_err()
+                .to_string()
+                .contains("SweepConfig::load")
+        );
     }
 }

@@ -64,15 +64,60 @@ struct Packings {
     map: Mutex<HashMap<String, Arc<PackingCell>>>,
 }
 
+/// The order cases start in. Realizations in rounds: every case of the
+/// first seed before any of the second, so a sweep stopped early has
+/// covered every state point. Within a round the costliest first
+/// (largest N, longest strain), so the big cases do not run alone at the
+/// end while the other cores idle; ties keep file order.
+fn run_order(todo: &mut [&Case], cases: &[Case]) {
+    let mut seeds: Vec<u64> = cases.iter().map(|c| c.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let round = |c: &Case| seeds.binary_search(&c.seed).unwrap_or(0);
+    todo.sort_by(|a, b| {
+        round(a)
+            .cmp(&round(b))
+            .then_with(|| cost(b).total_cmp(&cost(a)))
+    });
+}
+
+/// The next case to start: the first not yet taken whose packing no other
+/// worker is sampling now (a worker that took it would only wait), else
+/// the first not yet taken; `None` when every case is taken.
+fn next_case(todo: &[&Case], taken: &[bool], sampling: impl Fn(&Case) -> bool) -> Option<usize> {
+    let mut free = (0..todo.len()).filter(|&k| !taken[k]);
+    let first = free.next()?;
+    if !sampling(todo[first]) {
+        return Some(first);
+    }
+    Some(free.find(|&k| !sampling(todo[k])).unwrap_or(first))
+}
+
 impl Packings {
-    fn get(&self, store: &Store, c: &Case) -> Result<(Packing, f64)> {
-        let cell = self
-            .map
+    /// Whether another worker is sampling (or reading) the packing of `c`
+    /// right now.
+    fn sampling(&self, c: &Case) -> bool {
+        self.map
+            .lock()
+            .expect("packing map")
+            .get(&c.packing_key())
+            .is_some_and(|cell| cell.get().is_none())
+    }
+
+    /// The cell of the packing of `c`, created empty if no case has asked
+    /// for it yet (a worker claims it when it takes the case, so that the
+    /// others see it as being sampled from then on).
+    fn cell(&self, c: &Case) -> Arc<PackingCell> {
+        self.map
             .lock()
             .expect("packing map")
             .entry(c.packing_key())
             .or_default()
-            .clone();
+            .clone()
+    }
+
+    fn get(&self, store: &Store, c: &Case) -> Result<(Packing, f64)> {
+        let cell = self.cell(c);
         let r = cell.get_or_init(|| {
             if let Some(p) = store.cached_packing(c) {
                 return Ok((p, 0.0));
@@ -264,8 +309,10 @@ fn run_case(
 }
 
 /// Run the cases that are not complete, `jobs` at a time (0: one per
-/// core), the lowest seed of every state point first. Stops starting new cases when `stop` is set (running cases stop
-/// at their next output row and are not recorded).
+/// core), the lowest seed of every state point first and within a seed
+/// the costliest first (see [`run_order`], [`next_case`]). Stops starting
+/// new cases when `stop` is set (running cases stop at their next output
+/// row and are not recorded).
 pub fn run(
     store: &Store,
     cases: &[Case],
@@ -322,20 +369,14 @@ pub fn run_among(
             }
         }
     }
-    // realizations in rounds: every case of the first seed before any of
-    // the second, so a sweep stopped early has covered every state point
-    let mut seeds: Vec<u64> = cases.iter().map(|c| c.seed).collect();
-    seeds.sort_unstable();
-    seeds.dedup();
-    let round = |c: &Case| seeds.binary_search(&c.seed).unwrap_or(0);
-    todo.sort_by_key(|c| round(c));
+    run_order(&mut todo, cases);
     let jobs = if jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
         jobs
     }
     .min(todo.len().max(1));
-    let next = AtomicUsize::new(0);
+    let taken = Mutex::new(vec![false; todo.len()]);
     let (done, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let fatal: Mutex<Option<Error>> = Mutex::new(None);
     let packings = Packings::default();
@@ -346,8 +387,16 @@ pub fn run_among(
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(c) = todo.get(k) else { break };
+                    let k = {
+                        let mut taken = taken.lock().expect("taken");
+                        let Some(k) = next_case(&todo, &taken, |c| packings.sampling(c)) else {
+                            break;
+                        };
+                        taken[k] = true;
+                        packings.cell(todo[k]);
+                        k
+                    };
+                    let c = todo[k];
                     progress.started(c);
                     match run_case(store, &packings, c, stop, progress) {
                         Ok(true) => {
@@ -394,4 +443,91 @@ pub fn run_among(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::SweepConfig;
+
+    fn cases() -> Vec<Case> {
+        SweepConfig::from_toml_str(
+            r#"
+[defaults]
+seeds = [1, 2]
+seating = ["grip", "touch"]
+[defaults.params]
+compression.strain_max = 0.2
+[[group]]
+name = "small"
+points = [[0.3, 0.13]]
+n = 256
+[[group]]
+name = "large"
+points = [[0.3, 0.13]]
+n = 1024
+"#,
+        )
+        .unwrap()
+        .cases()
+        .unwrap()
+    }
+
+    #[test]
+    fn rounds_by_seed_then_the_costliest_first() {
+        let all = cases();
+        let mut todo: Vec<&Case> = all.iter().collect();
+        run_order(&mut todo, &all);
+        let order: Vec<(u64, usize, &str)> = todo
+            .iter()
+            .map(|c| (c.seed, c.n, c.seating.as_str()))
+            .collect();
+        assert_eq!(
+            order,
+            [
+                (1, 1024, "grip"),
+                (1, 1024, "touch"),
+                (1, 256, "grip"),
+                (1, 256, "touch"),
+                (2, 1024, "grip"),
+                (2, 1024, "touch"),
+                (2, 256, "grip"),
+                (2, 256, "touch"),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_worker_skips_a_case_whose_packing_is_being_sampled() {
+        let all = cases();
+        let mut todo: Vec<&Case> = all.iter().collect();
+        run_order(&mut todo, &all);
+        let busy = todo[0].packing_key();
+        let sampling = |c: &Case| c.packing_key() == busy;
+        // the first case is taken and its packing is being sampled: the
+        // second (the same packing, touch) waits, the third starts
+        let mut taken = vec![false; todo.len()];
+        taken[0] = true;
+        assert_eq!(next_case(&todo, &taken, sampling), Some(2));
+        // nothing else free: take the waiting one rather than idle
+        let taken = [true, false, true, true, true, true, true, true];
+        assert_eq!(next_case(&todo, &taken, sampling), Some(1));
+        assert_eq!(next_case(&todo, &[true; 8], sampling), None);
+        // no packing busy: file order
+        assert_eq!(next_case(&todo, &[false; 8], |_| false), Some(0));
+    }
+
+    #[test]
+    fn a_claimed_packing_counts_as_sampling_until_it_is_ready() {
+        let all = cases();
+        let p = Packings::default();
+        assert!(!p.sampling(&all[0]));
+        let cell = p.cell(&all[0]);
+        assert!(p.sampling(&all[0]));
+        // grip and touch of one seed share the packing
+        assert!(p.sampling(&all[2]));
+        assert!(!p.sampling(&all[1]));
+        let _ = cell.set(Err("test".into()));
+        assert!(!p.sampling(&all[0]));
+    }
 }
