@@ -449,3 +449,102 @@ params = { material = { bond_radius_ratio = 0.4 } }
         base["measured"]["e_tangent"]
     );
 }
+
+/// A file that runs another's groups under an overlay: the cases carry
+/// the overlay, the manifest stands alone (the report reads it), and an
+/// empty overlay reproduces the base's cases so `--reuse` copies them.
+#[test]
+fn a_base_file_runs_another_sweep_under_an_overlay() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = r#"
+[sweep]
+name = "base"
+[defaults]
+n = 128
+passes = 100
+seeds = [1]
+[defaults.params]
+compression.strain_max = 0.03
+compression.wall_speed = 0.02
+[[group]]
+name = "points"
+points = [[0.3, 0.13]]
+"#;
+    std::fs::create_dir(tmp.path().join("studies")).unwrap();
+    write(tmp.path(), "base.toml", base);
+    let fast = write(
+        tmp.path(),
+        "studies/fast.toml",
+        r#"
+[sweep]
+name = "fast"
+[[base]]
+file = "../base.toml"
+params = { compression = { wall_speed = 0.04 } }
+"#,
+    );
+    let same = write(tmp.path(), "same.toml", "[[base]]\nfile = \"base.toml\"\n");
+    let (a, f, s) = (
+        tmp.path().join("A"),
+        tmp.path().join("F"),
+        tmp.path().join("S"),
+    );
+    let base_cfg = tmp.path().join("base.toml");
+    for (cfg, out) in [(&base_cfg, &a), (&fast, &f)] {
+        let (ok, text) = run(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(ok, "{text}");
+    }
+    let (ra, rf) = (records(&a), records(&f));
+    assert_eq!(rf.len(), 1);
+    let case: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::fs::read_dir(f.join("cases"))
+                .unwrap()
+                .flatten()
+                .find(|e| !e.file_name().to_string_lossy().starts_with('.'))
+                .unwrap()
+                .path()
+                .join("case.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(case["params"]["compression"]["wall_speed"], 0.04, "{case}");
+    assert_eq!(case["params"]["compression"]["strain_max"], 0.03, "{case}");
+    // a faster platen: fewer steps to the same strain
+    assert!(
+        rf[0]["measured"]["steps"].as_u64().unwrap() < ra[0]["measured"]["steps"].as_u64().unwrap()
+    );
+    // the manifest holds the resolved sweep, not a reference to base.toml
+    let manifest = std::fs::read_to_string(f.join("sweep.json")).unwrap();
+    assert!(!manifest.contains("base.toml"), "{manifest}");
+    let (ok, text) = run(&["report", f.to_str().unwrap()]);
+    assert!(ok, "{text}");
+    assert!(
+        std::fs::read_to_string(f.join("report.md"))
+            .unwrap()
+            .contains("1 complete"),
+        "report"
+    );
+    // an empty overlay is the base itself: its case is copied, not rerun
+    let (ok, text) = run(&[
+        "sweep",
+        same.to_str().unwrap(),
+        "--out",
+        s.to_str().unwrap(),
+        "--reuse",
+        a.to_str().unwrap(),
+    ]);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("1 complete cases with the same inputs copied"),
+        "{text}"
+    );
+    assert_eq!(records(&s)[0]["measured"], ra[0]["measured"]);
+}
