@@ -142,3 +142,79 @@ fn report_of_a_non_sweep_directory_fails_cleanly() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
 }
+
+/// `--against OTHER`: the same cases of another sweep, reading by reading.
+/// Against itself every difference is zero; against a run with another
+/// time step the E differences are small but not zero, and the section
+/// names the sweep it compares with.
+#[test]
+fn report_against_another_sweep_case_by_case() {
+    let dir = tempfile::tempdir().unwrap();
+    let a_cfg = dir.path().join("a.toml");
+    std::fs::write(&a_cfg, SWEEP).unwrap();
+    let b_cfg = dir.path().join("b.toml");
+    std::fs::write(
+        &b_cfg,
+        SWEEP
+            .replace("name = \"tiny\"", "name = \"tiny-f0.9\"")
+            .replace(
+                "compression.strain_max = 0.1",
+                "compression.strain_max = 0.1\nsolver.dt_factor = 0.9",
+            ),
+    )
+    .unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for (cfg, out) in [(&a_cfg, &a), (&b_cfg, &b)] {
+        let o = shsdem(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let section = |dir: &Path, other: &Path| -> String {
+        let md = dir.join("against.md");
+        let o = shsdem(&[
+            "report",
+            dir.to_str().unwrap(),
+            "--out",
+            md.to_str().unwrap(),
+            "--against",
+            other.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let s = std::fs::read_to_string(md).unwrap();
+        let at = s.find("## Case by case against").expect("the section");
+        s[at..].to_string()
+    };
+    let same = section(&a, &a);
+    let row = same
+        .lines()
+        .find(|l| l.starts_with("| points | E tangent | 4 |"))
+        .unwrap_or_else(|| panic!("{same}"));
+    assert!(row.contains("| 0 % | 0 % | 0 % |"), "{row}");
+    assert!(
+        same.contains("0 complete cases here have no complete twin"),
+        "{same}"
+    );
+    let other = section(&b, &a);
+    assert!(other.contains("sweep `tiny`"), "{other}");
+    let row = other
+        .lines()
+        .find(|l| l.starts_with("| points | E tangent | 4 |"))
+        .unwrap_or_else(|| panic!("{other}"));
+    assert!(!row.contains("| 0 % | 0 % | 0 % |"), "{row}");
+    // a missing directory is an error that names the flag's argument
+    let o = shsdem(&[
+        "report",
+        a.to_str().unwrap(),
+        "--out",
+        dir.path().join("x.md").to_str().unwrap(),
+        "--against",
+        dir.path().join("nowhere").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("nowhere"), "{}", text(&o));
+}

@@ -17,6 +17,11 @@ pub struct ReportArgs {
     /// Bootstrap replicates of the scaling fits' intervals.
     #[arg(long, default_value_t = 4000)]
     pub replicates: usize,
+    /// Another sweep directory whose cases (same group, variant, state
+    /// point, N, seating, seed) every reading is compared with, case by
+    /// case (repeatable: one section each).
+    #[arg(long, value_name = "OTHER")]
+    pub against: Vec<PathBuf>,
 }
 
 /// The commit of the working directory's git checkout, or "unknown".
@@ -48,6 +53,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
             replicates: a.replicates,
             ..Default::default()
         },
+        against: a.against.clone(),
     };
     let o = write_report(&a.dir, &opts)
         .with_context(|| format!("report of the sweep in {}", a.dir.display()))?;

@@ -92,5 +92,6 @@ fn run_accuracy(a: AccuracyArgs) -> anyhow::Result<()> {
         dir: a.out.clone(),
         out: a.report.clone(),
         replicates: 4000,
+        against: Vec::new(),
     })
 }

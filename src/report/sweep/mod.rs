@@ -17,6 +17,7 @@
 //! ```
 
 pub mod accuracy;
+pub mod against;
 pub mod definitions;
 pub mod doc;
 pub mod figures;
@@ -51,6 +52,9 @@ pub struct ReportOptions {
     pub commit: String,
     /// Bootstrap of the scaling fits.
     pub scaling: ScalingOptions,
+    /// Other sweep directories to compare case by case (`--against`), one
+    /// section each.
+    pub against: Vec<PathBuf>,
 }
 
 impl Default for ReportOptions {
@@ -60,6 +64,7 @@ impl Default for ReportOptions {
             command: "shsdem report".into(),
             commit: "unknown".into(),
             scaling: ScalingOptions::default(),
+            against: Vec::new(),
         }
     }
 }
@@ -97,6 +102,11 @@ struct JsonReport<'a> {
 /// Read the sweep in `dir` and write its report.
 pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
     let data = load(dir)?;
+    let others = opts
+        .against
+        .iter()
+        .map(|p| load(p))
+        .collect::<Result<Vec<_>>>()?;
     let md_path = opts.out.clone().unwrap_or_else(|| dir.join("report.md"));
     let base = md_path
         .parent()
@@ -123,6 +133,9 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
     protocol::section(&mut doc, &data);
     sensitivity::section(&mut doc, &data);
     let accuracy_csv = accuracy::section(&mut doc, &data, &md_path.with_file_name("accuracy.csv"))?;
+    for other in &others {
+        against::section(&mut doc, &data, other);
+    }
     if !doc.skipped.is_empty() {
         doc.h2("Figures not drawn");
         let list: String = doc.skipped.iter().map(|s| format!("- {s}\n")).collect();
