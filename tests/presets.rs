@@ -16,6 +16,14 @@ fn presets_set_the_documented_protocol() {
     assert_eq!((FAST_WALL_SPEED, FAST_DT_FACTOR), (0.02, 0.9));
     assert_eq!(p.solver.dt_factor, 0.9);
     assert_eq!(p.compression.until, Until::Failure);
+    Accuracy::TwoSpeed.apply(&mut p);
+    assert_eq!(p.compression.wall_speed, 0.01);
+    assert_eq!(p.solver.dt_factor, 0.9);
+    assert_eq!(p.compression.until, Until::StrainMax);
+    let c = p.compression.consolidation.expect("a consolidation speed");
+    assert_eq!((c.speed, c.ramp_strain), (0.2, 0.02));
+    p.validate().unwrap();
+    p.compression.consolidation = None;
     Accuracy::Paper.apply(&mut p);
     let d = ExperimentParams::default();
     assert_eq!(p.compression.wall_speed, 0.01);
@@ -24,6 +32,11 @@ fn presets_set_the_documented_protocol() {
 }
 
 fn summary_params(args: &[&str]) -> serde_json::Value {
+    summary_params_to("0.01", args)
+}
+
+/// The parameters a run to `strain` (strain_max) records.
+fn summary_params_to(strain: &str, args: &[&str]) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let pk = d.join("p.json");
@@ -48,7 +61,7 @@ fn summary_params(args: &[&str]) -> serde_json::Value {
         "--out",
         out.to_str().unwrap(),
         "--strain-max",
-        "0.01",
+        strain,
         "--quiet",
         "--params",
         params.to_str().unwrap(),
@@ -77,6 +90,11 @@ fn the_flag_is_over_the_file_and_under_the_other_flags() {
     ]);
     assert_eq!(p["compression"]["wall_speed"], 0.03);
     assert_eq!(p["compression"]["until"], "strain_max");
+    assert_eq!(p["solver"]["dt_factor"], 0.9);
+    let p = summary_params_to("0.05", &["--accuracy", "two-speed"]);
+    assert_eq!(p["compression"]["wall_speed"], 0.01);
+    assert_eq!(p["compression"]["until"], "strain_max");
+    assert_eq!(p["compression"]["consolidation"]["speed"], 0.2);
     assert_eq!(p["solver"]["dt_factor"], 0.9);
     let p = summary_params(&[]);
     assert_eq!(p["compression"]["wall_speed"], 0.005);

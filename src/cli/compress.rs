@@ -58,6 +58,8 @@ pub enum AccuracyArg {
     Paper,
     /// 0.02 m/s, dt factor 0.9, stopped at failure: E within 0.4 %, sigma_c within 2.6 % at (0.3, 0.13), 3x fewer steps, no lambda; not quasi-static in loose states (phi0 = 0.2: E off by ~9 %, the run warns): use paper there.
     Fast,
+    /// 0.01 m/s to sigma_c, then a ramp to 0.2 m/s to --strain-max, dt factor 0.9: E, sigma_c and lambda at every state point (phi0 = 0.2 included); against the paper's protocol over its 13 state points E median 0.15 %, first failure 0.45 %, lambda 5.2 %, 4.7x fewer steps to 0.5 (median; 1.5-7.8).
+    TwoSpeed,
 }
 
 impl From<AccuracyArg> for Accuracy {
@@ -65,6 +67,7 @@ impl From<AccuracyArg> for Accuracy {
         match a {
             AccuracyArg::Paper => Accuracy::Paper,
             AccuracyArg::Fast => Accuracy::Fast,
+            AccuracyArg::TwoSpeed => Accuracy::TwoSpeed,
         }
     }
 }

@@ -359,7 +359,20 @@ pub enum Accuracy {
     Paper,
     /// [`FAST_WALL_SPEED`], [`FAST_DT_FACTOR`], stopped at failure.
     Fast,
+    /// The paper's wall speed until sigma_c is established, then a ramp to
+    /// [`TWO_SPEED_CONSOLIDATION_SPEED`] to `strain_max`; time-step factor
+    /// [`FAST_DT_FACTOR`]. E, sigma_c and lambda at every state point of
+    /// the paper, phi0 = 0.2 included (the protocol of paper.toml in
+    /// validation/sweeps/reproduction_fast.toml: against the paper's
+    /// protocol, 78 cases, E tangent median 0.15 %, first failure 0.45 %,
+    /// lambda 5.2 %; the scaling laws the same within their intervals).
+    TwoSpeed,
 }
+
+/// Platen speed of [`Accuracy::TwoSpeed`] after sigma_c, m/s (lambda
+/// within 1.9 % of a 0.005 m/s run at (0.3, 0.13),
+/// accuracy_consolidation.toml).
+pub const TWO_SPEED_CONSOLIDATION_SPEED: f64 = 0.2;
 
 /// Wall speed of [`Accuracy::Fast`], m/s (0.05 m/s lowers E by 6-9 %).
 pub const FAST_WALL_SPEED: f64 = 0.02;
@@ -376,7 +389,18 @@ impl Accuracy {
                 Until::StrainMax,
             ),
             Accuracy::Fast => (FAST_WALL_SPEED, FAST_DT_FACTOR, Until::Failure),
+            Accuracy::TwoSpeed => (
+                CompressionParams::default().wall_speed,
+                FAST_DT_FACTOR,
+                Until::StrainMax,
+            ),
         };
+        if self == Accuracy::TwoSpeed {
+            p.compression.consolidation = Some(Consolidation {
+                speed: TWO_SPEED_CONSOLIDATION_SPEED,
+                ramp_strain: CONSOLIDATION_RAMP_STRAIN,
+            });
+        }
         p.compression.wall_speed = speed;
         p.compression.until = until;
         p.solver.dt_factor = f;
