@@ -145,7 +145,7 @@ fn log_ols(lx: &[f64], ly: &[f64]) -> Option<(f64, f64, f64, f64, f64)> {
 }
 
 /// Linear-interpolated quantile `q` of sorted `v`.
-fn quantile(v: &[f64], q: f64) -> f64 {
+pub fn quantile(v: &[f64], q: f64) -> f64 {
     let h = q * (v.len() - 1) as f64;
     let k = h.floor() as usize;
     let f = h - k as f64;

@@ -251,9 +251,13 @@ impl Case {
 
     /// A readable label: state point, N, seating, variant, seed.
     pub fn label(&self) -> String {
-        format!(
-            "phi{}-tau{}-N{}-{}-{}-s{}",
-            self.phi, self.tau, self.n, self.seating, self.variant, self.seed
+        case_label(
+            self.phi,
+            self.tau,
+            self.n,
+            &self.seating,
+            &self.variant,
+            self.seed,
         )
     }
 
@@ -281,6 +285,11 @@ impl Case {
             self.n, self.phi, self.tau, self.seed, self.passes
         )
     }
+}
+
+/// The readable label of a case ([`Case::label`], `CaseId::label`).
+pub fn case_label(phi: f64, tau: f64, n: usize, seating: &str, variant: &str, seed: u64) -> String {
+    format!("phi{phi}-tau{tau}-N{n}-{seating}-{variant}-s{seed}")
 }
 
 /// Merge `over` into `base`, tables recursively, other values replaced.
@@ -345,11 +354,7 @@ impl SweepConfig {
     /// text to keep in the manifest: the file as written when it names no
     /// base, else the resolved sweep as TOML (self-contained).
     pub fn load(path: &Path) -> Result<(Self, String)> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let cfg = Self::from_toml_str(&text).map_err(|e| Error::Format {
-            path: path.to_path_buf(),
-            reason: format!("invalid sweep file: {e}"),
-        })?;
+        let (cfg, text) = Self::read(path, "")?;
         if cfg.base.is_empty() {
             return Ok((cfg, text));
         }
@@ -359,6 +364,17 @@ impl SweepConfig {
             reason: format!("resolving its [[base]] files: {e}"),
         })?;
         Ok((resolved, resolved_text))
+    }
+
+    /// A sweep file as written (bases not resolved) and its text; `whose`
+    /// says in an error which file named it.
+    fn read(path: &Path, whose: &str) -> Result<(Self, String)> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let cfg = Self::from_toml_str(&text).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            reason: format!("invalid sweep file{whose}: {e}"),
+        })?;
+        Ok((cfg, text))
     }
 
     /// This file with its bases' groups before its own, every group
@@ -407,11 +423,8 @@ impl SweepConfig {
         let mut groups = Vec::new();
         for b in &self.base {
             let file = dir.join(&b.file);
-            let text = std::fs::read_to_string(&file).map_err(|e| Error::io(&file, e))?;
-            let base = Self::from_toml_str(&text).map_err(|e| Error::Format {
-                path: file.clone(),
-                reason: format!("invalid sweep file (a [[base]] of {}): {e}", path.display()),
-            })?;
+            let whose = format!(" (a [[base]] of {})", path.display());
+            let (base, _) = Self::read(&file, &whose)?;
             let mut chain = vec![b.params.clone()];
             chain.extend_from_slice(overlays);
             groups.extend(base.groups_under(&file, depth + 1, &chain)?);

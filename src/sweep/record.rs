@@ -38,6 +38,20 @@ impl From<&Case> for CaseId {
     }
 }
 
+impl CaseId {
+    /// The readable label of the case, as [`Case::label`] gives it.
+    pub fn label(&self) -> String {
+        super::config::case_label(
+            self.phi,
+            self.tau,
+            self.n,
+            &self.seating,
+            &self.variant,
+            self.seed,
+        )
+    }
+}
+
 /// A peak as recorded (stress Pa, strain, volume fraction).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PeakRecord {

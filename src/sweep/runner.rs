@@ -74,11 +74,13 @@ fn run_order(todo: &mut [&Case], cases: &[Case]) {
     seeds.sort_unstable();
     seeds.dedup();
     let round = |c: &Case| seeds.binary_search(&c.seed).unwrap_or(0);
-    todo.sort_by(|a, b| {
-        round(a)
-            .cmp(&round(b))
-            .then_with(|| cost(b).total_cmp(&cost(a)))
-    });
+    // the keys once per case: `cost` parses the case's parameters
+    let mut keyed: Vec<(usize, f64, &Case)> =
+        todo.iter().map(|&c| (round(c), cost(c), c)).collect();
+    keyed.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| b.1.total_cmp(&a.1)));
+    for (slot, (_, _, c)) in todo.iter_mut().zip(keyed) {
+        *slot = c;
+    }
 }
 
 /// The next case to start: the first not yet taken whose packing no other

@@ -12,6 +12,7 @@ use super::accuracy::READINGS;
 use super::doc::Doc;
 use super::format::{Table, sig3};
 use super::load::{CaseEntry, SweepData};
+use crate::analysis::scaling::quantile;
 use std::collections::HashMap;
 
 /// What identifies "the same case" in two sweeps (not the hash: the
@@ -21,15 +22,6 @@ fn key(c: &CaseEntry) -> String {
     format!(
         "{}|{}|{}|{}|{}|{}|{}",
         i.group, i.variant, i.phi, i.tau, i.n, i.seating, i.seed
-    )
-}
-
-/// A readable label of a case (as the sweep's directories name it).
-fn label(c: &CaseEntry) -> String {
-    let i = &c.id;
-    format!(
-        "phi{}-tau{}-N{}-{}-{}-s{}",
-        i.phi, i.tau, i.n, i.seating, i.variant, i.seed
     )
 }
 
@@ -53,14 +45,10 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[k - 1]
 }
 
-/// The median of sorted values.
+/// The median of sorted values (the interpolated quantile the scaling
+/// fits use).
 fn median(sorted: &[f64]) -> f64 {
-    let n = sorted.len();
-    if n % 2 == 1 {
-        sorted[n / 2]
-    } else {
-        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-    }
+    quantile(sorted, 0.5)
 }
 
 /// Every group's readings of `data` against the matching complete cases
@@ -94,7 +82,7 @@ pub fn compare(data: &SweepData, other: &SweepData) -> (Vec<Difference>, usize) 
                     let x = (r.value)(a.measured()?)?;
                     let y = (r.value)(b.measured()?)?;
                     (y != 0.0 && x.is_finite() && y.is_finite())
-                        .then(|| ((x / y - 1.0).abs(), label(a)))
+                        .then(|| ((x / y - 1.0).abs(), a.id.label()))
                 })
                 .collect();
             if d.is_empty() {
