@@ -2,7 +2,7 @@
 //! (`bond_style bpm/rotational`, BPM package), on identical kinematics.
 //!
 //! Two bonded spheres, R = 0.5 mm, Table I material mapped by
-//! [`BpmCoeffs::from_material`], bond created at the centre distance
+//! [`BpmCoeffs::from_params`], bond created at the centre distance
 //! 2R * 1.01 along a general direction, no gravity, no contact (`pair_style
 //! zero`). Both spheres are prescribed with `fix move` (nothing is
 //! integrated), one mode per scene: stretch, shear, bending, twist (each to
@@ -105,7 +105,7 @@ fn geometry() -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
 }
 
 fn coeffs(damping: [f64; 4]) -> BpmCoeffs {
-    let mut c = BpmCoeffs::from_material(&MaterialParams::default(), R, R);
+    let mut c = BpmCoeffs::from_params(&MaterialParams::default().parallel_bond(), R, R);
     c.gn = damping[0];
     c.gs = damping[1];
     c.gr = damping[2];
@@ -468,10 +468,16 @@ fn bpm_rotational_runs_in_the_solver() {
         .bond(0, 1)
     };
     let pb = builder()
-        .build_with(LinearContact::new(&mat), ParallelBond::new(&mat))
+        .build_with(
+            LinearContact::from_params(&mat.linear_contact()),
+            ParallelBond::from_params(&mat.parallel_bond()),
+        )
         .unwrap();
     let mut s = builder()
-        .build_with(LinearContact::new(&mat), BpmRotational::new(&mat, false))
+        .build_with(
+            LinearContact::from_params(&mat.linear_contact()),
+            BpmRotational::from_params(&mat.bpm(false)),
+        )
         .unwrap();
     assert_eq!(s.dt(), pb.dt(), "the time step must not change");
     let v = 0.05;
@@ -483,7 +489,7 @@ fn bpm_rotational_runs_in_the_solver() {
         }
         st.velocity[1] = Vector3::x() * v;
     }
-    let c = BpmCoeffs::from_material(&mat, R, R);
+    let c = BpmCoeffs::from_params(&mat.parallel_bond(), R, R);
     let d_th = c.fcr / c.kr;
     let d0 = 2.0 * R * 1.01;
     for _ in 0..1_000_000 {

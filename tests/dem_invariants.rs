@@ -26,13 +26,13 @@ fn unbreakable() -> MaterialParams {
 
 /// The bond laws the invariants run for, from the material.
 fn pfc(m: &MaterialParams) -> ParallelBond {
-    ParallelBond::new(m)
+    ParallelBond::from_params(&m.parallel_bond())
 }
 fn bpm(m: &MaterialParams) -> BpmRotational {
-    BpmRotational::new(m, false)
+    BpmRotational::from_params(&m.bpm(false))
 }
 fn central(m: &MaterialParams) -> CentralSpring {
-    CentralSpring::new(m)
+    CentralSpring::from_params(&m.central_spring())
 }
 
 /// Build `b` with the linear contact and the bond law `law` of its material.
@@ -42,7 +42,7 @@ fn build<B: BondLaw>(
     law: impl Fn(&MaterialParams) -> B,
 ) -> System<LinearContact, B> {
     b.material(mat.clone())
-        .build_with(LinearContact::new(mat), law(mat))
+        .build_with(LinearContact::from_params(&mat.linear_contact()), law(mat))
         .unwrap()
 }
 

@@ -18,8 +18,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shsdem::dem::MaterialParams;
 use shsdem::dem::laws::{
-    BondLaw, BpmRotational, CentralSpring, ContactLaw, Failure, LinearContact, PairForce, PairKind,
-    PairKinematics, PairKinematics4, ParallelBond, Stiffness,
+    BondLaw, BpmRotational, CentralSpring, ContactLaw, Failure, LinearContact, LinearContactParams,
+    PairForce, PairKind, PairKinematics, PairKinematics4, ParallelBond, Stiffness,
 };
 use std::f64::consts::PI;
 
@@ -649,13 +649,13 @@ const CENTRAL: BondSpec = BondSpec {
 };
 
 fn pfc(m: &MaterialParams) -> ParallelBond {
-    ParallelBond::new(m)
+    ParallelBond::from_params(&m.parallel_bond())
 }
 fn bpm(m: &MaterialParams) -> BpmRotational {
-    BpmRotational::new(m, false)
+    BpmRotational::from_params(&m.bpm(false))
 }
 fn central(m: &MaterialParams) -> CentralSpring {
-    CentralSpring::new(m)
+    CentralSpring::from_params(&m.central_spring())
 }
 
 #[test]
@@ -724,7 +724,7 @@ fn central_energy_is_potential() {
 /// LinearContact without damping (restitution 1) and with friction `mu`:
 /// the elastic part alone, for the energy and objectivity checks.
 fn linear(mu: f64, restitution: f64) -> LinearContact {
-    LinearContact::new(&MaterialParams {
+    LinearContact::from_params(&LinearContactParams {
         friction: mu,
         restitution,
         ..Default::default()
@@ -827,7 +827,7 @@ fn contact_kernel_is_scalar<C: ContactLaw>(make: impl Fn(usize) -> C) {
 fn linear_contact_kernel4_is_scalar_bit_for_bit() {
     use shsdem::dem::CoulombNormal;
     contact_kernel_is_scalar(|round| {
-        LinearContact::new(&MaterialParams {
+        LinearContact::from_params(&LinearContactParams {
             coulomb_normal: if round % 2 == 0 {
                 CoulombNormal::Elastic
             } else {

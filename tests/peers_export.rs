@@ -22,7 +22,12 @@ fn scene(law: BondLawKind) -> (PeerScene, ExperimentParams) {
     let mut params = ExperimentParams::default();
     params.bond.law = law;
     params.compression.strain_max = 0.05;
-    let spec = prepare_with(&p, &params, BpmRotational::new(&params.material, false)).unwrap();
+    let spec = prepare_with(
+        &p,
+        &params,
+        BpmRotational::from_params(&params.material.bpm(false)),
+    )
+    .unwrap();
     (PeerScene::of(&spec, &params), params)
 }
 
@@ -64,7 +69,7 @@ fn data_files_read_back_reproduce_the_scene_exactly() {
 fn bpm_mapping_equals_the_native_bpm_law_and_is_written() {
     let (sc, params) = scene(BondLawKind::Bpm);
     // the native law's coefficients of a bond equal the exported ones
-    let law = BpmRotational::new(&params.material, false);
+    let law = BpmRotational::from_params(&params.material.bpm(false));
     let c = law.coeffs_for(sc.radius, sc.radius);
     let m = sc.bpm;
     for (a, b) in [
@@ -80,7 +85,7 @@ fn bpm_mapping_equals_the_native_bpm_law_and_is_written() {
         assert!((a - b).abs() <= 1e-12 * b.abs(), "{a} vs {b}");
     }
     // peers.md numbers for R = 0.5 mm, Table I
-    let m = BpmCoeffs::from_material(&MaterialParams::default(), 0.5e-3, 0.5e-3);
+    let m = BpmCoeffs::from_params(&MaterialParams::default().parallel_bond(), 0.5e-3, 0.5e-3);
     assert!((m.kr - 1963.5).abs() < 0.05 && (m.ks - 755.19).abs() < 0.01);
     assert!((m.tct / 2.4544e-5 - 1.0).abs() < 1e-4 && (m.tcb / 1.2272e-5 - 1.0).abs() < 1e-4);
     let dir = tempfile::tempdir().unwrap();

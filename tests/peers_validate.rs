@@ -129,7 +129,7 @@ fn lammps_bpm_on_two_mpi_ranks_gives_the_same_curve() {
     let spec = prepare_with(
         &packing,
         &params,
-        BpmRotational::new(&params.material, false),
+        BpmRotational::from_params(&params.material.bpm(false)),
     )
     .unwrap();
     let scene = PeerScene::of(&spec, &params);

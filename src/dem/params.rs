@@ -5,19 +5,10 @@ use crate::error::Result;
 use crate::validate::{Range, check, check_opt};
 use serde::{Deserialize, Serialize};
 
-/// Which normal force bounds the Coulomb friction of a contact.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CoulombNormal {
-    /// |Fs| <= mu kn u, the elastic normal force (PFC's linear model; the
-    /// paper's, default).
-    #[default]
-    Elastic,
-    /// |Fs| <= mu |kn u - c_n v_n|, the total normal force with the dashpot
-    /// (LAMMPS `pair granular` and LIGGGHTS): used when the native solver is
-    /// compared with them.
-    Total,
-}
+pub use crate::dem::laws::CoulombNormal;
+use crate::dem::laws::{
+    BpmParams, CentralSpringParams, LinearContactParams, POISSON, ParallelBondParams, RADIUS_RATIO,
+};
 
 /// Material of the contact (unbonded) and bonded parts, SI units.
 ///
@@ -79,18 +70,16 @@ impl Default for MaterialParams {
 impl MaterialParams {
     /// kn/ks of the contact.
     pub fn contact_kappa(&self) -> f64 {
-        self.contact_kappa
-            .unwrap_or(2.0 * (1.0 + self.contact_poisson))
+        self.linear_contact().kappa()
     }
     /// kn_b/ks_b of the bond.
     pub fn bond_kappa(&self) -> f64 {
-        self.bond_kappa.unwrap_or(2.0 * (1.0 + self.bond_poisson))
+        self.parallel_bond().kappa()
     }
 
     /// Damping ratio of the normal dashpot, beta = -ln e / sqrt(pi^2 + ln^2 e).
     pub fn damping_ratio(&self) -> f64 {
-        let l = self.restitution.ln();
-        -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+        self.linear_contact().damping_ratio()
     }
 
     /// Check every field (finite and in range, [`crate::validate`]); the
@@ -111,17 +100,47 @@ impl MaterialParams {
             self.restitution,
             Range::open_closed(0.0, 1.0),
         )?;
-        check(
-            "bond_radius_ratio",
-            self.bond_radius_ratio,
-            Range::open_closed(0.0, 1.0),
-        )?;
+        check("bond_radius_ratio", self.bond_radius_ratio, RADIUS_RATIO)?;
         Ok(())
     }
-}
 
-/// Poisson ratio of an isotropic elastic solid.
-const POISSON: Range = Range::open_closed(-1.0, 0.5);
+    /// The linear contact's parameters.
+    pub fn linear_contact(&self) -> LinearContactParams {
+        LinearContactParams {
+            modulus: self.contact_modulus,
+            poisson: self.contact_poisson,
+            kappa: self.contact_kappa,
+            friction: self.friction,
+            coulomb_normal: self.coulomb_normal,
+            restitution: self.restitution,
+        }
+    }
+
+    /// The parallel bond's parameters.
+    pub fn parallel_bond(&self) -> ParallelBondParams {
+        ParallelBondParams {
+            modulus: self.bond_modulus,
+            poisson: self.bond_poisson,
+            kappa: self.bond_kappa,
+            tensile_strength: self.tensile_strength,
+            shear_strength: self.shear_strength,
+            radius_ratio: self.bond_radius_ratio,
+        }
+    }
+
+    /// The bpm/rotational bond's parameters (the parallel bond's, with `smooth`).
+    pub fn bpm(&self, smooth: bool) -> BpmParams {
+        BpmParams::of_beam(&self.parallel_bond(), smooth)
+    }
+
+    /// The central spring's parameters.
+    pub fn central_spring(&self) -> CentralSpringParams {
+        CentralSpringParams {
+            modulus: self.bond_modulus,
+            radius_ratio: self.bond_radius_ratio,
+        }
+    }
+}
 
 /// Default time-step factor f in dt = f min(sqrt(m / sum k), sqrt(I / sum k_rot)).
 ///

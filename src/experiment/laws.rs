@@ -41,15 +41,21 @@ impl AnySpecimen {
     pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Self> {
         let m = &params.material;
         Ok(match params.bond.law {
-            BondLawKind::Pfc => Self::Pfc(prepare_with(packing, params, ParallelBond::new(m))?),
+            BondLawKind::Pfc => Self::Pfc(prepare_with(
+                packing,
+                params,
+                ParallelBond::from_params(&m.parallel_bond()),
+            )?),
             BondLawKind::Bpm => Self::Bpm(prepare_with(
                 packing,
                 params,
-                BpmRotational::new(m, params.bond.smooth),
+                BpmRotational::from_params(&m.bpm(params.bond.smooth)),
             )?),
-            BondLawKind::Central => {
-                Self::Central(prepare_with(packing, params, CentralSpring::new(m))?)
-            }
+            BondLawKind::Central => Self::Central(prepare_with(
+                packing,
+                params,
+                CentralSpring::from_params(&m.central_spring()),
+            )?),
         })
     }
 

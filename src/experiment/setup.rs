@@ -113,7 +113,11 @@ fn clusters(n: usize, bonds: &[(usize, usize)], bottom: &[bool], top: &[bool]) -
 /// Build the specimen from a packing (see the module docs and [`Seating`])
 /// with the paper's parallel bond.
 pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Specimen> {
-    prepare_with(packing, params, ParallelBond::new(&params.material))
+    prepare_with(
+        packing,
+        params,
+        ParallelBond::from_params(&params.material.parallel_bond()),
+    )
 }
 
 /// [`prepare`] with any bond law and the linear contact of
@@ -123,7 +127,12 @@ pub fn prepare_with<B: BondLaw>(
     params: &ExperimentParams,
     bond: B,
 ) -> Result<Specimen<B>> {
-    prepare_with_laws(packing, params, LinearContact::new(&params.material), bond)
+    prepare_with_laws(
+        packing,
+        params,
+        LinearContact::from_params(&params.material.linear_contact()),
+        bond,
+    )
 }
 
 /// [`prepare`] with any contact and bond law (`params.material` still

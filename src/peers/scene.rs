@@ -118,7 +118,7 @@ impl PeerScene {
         let r = spec.info.radius;
         let lengths = sim.periodic_box().lengths;
         let m = &params.material;
-        let law = LinearContact::new(m);
+        let law = LinearContact::from_params(&m.linear_contact());
         let kn = law.kn(PairKind::SphereSphere, r, r);
         let kn_wall = law.kn(PairKind::SphereWall, r, r);
         let mass = st.mass[0];
@@ -140,7 +140,7 @@ impl PeerScene {
             .collect();
         let (wall_bottom, wall_top) = (sim.walls()[0].point.z, sim.walls()[1].point.z);
         let schedule = Schedule::of(spec, &params.compression);
-        let bpm = BpmCoeffs::from_material(m, r, r);
+        let bpm = BpmCoeffs::from_params(&m.parallel_bond(), r, r);
         Self {
             radius: r,
             density: m.density,

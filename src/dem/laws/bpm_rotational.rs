@@ -37,20 +37,87 @@
 //! (+ on body 2, - on body 1). With `smooth` every force and torque is then
 //! scaled by 1 - B^4 (1 without).
 //!
-//! Parameters from the parallel bond ([`BpmRotational::new`], per pair from
+//! Parameters: [`BpmParams`] (`[bond] law = "bpm"`): the parallel bond's
+//! (Table I by default) and `smooth`. The coefficients follow from the
+//! parallel bond ([`BpmRotational::from_params`], per pair from
 //! its radii, damping 0): Kr = kn_b A, Ks = ks_b A, Kt = ks_b J, Kb = kn_b I,
 //! Fcr = sigma_t A, Fcs = sigma_s A, Tct = sigma_s J / r_b, Tcb = sigma_t I / r_b.
 //! Note the LAMMPS `bond_coeff` order `Kr Ks Kt Kb Fcr Fcs Tct Tcb gn gs gr
 //! gt`: the 7th value is the twist limit, the 8th the bending limit.
 
-use super::parallel_bond::ParallelBond;
+use super::parallel_bond::{ParallelBond, ParallelBondParams};
 use super::{
     BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics, Stiffness,
 };
-use crate::dem::params::MaterialParams;
+use crate::error::Result;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
+
+/// The law's parameters, SI units, Table I by default; every key optional
+/// in a parameter file (`[bond] law = "bpm"`). The elastic and strength
+/// keys are the parallel bond's ([`ParallelBondParams`]), mapped onto the
+/// LAMMPS coefficients by [`BpmCoeffs::from_parallel_bond`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BpmParams {
+    /// E_b: bond Young's modulus, Pa, > 0. Table I: 10 MPa.
+    pub modulus: f64,
+    /// nu_b: Poisson ratio in (-1, 0.5], used only for kappa_b when
+    /// `kappa` is absent. Table I: 0.3.
+    pub poisson: f64,
+    /// kappa_b = kn_b/ks_b, > 0; absent: 2 (1 + nu_b).
+    pub kappa: Option<f64>,
+    /// sigma_t: tensile strength, Pa, > 0 (Fcr = sigma_t A, Tcb =
+    /// sigma_t I / r_b). Table I: 1 MPa.
+    pub tensile_strength: f64,
+    /// sigma_s: shear strength, Pa, > 0 (Fcs = sigma_s A, Tct =
+    /// sigma_s J / r_b). Table I: 1 MPa.
+    pub shear_strength: f64,
+    /// lambda = r_b / min(R1, R2), in (0, 1]. Table I: 0.5.
+    pub radius_ratio: f64,
+    /// Scale the loads by 1 - B^4 before the bond breaks (LAMMPS's
+    /// `smooth yes`); false (`smooth no`, default) keeps bonds brittle.
+    pub smooth: bool,
+}
+
+impl Default for BpmParams {
+    fn default() -> Self {
+        Self::of_beam(&ParallelBondParams::default(), false)
+    }
+}
+
+impl BpmParams {
+    /// The parallel bond's parameters with `smooth`.
+    pub fn of_beam(p: &ParallelBondParams, smooth: bool) -> Self {
+        Self {
+            modulus: p.modulus,
+            poisson: p.poisson,
+            kappa: p.kappa,
+            tensile_strength: p.tensile_strength,
+            shear_strength: p.shear_strength,
+            radius_ratio: p.radius_ratio,
+            smooth,
+        }
+    }
+
+    /// The parallel bond the coefficients are mapped from.
+    pub fn beam(&self) -> ParallelBondParams {
+        ParallelBondParams {
+            modulus: self.modulus,
+            poisson: self.poisson,
+            kappa: self.kappa,
+            tensile_strength: self.tensile_strength,
+            shear_strength: self.shear_strength,
+            radius_ratio: self.radius_ratio,
+        }
+    }
+
+    /// Check every field; the error names it as `bond.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        self.beam().validate()
+    }
+}
 
 /// The coefficients of one LAMMPS bond type, SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -82,20 +149,25 @@ pub struct BpmCoeffs {
 }
 
 impl BpmCoeffs {
+    /// [`BpmCoeffs::from_parallel_bond`] of the parallel bond of `p`.
+    pub fn from_params(p: &ParallelBondParams, r1: f64, r2: f64) -> Self {
+        Self::from_parallel_bond(&ParallelBond::from_params(p), r1, r2)
+    }
+
     /// The mapping from the parallel bond for a pair of radii r1, r2 (damping 0).
-    pub fn from_material(m: &MaterialParams, r1: f64, r2: f64) -> Self {
-        let (a, i, j, rb) = disc(m.bond_radius_ratio, r1, r2);
-        let kn = m.bond_modulus / (r1 + r2);
-        let ks = kn / m.bond_kappa();
+    pub fn from_parallel_bond(p: &ParallelBond, r1: f64, r2: f64) -> Self {
+        let (a, i, j, rb) = disc(p.radius_ratio, r1, r2);
+        let kn = p.modulus / (r1 + r2);
+        let ks = kn / p.kappa;
         Self {
             kr: kn * a,
             ks: ks * a,
             kt: ks * j,
             kb: kn * i,
-            fcr: m.tensile_strength * a,
-            fcs: m.shear_strength * a,
-            tct: m.shear_strength * j / rb,
-            tcb: m.tensile_strength * i / rb,
+            fcr: p.tensile_strength * a,
+            fcs: p.shear_strength * a,
+            tct: p.shear_strength * j / rb,
+            tcb: p.tensile_strength * i / rb,
             gn: 0.0,
             gs: 0.0,
             gr: 0.0,
@@ -142,11 +214,12 @@ impl BpmRotational {
     /// The bpm/rotational equivalent of the parallel bond of `m`: the
     /// coefficients of each bond are computed at creation from its radii (for
     /// equal radii R = 0.5 mm and Table I: the numbers of peers.md), damping 0.
-    pub fn new(m: &MaterialParams, smooth: bool) -> Self {
+    pub fn from_params(p: &BpmParams) -> Self {
+        let beam = ParallelBond::from_params(&p.beam());
         Self {
-            coeffs: BpmCoeffs::from_material(m, 1.0, 1.0),
-            smooth,
-            per_pair: Some(ParallelBond::new(m)),
+            coeffs: BpmCoeffs::from_parallel_bond(&beam, 1.0, 1.0),
+            smooth: p.smooth,
+            per_pair: Some(beam),
         }
     }
 
@@ -164,15 +237,7 @@ impl BpmRotational {
         match &self.per_pair {
             None => self.coeffs,
             Some(p) => {
-                let m = MaterialParams {
-                    bond_modulus: p.modulus,
-                    bond_kappa: Some(p.kappa),
-                    tensile_strength: p.tensile_strength,
-                    shear_strength: p.shear_strength,
-                    bond_radius_ratio: p.radius_ratio,
-                    ..MaterialParams::default()
-                };
-                let mut c = BpmCoeffs::from_material(&m, r1, r2);
+                let mut c = BpmCoeffs::from_parallel_bond(p, r1, r2);
                 c.gn = self.coeffs.gn;
                 c.gs = self.coeffs.gs;
                 c.gr = self.coeffs.gr;
@@ -614,7 +679,10 @@ mod tests {
     }
 
     fn setup(smooth: bool) -> (BpmRotational, BpmState, Vector3<f64>, Vector3<f64>) {
-        let law = BpmRotational::new(&MaterialParams::default(), smooth);
+        let law = BpmRotational::from_params(&BpmParams {
+            smooth,
+            ..BpmParams::default()
+        });
         let x1 = Vector3::new(1e-3, 2e-3, 3e-3);
         let dir = Vector3::new(1.0, 0.4, -0.3).normalize();
         let x2 = x1 + dir * (2.0 * R * 1.01);
@@ -628,7 +696,7 @@ mod tests {
 
     #[test]
     fn coefficients_are_the_peers_numbers() {
-        let c = BpmCoeffs::from_material(&MaterialParams::default(), R, R);
+        let c = BpmCoeffs::from_params(&ParallelBondParams::default(), R, R);
         for (got, want) in [
             (c.kr, 1963.5),
             (c.ks, 755.19),
@@ -643,7 +711,7 @@ mod tests {
         }
         // the time step sees the parallel bond's stiffnesses
         let (law, st, x1, x2) = setup(false);
-        let pb = ParallelBond::new(&MaterialParams::default());
+        let pb = ParallelBond::from_params(&ParallelBondParams::default());
         let ps = pb.create(&kin(x1, x2, id(), id()));
         let (a, b) = (law.stiffness(&st), pb.stiffness(&ps));
         assert!(close(a.normal, b.normal, 1e-14));

@@ -17,8 +17,39 @@ use super::{
     BondLaw, BondOutcome, BondReport, Failure, PairForce, PairKinematics, PairKinematics4,
     Stiffness,
 };
-use crate::dem::params::MaterialParams;
+use crate::error::Result;
+use crate::validate::{Range, check};
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// The law's parameters, SI units, Table I by default; every key optional
+/// in a parameter file (`[bond] law = "central"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CentralSpringParams {
+    /// E_b: bond Young's modulus, Pa, > 0 (k = kn_b A as the parallel
+    /// bond's normal stiffness). Table I: 10 MPa.
+    pub modulus: f64,
+    /// lambda = r_b / min(R1, R2), in (0, 1] (the cross-section A). Table I: 0.5.
+    pub radius_ratio: f64,
+}
+
+impl Default for CentralSpringParams {
+    fn default() -> Self {
+        Self {
+            modulus: 10e6,
+            radius_ratio: 0.5,
+        }
+    }
+}
+
+impl CentralSpringParams {
+    /// Check every field; the error names it as `bond.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        check("bond.modulus", self.modulus, Range::POSITIVE)?;
+        check("bond.radius_ratio", self.radius_ratio, super::RADIUS_RATIO)
+    }
+}
 
 /// The law with its parameters resolved.
 #[derive(Debug, Clone, Copy)]
@@ -30,7 +61,7 @@ pub struct CentralSpring {
 }
 
 /// State of one central spring.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CentralSpringState {
     /// Spring constant k = kn_b A, N/m.
     pub stiffness: f64,
@@ -43,11 +74,11 @@ pub struct CentralSpringState {
 }
 
 impl CentralSpring {
-    /// From material parameters (assumed validated).
-    pub fn new(m: &MaterialParams) -> Self {
+    /// From its parameters (assumed validated).
+    pub fn from_params(p: &CentralSpringParams) -> Self {
         Self {
-            modulus: m.bond_modulus,
-            radius_ratio: m.bond_radius_ratio,
+            modulus: p.modulus,
+            radius_ratio: p.radius_ratio,
         }
     }
 
@@ -171,7 +202,7 @@ mod tests {
 
     #[test]
     fn force_is_k_times_stretch_with_the_peers_k() {
-        let law = CentralSpring::new(&MaterialParams::default());
+        let law = CentralSpring::from_params(&CentralSpringParams::default());
         let d0 = 1.01e-3;
         let mut s = law.create(&kin(d0));
         // Table I: k = kn_b A = 1963.5 N/m (peers.md, Kr), LAMMPS K = k/2
@@ -192,7 +223,7 @@ mod tests {
     /// lanes give the scalar law's bits (forces and carried tension).
     #[test]
     fn lanes_are_the_scalar_law_bit_for_bit() {
-        let law = CentralSpring::new(&MaterialParams::default());
+        let law = CentralSpring::from_params(&CentralSpringParams::default());
         let d0 = 1.01e-3;
         let lane = |l: usize| {
             let mut k = kin(d0 * (1.0 + 0.013 * (l as f64 - 1.7)));

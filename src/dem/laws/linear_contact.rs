@@ -1,6 +1,7 @@
 //! Linear spring-dashpot contact with Coulomb friction (PFC "linear" model).
 //!
-//! Parameters (from [`MaterialParams`]): E_u (Pa), kappa = kn/ks, mu, e.
+//! Parameters: [`LinearContactParams`] (`[contact] law = "linear"`), Table I
+//! by default: E_u (Pa), kappa = kn/ks (or nu_u), mu, e, the Coulomb rule.
 //!
 //! Equations, in overlap only (g < 0, overlap u = -g):
 //! - normal stiffness by PFC's deformability rule kn = A E_u / L with
@@ -34,10 +35,86 @@ use super::{
     ContactLaw, ContactOutcome, ContactOutcome4, PairForce, PairKind, PairKinematics,
     PairKinematics4, Stiffness, carry_tangential,
 };
-use crate::dem::params::{CoulombNormal, MaterialParams};
+use crate::error::Result;
+use crate::validate::{Range, check, check_opt};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// Which normal force bounds the Coulomb friction of a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoulombNormal {
+    /// |Fs| <= mu kn u, the elastic normal force (PFC's linear model; the
+    /// paper's, default).
+    #[default]
+    Elastic,
+    /// |Fs| <= mu |kn u - c_n v_n|, the total normal force with the dashpot
+    /// (LAMMPS `pair granular` and LIGGGHTS): used when the native solver is
+    /// compared with them.
+    Total,
+}
+
+/// The law's parameters, SI units, Table I by default; every key optional
+/// in a parameter file (`[contact] law = "linear"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LinearContactParams {
+    /// E_u: contact Young's modulus, Pa, > 0. Table I: 10 MPa.
+    pub modulus: f64,
+    /// nu_u: Poisson ratio in (-1, 0.5], used only for kappa when `kappa`
+    /// is absent. Table I: 0.3.
+    pub poisson: f64,
+    /// kappa = kn/ks, > 0; absent: 2 (1 + nu_u) (E/G of an isotropic
+    /// beam), 2.6 at nu_u = 0.3.
+    pub kappa: Option<f64>,
+    /// mu_u: Coulomb friction coefficient, >= 0. Table I: 0.2.
+    pub friction: f64,
+    /// The normal force of the Coulomb bound (see [`CoulombNormal`]).
+    pub coulomb_normal: CoulombNormal,
+    /// e_u: normal restitution coefficient in (0, 1]; 1 switches the
+    /// dashpot off. Table I: 0.1.
+    pub restitution: f64,
+}
+
+impl Default for LinearContactParams {
+    fn default() -> Self {
+        Self {
+            modulus: 10e6,
+            poisson: 0.3,
+            kappa: None,
+            friction: 0.2,
+            coulomb_normal: CoulombNormal::Elastic,
+            restitution: 0.1,
+        }
+    }
+}
+
+impl LinearContactParams {
+    /// kn/ks.
+    pub fn kappa(&self) -> f64 {
+        self.kappa.unwrap_or(2.0 * (1.0 + self.poisson))
+    }
+
+    /// Damping ratio of the normal dashpot, beta = -ln e / sqrt(pi^2 + ln^2 e).
+    pub fn damping_ratio(&self) -> f64 {
+        let l = self.restitution.ln();
+        -l / (PI.powi(2) + l * l).sqrt()
+    }
+
+    /// Check every field; the error names it as `contact.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        check("contact.modulus", self.modulus, Range::POSITIVE)?;
+        check("contact.poisson", self.poisson, super::POISSON)?;
+        check_opt("contact.kappa", self.kappa, Range::POSITIVE)?;
+        check("contact.friction", self.friction, Range::NON_NEGATIVE)?;
+        check(
+            "contact.restitution",
+            self.restitution,
+            Range::open_closed(0.0, 1.0),
+        )
+    }
+}
 
 /// The law with its parameters resolved.
 #[derive(Debug, Clone, Copy)]
@@ -70,14 +147,14 @@ pub struct LinearContactState {
 }
 
 impl LinearContact {
-    /// From material parameters (assumed validated).
-    pub fn new(m: &MaterialParams) -> Self {
+    /// From its parameters (assumed validated).
+    pub fn from_params(p: &LinearContactParams) -> Self {
         Self {
-            modulus: m.contact_modulus,
-            kappa: m.contact_kappa(),
-            friction: m.friction,
-            beta: m.damping_ratio(),
-            coulomb_normal: m.coulomb_normal,
+            modulus: p.modulus,
+            kappa: p.kappa(),
+            friction: p.friction,
+            beta: p.damping_ratio(),
+            coulomb_normal: p.coulomb_normal,
         }
     }
 
@@ -327,10 +404,10 @@ mod tests {
 
     #[test]
     fn coulomb_bound_on_the_elastic_or_the_total_normal_force() {
-        let mut m = MaterialParams::default();
-        let elastic = LinearContact::new(&m);
+        let mut m = LinearContactParams::default();
+        let elastic = LinearContact::from_params(&m);
         m.coulomb_normal = CoulombNormal::Total;
-        let total = LinearContact::new(&m);
+        let total = LinearContact::from_params(&m);
         // approaching at 0.05 m/s, sliding fast enough to slip in one step
         let k = kin(1e-7, -0.05, 10.0, 1e-5);
         let kn = elastic.kn(PairKind::SphereWall, k.r1, 0.0);
@@ -402,7 +479,7 @@ mod tests {
         };
         let bits = |v: &Vector3<f64>| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
         for rule in [CoulombNormal::Elastic, CoulombNormal::Total] {
-            let law = LinearContact::new(&MaterialParams {
+            let law = LinearContact::from_params(&LinearContactParams {
                 coulomb_normal: rule,
                 ..Default::default()
             });

@@ -20,10 +20,16 @@ pub mod linear_contact;
 pub mod parallel_bond;
 pub mod simd;
 
-pub use bpm_rotational::{BpmCoeffs, BpmRotational, BpmState};
-pub use central_spring::{CentralSpring, CentralSpringState};
-pub use linear_contact::{LinearContact, LinearContactState};
-pub use parallel_bond::{ParallelBond, ParallelBondState};
+pub use bpm_rotational::{BpmCoeffs, BpmParams, BpmRotational, BpmState};
+pub use central_spring::{CentralSpring, CentralSpringParams, CentralSpringState};
+pub use linear_contact::{CoulombNormal, LinearContact, LinearContactParams, LinearContactState};
+pub use parallel_bond::{ParallelBond, ParallelBondParams, ParallelBondState};
+
+/// Poisson ratio of an isotropic elastic solid.
+pub(crate) const POISSON: crate::validate::Range = crate::validate::Range::open_closed(-1.0, 0.5);
+/// Bond radius over the smaller sphere radius (a bond no wider than its spheres).
+pub(crate) const RADIUS_RATIO: crate::validate::Range =
+    crate::validate::Range::open_closed(0.0, 1.0);
 
 /// What body 2 is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

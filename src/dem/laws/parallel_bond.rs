@@ -1,7 +1,8 @@
 //! PFC parallel bond (Potyondy & Cundall 2004), as used by Gaume et al. 2017.
 //!
-//! Parameters (from [`MaterialParams`]): E_b (Pa), kappa_b = kn_b/ks_b,
-//! sigma_t, sigma_s (Pa), lambda (r_b = lambda min(R1, R2)).
+//! Parameters: [`ParallelBondParams`] (`[bond] law = "pfc"`), Table I by
+//! default: E_b (Pa), kappa_b = kn_b/ks_b (or nu_b), sigma_t, sigma_s (Pa),
+//! lambda (r_b = lambda min(R1, R2)).
 //!
 //! Bond disc: A = pi r_b^2, I = pi r_b^4 / 4, J = pi r_b^4 / 2; stiffness per
 //! area kn_b = E_b / (R1 + R2) (Pa/m), ks_b = kn_b / kappa_b.
@@ -33,10 +34,65 @@ use super::{
     BondLaw, BondOutcome, BondReport, Failure, FailureMode, PairForce, PairKinematics,
     PairKinematics4, PlaneCarry, Stiffness,
 };
-use crate::dem::params::MaterialParams;
+use crate::error::Result;
+use crate::validate::{Range, check, check_opt};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// The law's parameters, SI units, Table I by default; every key optional
+/// in a parameter file (`[bond] law = "pfc"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ParallelBondParams {
+    /// E_b: bond Young's modulus, Pa, > 0. Table I: 10 MPa.
+    pub modulus: f64,
+    /// nu_b: Poisson ratio in (-1, 0.5], used only for kappa_b when
+    /// `kappa` is absent. Table I: 0.3.
+    pub poisson: f64,
+    /// kappa_b = kn_b/ks_b, > 0; absent: 2 (1 + nu_b), 2.6 at nu_b = 0.3.
+    pub kappa: Option<f64>,
+    /// sigma_t: tensile strength, Pa, > 0. Table I: 1 MPa.
+    pub tensile_strength: f64,
+    /// sigma_s: shear strength, Pa, > 0. Table I: 1 MPa.
+    pub shear_strength: f64,
+    /// lambda = r_b / min(R1, R2), in (0, 1]. Table I: 0.5.
+    pub radius_ratio: f64,
+}
+
+impl Default for ParallelBondParams {
+    fn default() -> Self {
+        Self {
+            modulus: 10e6,
+            poisson: 0.3,
+            kappa: None,
+            tensile_strength: 1e6,
+            shear_strength: 1e6,
+            radius_ratio: 0.5,
+        }
+    }
+}
+
+impl ParallelBondParams {
+    /// kn_b/ks_b.
+    pub fn kappa(&self) -> f64 {
+        self.kappa.unwrap_or(2.0 * (1.0 + self.poisson))
+    }
+
+    /// Check every field; the error names it as `bond.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        check("bond.modulus", self.modulus, Range::POSITIVE)?;
+        check("bond.poisson", self.poisson, super::POISSON)?;
+        check_opt("bond.kappa", self.kappa, Range::POSITIVE)?;
+        check(
+            "bond.tensile_strength",
+            self.tensile_strength,
+            Range::POSITIVE,
+        )?;
+        check("bond.shear_strength", self.shear_strength, Range::POSITIVE)?;
+        check("bond.radius_ratio", self.radius_ratio, super::RADIUS_RATIO)
+    }
+}
 
 /// The law with its parameters resolved.
 #[derive(Debug, Clone, Copy)]
@@ -54,14 +110,14 @@ pub struct ParallelBond {
 }
 
 impl ParallelBond {
-    /// From material parameters (assumed validated).
-    pub fn new(m: &MaterialParams) -> Self {
+    /// From its parameters (assumed validated).
+    pub fn from_params(p: &ParallelBondParams) -> Self {
         Self {
-            modulus: m.bond_modulus,
-            kappa: m.bond_kappa(),
-            tensile_strength: m.tensile_strength,
-            shear_strength: m.shear_strength,
-            radius_ratio: m.bond_radius_ratio,
+            modulus: p.modulus,
+            kappa: p.kappa(),
+            tensile_strength: p.tensile_strength,
+            shear_strength: p.shear_strength,
+            radius_ratio: p.radius_ratio,
         }
     }
 }

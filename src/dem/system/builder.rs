@@ -88,8 +88,8 @@ impl SystemBuilder {
 
     /// Build with the paper's laws.
     pub fn build(self) -> Result<Simulation> {
-        let c = LinearContact::new(&self.material);
-        let b = ParallelBond::new(&self.material);
+        let c = LinearContact::from_params(&self.material.linear_contact());
+        let b = ParallelBond::from_params(&self.material.parallel_bond());
         self.build_with(c, b)
     }
 
