@@ -49,12 +49,17 @@ fn complete_run(p: &Path, out: &Path) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// A long run into `out` (minutes): with a dump, which is opened as the
-/// run starts, so a run writing into `out` directly changes it at once.
+/// A long run into `out` (~20 s on one core, far past the last kill at
+/// 3 s; to strain 0.9 at the default speed it took 2 s on a fast core and
+/// stopped at 0.84 by the overlap check, so the test raced it): with a
+/// dump, which is opened as the run starts, so a run writing into `out`
+/// directly changes it at once.
 fn spawn_long_run(p: &Path, out: &Path) -> Child {
     let args = [
         "--strain-max",
-        "0.9",
+        "0.5",
+        "--wall-velocity",
+        "0.0005",
         "--dump-every",
         "50",
         "--output-interval",
