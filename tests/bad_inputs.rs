@@ -703,27 +703,27 @@ fn bad_parameters_are_refused_before_any_output() {
     run_table(vec![
         params_case(
             "infinite bond modulus",
-            &["`bond_modulus` = inf"],
+            &["`bond.modulus` = inf"],
             "[material]\nbond_modulus = inf\n",
         ),
         params_case(
             "infinite contact modulus",
-            &["`contact_modulus` = inf"],
-            "[material]\ncontact_modulus = inf\n",
+            &["`contact.modulus` = inf"],
+            "[contact]\nmodulus = inf\n",
         ),
         params_case(
             "NaN contact modulus",
-            &["`contact_modulus` = NaN"],
+            &["`contact.modulus` = NaN"],
             "[material]\ncontact_modulus = nan\n",
         ),
         params_case(
             "infinite strength",
-            &["`tensile_strength` = inf"],
-            "[material]\ntensile_strength = inf\n",
+            &["`bond.tensile_strength` = inf"],
+            "[bond]\nlaw = \"bpm\"\ntensile_strength = inf\n",
         ),
         params_case(
             "infinite density",
-            &["`density` = inf"],
+            &["`material.density` = inf"],
             "[material]\ndensity = inf\n",
         ),
         params_case(
@@ -738,7 +738,7 @@ fn bad_parameters_are_refused_before_any_output() {
         ),
         params_case(
             "negative restitution",
-            &["`restitution` = -0.1", "(0, 1]"],
+            &["`contact.restitution` = -0.1", "(0, 1]"],
             "[material]\nrestitution = -0.1\n",
         ),
         params_case(
@@ -757,13 +757,23 @@ fn bad_parameters_are_refused_before_any_output() {
             "[material]\nbond_modulos = 1e7\n",
         ),
         params_case(
+            "a key the bond law does not take",
+            &["tensile_strength"],
+            "[bond]\nlaw = \"central\"\ntensile_strength = 1e6\n",
+        ),
+        params_case(
+            "one key in both layouts",
+            &["material.friction", "contact.friction"],
+            "[material]\nfriction = 0.3\n[contact]\nfriction = 0.4\n",
+        ),
+        params_case(
             "unknown section",
             &["materials"],
             "[materials]\nbond_modulus = 1e7\n",
         ),
         params_case(
             "wrong type",
-            &["bond_modulus"],
+            &["\"stiff\"", "`bond`"],
             "[material]\nbond_modulus = \"stiff\"\n",
         ),
         case(

@@ -74,6 +74,8 @@ fn compress_writes_every_output() {
         "z",
         "sigma_t_max",
         "sigma_s_max",
+        "utilisation",
+        "energy",
     ] {
         assert!(ev.iter().any(|x| x == c), "events.csv lacks {c}: {ev:?}");
     }

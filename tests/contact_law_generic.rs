@@ -74,7 +74,7 @@ fn params() -> ExperimentParams {
 fn run_with<C: ContactLaw>(contact: C) -> CompressionRun {
     let packing = common::sampled_packing(256, 0.3, 0.13, 3, 600);
     let p = params();
-    let bond = ParallelBond::from_params(&p.material.parallel_bond());
+    let bond = ParallelBond::from_params(&p.bond.beam());
     let mut spec = prepare_with_laws(&packing, &p, contact, bond).unwrap();
     let run = compress(&mut spec, &p, &AtomicBool::new(false), &mut Silent);
     assert_eq!(run.status, RunStatus::Completed);
@@ -90,9 +90,7 @@ fn a_contact_law_from_outside_runs_the_compression() {
     let info = spec.info.clone();
 
     // the same law through the generic path and the scalar kernel
-    let one_by_one = run_with(OneByOne(LinearContact::from_params(
-        &p.material.linear_contact(),
-    )));
+    let one_by_one = run_with(OneByOne(LinearContact::from_params(p.contact.linear())));
     assert_eq!(one_by_one.steps, linear.steps);
     assert!(
         linear.rows.last().unwrap().broken() > 0,
@@ -105,10 +103,7 @@ fn a_contact_law_from_outside_runs_the_compression() {
     assert_eq!(one_by_one.events.len(), linear.events.len());
 
     // another law: the experiment measures a different curve with it
-    let stiffer = run_with(Scaled(
-        LinearContact::from_params(&p.material.linear_contact()),
-        4.0,
-    ));
+    let stiffer = run_with(Scaled(LinearContact::from_params(p.contact.linear()), 4.0));
     assert_ne!(stiffer.rows, linear.rows);
     let e = |r: &CompressionRun| analyse(r, &info, &p).modulus.unwrap().modulus;
     // contacts in parallel with the bonds carry part of E (about half at

@@ -24,7 +24,7 @@ fn params(law: BondLawKind) -> ExperimentParams {
     p.compression.output_strain_interval = 1e-3;
     p.compression.bond_stress_strains = vec![0.01];
     p.solver.threads = 1;
-    p.bond.law = law;
+    p.bond = p.bond.with_law(law);
     p
 }
 

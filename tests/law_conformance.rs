@@ -596,6 +596,16 @@ fn bond_zero_after_failure<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec
                     "pair {i} ({mode:?}): load in the failing step"
                 );
                 assert!(f.energy > 0.0, "pair {i}: released energy {}", f.energy);
+                // the law-neutral measure: at failure some criterion is
+                // reached, overshot by at most the failing step's load
+                // increment (these histories fail within a few hundred
+                // steps, so one step adds ~10 % of the strength: 1.104
+                // seen); unset (0) or NaN fails
+                assert!(
+                    (1.0..1.5).contains(&f.utilisation),
+                    "pair {i} ({mode:?}): utilisation {} at failure",
+                    f.utilisation
+                );
                 break;
             }
             last = o.force;

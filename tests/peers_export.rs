@@ -6,7 +6,7 @@
 mod common;
 use common::shsdem_with_env;
 use shsdem::dem::MaterialParams;
-use shsdem::dem::laws::{BpmCoeffs, BpmRotational};
+use shsdem::dem::laws::{BpmCoeffs, BpmParams, BpmRotational};
 use shsdem::experiment::params::BondLawKind;
 use shsdem::experiment::{ExperimentParams, prepare_with};
 use shsdem::peers::datafile::read_data_file;
@@ -20,12 +20,12 @@ fn packing() -> Packing {
 fn scene(law: BondLawKind) -> (PeerScene, ExperimentParams) {
     let p = packing();
     let mut params = ExperimentParams::default();
-    params.bond.law = law;
+    params.bond = params.bond.with_law(law);
     params.compression.strain_max = 0.05;
     let spec = prepare_with(
         &p,
         &params,
-        BpmRotational::from_params(&params.material.bpm(false)),
+        BpmRotational::from_params(&BpmParams::of_beam(&params.bond.beam(), false)),
     )
     .unwrap();
     (PeerScene::of(&spec, &params), params)
@@ -69,7 +69,7 @@ fn data_files_read_back_reproduce_the_scene_exactly() {
 fn bpm_mapping_equals_the_native_bpm_law_and_is_written() {
     let (sc, params) = scene(BondLawKind::Bpm);
     // the native law's coefficients of a bond equal the exported ones
-    let law = BpmRotational::from_params(&params.material.bpm(false));
+    let law = BpmRotational::from_params(&BpmParams::of_beam(&params.bond.beam(), false));
     let c = law.coeffs_for(sc.radius, sc.radius);
     let m = sc.bpm;
     for (a, b) in [

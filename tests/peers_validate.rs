@@ -7,7 +7,7 @@
 mod common;
 use common::shsdem;
 use shsdem::analysis::strength::StrengthOptions;
-use shsdem::dem::laws::BpmRotational;
+use shsdem::dem::laws::{BpmParams, BpmRotational};
 use shsdem::experiment::{ExperimentParams, prepare_with};
 use shsdem::peers::compare::{checks, compare};
 use shsdem::peers::{Peer, PeerScene, export, find_executable, run_peer};
@@ -123,13 +123,15 @@ fn lammps_bpm_on_two_mpi_ranks_gives_the_same_curve() {
     let dir = tempfile::tempdir().unwrap();
     let packing = Packing::load(&packing(dir.path())).unwrap();
     let mut params = ExperimentParams::default();
-    params.bond.law = shsdem::experiment::params::BondLawKind::Bpm;
+    params.bond = params
+        .bond
+        .with_law(shsdem::experiment::params::BondLawKind::Bpm);
     params.compression.strain_max = 0.08;
     params.compression.output_strain_interval = 1e-4;
     let spec = prepare_with(
         &packing,
         &params,
-        BpmRotational::from_params(&params.material.bpm(false)),
+        BpmRotational::from_params(&BpmParams::default()),
     )
     .unwrap();
     let scene = PeerScene::of(&spec, &params);

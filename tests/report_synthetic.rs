@@ -72,8 +72,8 @@ fn nu_of(phi: f64, tau: f64) -> f64 {
 fn measured(c: &Case) -> Measured {
     let p = c.experiment_params().unwrap();
     let nu = nu_of(c.phi, c.tau) * (1.0 + 0.01 * c.seed as f64);
-    let e_b = p.material.bond_modulus;
-    let s_t = p.material.tensile_strength;
+    let e_b = p.bond.modulus();
+    let s_t = p.bond.beam().tensile_strength;
     let e = A * e_b * nu.powf(MU) * noise(c.index, 1);
     let s = B * s_t * nu.powf(ALPHA) * noise(c.index, 2);
     let peak = |stress: f64| PeakRecord {

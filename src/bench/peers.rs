@@ -202,7 +202,7 @@ pub fn run_peer_bench(
     let strengths = ExperimentParams::default().analysis.strength_options();
     for &law in &opts.laws {
         let mut base = ExperimentParams::default();
-        base.bond.law = law;
+        base.bond = base.bond.with_law(law);
         base.compression.strain_max = opts.strain_max;
         Accuracy::Paper.apply(&mut base);
         // 1. per step, the paper's protocol, every thread count

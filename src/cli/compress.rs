@@ -6,7 +6,7 @@ use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use shsdem::experiment::{
-    self, Accuracy, BondLawKind, CONSOLIDATION_RAMP_STRAIN, Consolidation, CurveRow,
+    self, Accuracy, BondLawKind, BondParams, CONSOLIDATION_RAMP_STRAIN, Consolidation, CurveRow,
     ExperimentParams, Outcome, Progress, RunStatus, Schedule, Seating, SpecimenInfo, Summary,
     Until,
 };
@@ -104,7 +104,7 @@ pub struct RunOptions {
     /// Speed of the top wall, m/s, > 0 (it moves down) [default: 0.01].
     #[arg(long, allow_negative_numbers = true)]
     pub wall_velocity: Option<f64>,
-    /// Parameter file (TOML: [material], [solver], [compression], [analysis], [bond]); flags override it.
+    /// Parameter file (TOML: [material], [contact], [bond], [solver], [compression], [analysis]); flags override it.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Platen rule.
@@ -152,7 +152,7 @@ impl RunOptions {
     /// The bond law the user chose (a flag, or a parameter file, which
     /// always names one), `None` when neither was given.
     pub fn chosen_law(&self, params: &ExperimentParams) -> Option<BondLawKind> {
-        (self.bond_law.is_some() || self.params.is_some()).then_some(params.bond.law)
+        (self.bond_law.is_some() || self.params.is_some()).then_some(params.bond.law())
     }
 }
 
@@ -282,10 +282,19 @@ pub fn params_from(o: &RunOptions, default_strain: f64) -> anyhow::Result<Experi
         p.compression.dump_interval = v;
     }
     if let Some(v) = o.bond_law {
-        p.bond.law = v.into();
+        p.bond = p.bond.with_law(v.into());
     }
     if o.bond_smooth {
-        p.bond.smooth = true;
+        match &mut p.bond {
+            BondParams::Bpm(b) => b.smooth = true,
+            other => {
+                bail!(
+                    "--bond-smooth applies to the bpm bond law only (this run's is {}): \
+                     add --bond-law bpm or leave --bond-smooth out",
+                    other.law().name()
+                );
+            }
+        }
     }
     p.validate()?;
     Ok(p)

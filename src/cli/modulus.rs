@@ -15,7 +15,7 @@ use std::time::Instant;
 pub struct ModulusArgs {
     /// Packing file written by `shsdem pack`.
     pub packing: PathBuf,
-    /// Parameter file (TOML, as for `compress`: [material], [compression] seating, bond_gap_ratio, output_strain_interval, [bond]).
+    /// Parameter file (TOML, as for `compress`: [material], [contact], [bond], [compression] seating, bond_gap_ratio, output_strain_interval).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Platen rule.
@@ -75,12 +75,12 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         quiet: true,
     };
     let params = params_from(&opts, ExperimentParams::default().compression.strain_max)?;
-    if params.bond.law != BondLawKind::Pfc {
+    if params.bond.law() != BondLawKind::Pfc {
         bail!(
             "`shsdem modulus` solves the pfc bond law only; `{}` has no small-strain form here \
              (use `shsdem compress --bond-law {}` for its explicit E)",
-            params.bond.law.name(),
-            params.bond.law.name()
+            params.bond.law().name(),
+            params.bond.law().name()
         );
     }
     let packing = Packing::load(&a.packing)?;

@@ -62,7 +62,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     println!(
         "validate: native ({}) vs {} on {} to strain {}",
-        params.bond.law.name(),
+        params.bond.law().name(),
         peer.name(),
         source,
         params.compression.strain_max

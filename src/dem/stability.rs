@@ -55,8 +55,9 @@ pub fn check_overlap(step: u64, max_ratio: f64, limit: f64) -> Result<(), Error>
             advice: format!(
                 "{ADVICE_DT}, or reduce the loading rate (wall velocity, external forces); \
                  if the run was quasi-static up to here, the contact is too soft for the \
-                 load it carries: raise `contact_modulus` (E_u; an overlap of F / kn at a \
-                 contact force F, kn = pi E_u R / 2 between spheres)"
+                 load it carries: raise the contact modulus (E_u, `contact.modulus`; \
+                 `contact_modulus` in a scene file: an overlap of F / kn at a contact force \
+                 F, kn = pi E_u R / 2 between spheres)"
             ),
         });
     }

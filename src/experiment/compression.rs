@@ -131,6 +131,10 @@ pub struct EventRow {
     pub sigma_t_max: f64,
     /// Eq. 5 at failure, Pa.
     pub sigma_s_max: f64,
+    /// The law's largest load over strength at failure (>= 1; bpm: B).
+    pub utilisation: f64,
+    /// Elastic energy released, J.
+    pub energy: f64,
 }
 
 /// The bond stresses at one requested strain.
@@ -263,6 +267,8 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow
         z: e.contact_point.z,
         sigma_t_max: e.sigma_t_max,
         sigma_s_max: e.sigma_s_max,
+        utilisation: e.utilisation,
+        energy: e.energy,
     }
 }
 
@@ -524,7 +530,7 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
                 target_strain: targets[ls.next_target],
                 strain: row.strain,
                 step: spec.sim.step_count(),
-                rows: bond_stresses(&spec.sim, &spec.packing_index, &params.material),
+                rows: bond_stresses(&spec.sim, &spec.packing_index, &params.bond),
             });
             ls.next_target += 1;
         }

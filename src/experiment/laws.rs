@@ -1,11 +1,11 @@
 //! The run-time choice of bond law ([`BondLawKind`]) and the static type the
 //! solver is generic over: [`AnySpecimen`] holds a specimen with the law
-//! `params.bond.law` names, so the pipeline ([`super::pipeline`]), the
+//! `params.bond.law()` names, so the pipeline ([`super::pipeline`]), the
 //! peers' export and the command line need no generics; inside the crate,
 //! `with_specimen!` runs generic code on whichever specimen it holds.
 
 use super::compression::Schedule;
-use super::params::{BondLawKind, CompressionParams, ExperimentParams};
+use super::params::{BondLawKind, BondParams, CompressionParams, ExperimentParams};
 use super::setup::{Specimen, SpecimenInfo, prepare_with};
 use crate::dem::laws::{BpmRotational, CentralSpring, ParallelBond};
 use crate::error::Result;
@@ -37,24 +37,21 @@ pub(crate) use with_specimen;
 
 impl AnySpecimen {
     /// Build the specimen of `packing` with the bond law `params.bond`
-    /// selects, made from `params.material` (see [`prepare_with`]).
+    /// selects, made from its parameters (see [`prepare_with`]).
     pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Self> {
-        let m = &params.material;
-        Ok(match params.bond.law {
-            BondLawKind::Pfc => Self::Pfc(prepare_with(
+        Ok(match &params.bond {
+            BondParams::Pfc(p) => {
+                Self::Pfc(prepare_with(packing, params, ParallelBond::from_params(p))?)
+            }
+            BondParams::Bpm(p) => Self::Bpm(prepare_with(
                 packing,
                 params,
-                ParallelBond::from_params(&m.parallel_bond()),
+                BpmRotational::from_params(p),
             )?),
-            BondLawKind::Bpm => Self::Bpm(prepare_with(
+            BondParams::Central(p) => Self::Central(prepare_with(
                 packing,
                 params,
-                BpmRotational::from_params(&m.bpm(params.bond.smooth)),
-            )?),
-            BondLawKind::Central => Self::Central(prepare_with(
-                packing,
-                params,
-                CentralSpring::from_params(&m.central_spring()),
+                CentralSpring::from_params(p),
             )?),
         })
     }

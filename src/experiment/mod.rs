@@ -24,7 +24,8 @@ pub use compression::{
 pub use laws::AnySpecimen;
 pub use params::{
     Accuracy, AnalysisParams, BondLawKind, BondParams, CONSOLIDATION_RAMP_STRAIN,
-    CompressionParams, Consolidation, ExperimentParams, Seating, Until,
+    CompressionParams, Consolidation, ContactParams, ExperimentParams, LEGACY_MATERIAL_KEYS,
+    Seating, SpecimenMaterial, Until, canonical_path,
 };
 pub use pipeline::{CheckpointPlan, Outcome, Progress, RunOptions, run, run_specimen};
 pub use setup::{Specimen, SpecimenInfo, prepare, prepare_with, prepare_with_laws};

@@ -2,10 +2,17 @@
 //! the paper's defaults, read from TOML (`--params FILE.toml`) and overridden
 //! from the command line, written back into every output.
 //!
-//! A parameter file may give any subset:
+//! A parameter file may give any subset; each law's section holds that
+//! law's own keys (the law's parameter struct, Table I by default):
 //! ```toml
-//! [material]            # shsdem::dem::MaterialParams (Table I by default)
-//! bond_modulus = 20e6
+//! [material]            # SpecimenMaterial: what is not a law's
+//! density = 10000.0
+//! [contact]             # ContactParams
+//! law = "linear"        # LinearContactParams: modulus, poisson, kappa,
+//! friction = 0.2        #   friction, coulomb_normal, restitution
+//! [bond]                # BondParams: which bond law and its keys
+//! law = "pfc"           # pfc | bpm | central (ParallelBondParams,
+//! modulus = 20e6        #   BpmParams, CentralSpringParams)
 //! [solver]              # shsdem::dem::SolverParams
 //! dt_factor = 0.3
 //! [compression]         # CompressionParams
@@ -13,15 +20,18 @@
 //! strain_max = 0.5
 //! [analysis]            # AnalysisParams
 //! drop_fraction = 0.05
-//! [bond]                # BondParams: which bond law
-//! law = "pfc"           # pfc | bpm | central
-//! smooth = false        # bpm only: LAMMPS's 1 - B^4 softening
 //! ```
+//! The earlier layout, every law's key in `[material]` (`bond_modulus`,
+//! `contact_kappa`, ...), is still read: [`LEGACY_MATERIAL_KEYS`] maps each
+//! old key onto its law's section, so old parameter files, sweep files and
+//! run directories keep working; outputs are written in the layout above.
 
+use crate::dem::laws::{BpmParams, CentralSpringParams, LinearContactParams, ParallelBondParams};
 use crate::dem::{DEFAULT_BOND_GAP_RATIO, MaterialParams, SolverParams};
 use crate::error::{Error, Result};
 use crate::validate::{Range, check, check_each, check_noted};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use std::path::Path;
 
 /// How the periodic z direction of the SHS box becomes the wall-bounded one.
@@ -65,22 +75,158 @@ impl BondLawKind {
     }
 }
 
-/// The bond law and its options.
+/// `[material]`: what is not a law's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct BondParams {
-    /// Which law.
-    pub law: BondLawKind,
-    /// `bpm` only: scale the bond's loads by 1 - B^4 before it breaks
-    /// (LAMMPS's `smooth yes`); false (LAMMPS `smooth no`) keeps bonds brittle.
-    pub smooth: bool,
+pub struct SpecimenMaterial {
+    /// Particle density, kg/m^3, > 0. Paper: 10000.
+    pub density: f64,
+}
+
+impl Default for SpecimenMaterial {
+    fn default() -> Self {
+        Self {
+            density: MaterialParams::default().density,
+        }
+    }
+}
+
+impl SpecimenMaterial {
+    /// Check the density.
+    pub fn validate(&self) -> Result<()> {
+        check("material.density", self.density, Range::POSITIVE)
+    }
+}
+
+/// `[contact]`: the unbonded contact law, tagged by `law`, with its own keys.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "lowercase")]
+pub enum ContactParams {
+    /// Linear spring-dashpot with Coulomb friction (PFC's linear model; the
+    /// paper's): [`LinearContactParams`].
+    Linear(LinearContactParams),
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        ContactParams::Linear(LinearContactParams::default())
+    }
+}
+
+impl ContactParams {
+    /// The linear contact's parameters.
+    pub fn linear(&self) -> &LinearContactParams {
+        let ContactParams::Linear(p) = self;
+        p
+    }
+    /// The linear contact's parameters, to change.
+    pub fn linear_mut(&mut self) -> &mut LinearContactParams {
+        let ContactParams::Linear(p) = self;
+        p
+    }
+    /// The law's name in files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ContactParams::Linear(_) => "linear",
+        }
+    }
+    /// Check the law's parameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            ContactParams::Linear(p) => p.validate(),
+        }
+    }
+}
+
+/// `[bond]`: the bond law, tagged by `law`, with its own keys.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "lowercase")]
+pub enum BondParams {
+    /// PFC parallel bond (the paper's, Eqs. 4-5): [`ParallelBondParams`].
+    Pfc(ParallelBondParams),
+    /// LAMMPS `bond_style bpm/rotational`: [`BpmParams`].
+    Bpm(BpmParams),
+    /// Harmonic central spring, no failure: [`CentralSpringParams`].
+    Central(CentralSpringParams),
 }
 
 impl Default for BondParams {
     fn default() -> Self {
-        Self {
-            law: BondLawKind::Pfc,
-            smooth: false,
+        BondParams::Pfc(ParallelBondParams::default())
+    }
+}
+
+impl BondParams {
+    /// Which law.
+    pub fn law(&self) -> BondLawKind {
+        match self {
+            BondParams::Pfc(_) => BondLawKind::Pfc,
+            BondParams::Bpm(_) => BondLawKind::Bpm,
+            BondParams::Central(_) => BondLawKind::Central,
+        }
+    }
+
+    /// The parallel bond these parameters describe: the pfc law's own, the
+    /// beam bpm maps from, or the central spring's modulus and radius with
+    /// Table I for what it lacks.
+    pub fn beam(&self) -> ParallelBondParams {
+        match self {
+            BondParams::Pfc(p) => *p,
+            BondParams::Bpm(p) => p.beam(),
+            BondParams::Central(p) => ParallelBondParams {
+                modulus: p.modulus,
+                radius_ratio: p.radius_ratio,
+                ..ParallelBondParams::default()
+            },
+        }
+    }
+
+    /// The same bond with another law: the keys the two laws share are
+    /// kept (modulus, radius ratio, and Poisson ratio, kappa and strengths
+    /// between pfc and bpm), the others take their defaults.
+    pub fn with_law(&self, law: BondLawKind) -> Self {
+        if law == self.law() {
+            return *self;
+        }
+        let beam = self.beam();
+        match law {
+            BondLawKind::Pfc => BondParams::Pfc(beam),
+            BondLawKind::Bpm => BondParams::Bpm(BpmParams::of_beam(&beam, false)),
+            BondLawKind::Central => BondParams::Central(CentralSpringParams {
+                modulus: beam.modulus,
+                radius_ratio: beam.radius_ratio,
+            }),
+        }
+    }
+
+    /// E_b, Pa.
+    pub fn modulus(&self) -> f64 {
+        self.beam().modulus
+    }
+
+    /// r_b / min(R1, R2).
+    pub fn radius_ratio(&self) -> f64 {
+        self.beam().radius_ratio
+    }
+
+    /// (sigma_t, sigma_s), Pa, of a law that fails by them (none for the
+    /// central spring, which does not fail).
+    pub fn strengths(&self) -> Option<(f64, f64)> {
+        match self {
+            BondParams::Central(_) => None,
+            _ => {
+                let b = self.beam();
+                Some((b.tensile_strength, b.shear_strength))
+            }
+        }
+    }
+
+    /// Check the law's parameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            BondParams::Pfc(p) => p.validate(),
+            BondParams::Bpm(p) => p.validate(),
+            BondParams::Central(p) => p.validate(),
         }
     }
 }
@@ -419,31 +565,179 @@ pub fn compression_solver() -> SolverParams {
 }
 
 /// Everything a compression run needs besides the packing.
+///
+/// Read through [`LEGACY_MATERIAL_KEYS`] (the layout before the laws had
+/// their own sections), written in the layout of the module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(try_from = "Value")]
 pub struct ExperimentParams {
-    /// Contact and bond material (Table I).
-    pub material: MaterialParams,
+    /// What is not a law's (the density).
+    pub material: SpecimenMaterial,
+    /// The contact law and its parameters (Table I).
+    pub contact: ContactParams,
+    /// The bond law and its parameters (Table I).
+    pub bond: BondParams,
     /// Time step, damping, stability checks, threads.
     pub solver: SolverParams,
     /// Loading and outputs.
     pub compression: CompressionParams,
     /// Curve analysis.
     pub analysis: AnalysisParams,
-    /// Bond law.
-    pub bond: BondParams,
 }
 
 impl Default for ExperimentParams {
     fn default() -> Self {
+        let w = Written::default();
         Self {
-            material: MaterialParams::default(),
+            material: w.material,
+            contact: w.contact,
+            bond: w.bond,
+            solver: w.solver,
+            compression: w.compression,
+            analysis: w.analysis,
+        }
+    }
+}
+
+/// The sections as a file gives them, after [`translate_legacy`].
+#[derive(Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Written {
+    material: SpecimenMaterial,
+    contact: ContactParams,
+    bond: BondParams,
+    solver: SolverParams,
+    compression: CompressionParams,
+    analysis: AnalysisParams,
+}
+
+impl Default for Written {
+    fn default() -> Self {
+        Self {
+            material: SpecimenMaterial::default(),
+            contact: ContactParams::default(),
+            bond: BondParams::default(),
             solver: compression_solver(),
             compression: CompressionParams::default(),
             analysis: AnalysisParams::default(),
-            bond: BondParams::default(),
         }
     }
+}
+
+impl TryFrom<Value> for ExperimentParams {
+    type Error = String;
+    /// From JSON (summaries, checkpoints, case records): a null is an
+    /// absent key (an `Option` left out), then as from TOML.
+    fn try_from(v: Value) -> std::result::Result<Self, String> {
+        match json_to_toml(v) {
+            Some(toml::Value::Table(t)) => Self::from_table(t),
+            _ => Err("parameters must be a table".into()),
+        }
+    }
+}
+
+/// JSON as TOML, nulls dropped (TOML has none; every nullable parameter is
+/// an `Option`, absent = `None`).
+fn json_to_toml(v: Value) -> Option<toml::Value> {
+    Some(match v {
+        Value::Null => return None,
+        Value::Bool(b) => toml::Value::Boolean(b),
+        Value::Number(n) => match n.as_i64() {
+            Some(i) => toml::Value::Integer(i),
+            None => toml::Value::Float(n.as_f64()?),
+        },
+        Value::String(s) => toml::Value::String(s),
+        Value::Array(a) => toml::Value::Array(a.into_iter().filter_map(json_to_toml).collect()),
+        Value::Object(m) => toml::Value::Table(
+            m.into_iter()
+                .filter_map(|(k, v)| json_to_toml(v).map(|v| (k, v)))
+                .collect(),
+        ),
+    })
+}
+
+/// The keys of the earlier `[material]` section that belong to a law:
+/// (old key, section, key there).
+pub const LEGACY_MATERIAL_KEYS: &[(&str, &str, &str)] = &[
+    ("contact_modulus", "contact", "modulus"),
+    ("contact_poisson", "contact", "poisson"),
+    ("contact_kappa", "contact", "kappa"),
+    ("friction", "contact", "friction"),
+    ("coulomb_normal", "contact", "coulomb_normal"),
+    ("restitution", "contact", "restitution"),
+    ("bond_modulus", "bond", "modulus"),
+    ("bond_poisson", "bond", "poisson"),
+    ("bond_kappa", "bond", "kappa"),
+    ("tensile_strength", "bond", "tensile_strength"),
+    ("shear_strength", "bond", "shear_strength"),
+    ("bond_radius_ratio", "bond", "radius_ratio"),
+];
+
+/// A dotted parameter path in the present layout: `material.bond_modulus`
+/// becomes `bond.modulus`; any other path is returned as it is.
+pub fn canonical_path(path: &str) -> String {
+    if let Some(key) = path.strip_prefix("material.") {
+        if let Some((_, sec, new)) = LEGACY_MATERIAL_KEYS.iter().find(|(old, _, _)| *old == key) {
+            return format!("{sec}.{new}");
+        }
+    }
+    path.to_string()
+}
+
+/// Move the law keys of an earlier `[material]` section into `[contact]`
+/// and `[bond]` (a key given both ways is refused), and give a section
+/// without `law` the default law. The earlier layout let the central
+/// spring carry the parallel bond's keys and ignored them (and `smooth`
+/// outside bpm): an old key the chosen law does not take, and `smooth =
+/// false`, are dropped as they were ignored; written in the new layout
+/// they are refused by name.
+fn translate_legacy(obj: &mut toml::Table) -> std::result::Result<(), String> {
+    let mut moved: Vec<(&str, &str, &str, toml::Value)> = Vec::new();
+    if let Some(toml::Value::Table(m)) = obj.get_mut("material") {
+        for &(old, sec, new) in LEGACY_MATERIAL_KEYS {
+            if let Some(x) = m.remove(old) {
+                moved.push((old, sec, new, x));
+            }
+        }
+    }
+    for (sec, law) in [("contact", "linear"), ("bond", "pfc")] {
+        let t = obj
+            .entry(sec)
+            .or_insert_with(|| toml::Value::Table(Default::default()));
+        if let toml::Value::Table(t) = t {
+            t.entry("law")
+                .or_insert_with(|| toml::Value::String(law.into()));
+        }
+    }
+    let bond_law = obj
+        .get("bond")
+        .and_then(|b| b.get("law"))
+        .and_then(|l| l.as_str())
+        .unwrap_or("pfc")
+        .to_string();
+    for (old, sec, new, x) in moved {
+        if sec == "bond" && bond_law == "central" && !matches!(new, "modulus" | "radius_ratio") {
+            continue;
+        }
+        let Some(toml::Value::Table(t)) = obj.get_mut(sec) else {
+            return Err(format!("parameter `{sec}` must be a table"));
+        };
+        if t.contains_key(new) {
+            return Err(format!(
+                "parameter `material.{old}` (the earlier name) and `{sec}.{new}` are both \
+                 given: keep `{sec}.{new}`"
+            ));
+        }
+        t.insert(new.into(), x);
+    }
+    if bond_law != "bpm" {
+        if let Some(toml::Value::Table(b)) = obj.get_mut("bond") {
+            if b.get("smooth") == Some(&toml::Value::Boolean(false)) {
+                b.remove("smooth");
+            }
+        }
+    }
+    Ok(())
 }
 
 impl ExperimentParams {
@@ -461,7 +755,47 @@ impl ExperimentParams {
                 solver.insert("max_overlap_ratio".into(), COMPRESSION_MAX_OVERLAP.into());
             }
         }
-        table.try_into().map_err(|e: toml::de::Error| e.to_string())
+        Self::from_table(table)
+    }
+
+    /// From a parsed table, in either layout ([`LEGACY_MATERIAL_KEYS`]).
+    fn from_table(mut table: toml::Table) -> std::result::Result<Self, String> {
+        translate_legacy(&mut table)?;
+        let w: Written = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| e.to_string())?;
+        Ok(Self {
+            material: w.material,
+            contact: w.contact,
+            bond: w.bond,
+            solver: w.solver,
+            compression: w.compression,
+            analysis: w.analysis,
+        })
+    }
+
+    /// The dem layer's pooled view of these parameters, which the solver's
+    /// builder checks and scales its energy floor with and a scene file
+    /// writes: the density, the linear contact's parameters and the bond's
+    /// [`BondParams::beam`].
+    pub fn solver_material(&self) -> MaterialParams {
+        let c = self.contact.linear();
+        let b = self.bond.beam();
+        MaterialParams {
+            contact_modulus: c.modulus,
+            contact_poisson: c.poisson,
+            contact_kappa: c.kappa,
+            friction: c.friction,
+            coulomb_normal: c.coulomb_normal,
+            restitution: c.restitution,
+            bond_modulus: b.modulus,
+            bond_poisson: b.poisson,
+            bond_kappa: b.kappa,
+            tensile_strength: b.tensile_strength,
+            shear_strength: b.shear_strength,
+            bond_radius_ratio: b.radius_ratio,
+            density: self.material.density,
+        }
     }
 
     /// Read a TOML file (see [`ExperimentParams::from_toml_str`]).
@@ -476,6 +810,8 @@ impl ExperimentParams {
     /// Validate every section.
     pub fn validate(&self) -> Result<()> {
         self.material.validate()?;
+        self.contact.validate()?;
+        self.bond.validate()?;
         self.solver.validate()?;
         self.compression.validate()?;
         self.analysis.validate()
@@ -502,8 +838,113 @@ mod tests {
         );
         assert_eq!(p.compression.wall_speed, 0.005);
         assert_eq!(p.compression.strain_max, 0.7);
-        assert_eq!(p.material.friction, 0.3);
-        assert_eq!(p.material.bond_modulus, 10e6);
+        assert_eq!(p.contact.linear().friction, 0.3);
+        assert_eq!(p.bond.modulus(), 10e6);
+    }
+
+    /// Every key of the earlier `[material]` layout lands on its law's key:
+    /// a value set the old way and the same value set the new way give the
+    /// same parameters, and the written form is the new layout, which reads
+    /// back to the same parameters.
+    #[test]
+    fn legacy_material_keys_translate_one_by_one() {
+        let value = |key: &str| match key {
+            "coulomb_normal" => "\"total\"".to_string(),
+            "contact_poisson" | "bond_poisson" => "0.25".to_string(),
+            "restitution" | "bond_radius_ratio" => "0.7".to_string(),
+            _ => "3.5e5".to_string(),
+        };
+        for &(old, sec, new) in LEGACY_MATERIAL_KEYS {
+            let v = value(old);
+            let legacy = ExperimentParams::from_toml_str(&format!("[material]\n{old} = {v}\n"))
+                .unwrap_or_else(|e| panic!("{old}: {e}"));
+            let current = ExperimentParams::from_toml_str(&format!("[{sec}]\n{new} = {v}\n"))
+                .unwrap_or_else(|e| panic!("{sec}.{new}: {e}"));
+            assert_eq!(legacy, current, "{old} -> {sec}.{new}");
+            assert_ne!(legacy, ExperimentParams::default(), "{old} changed nothing");
+            assert_eq!(
+                canonical_path(&format!("material.{old}")),
+                format!("{sec}.{new}")
+            );
+            let written = toml::to_string(&legacy).unwrap();
+            assert!(!written.contains(old) || old == new, "{written}");
+            assert_eq!(ExperimentParams::from_toml_str(&written).unwrap(), legacy);
+            let json = serde_json::to_string(&legacy).unwrap();
+            assert_eq!(
+                serde_json::from_str::<ExperimentParams>(&json).unwrap(),
+                legacy
+            );
+        }
+        assert_eq!(canonical_path("material.density"), "material.density");
+        assert_eq!(
+            canonical_path("compression.wall_speed"),
+            "compression.wall_speed"
+        );
+    }
+
+    #[test]
+    fn laws_take_their_own_keys_and_refuse_others() {
+        let p = ExperimentParams::from_toml_str(
+            "[bond]\nlaw = \"bpm\"\nsmooth = true\nmodulus = 2e7\n[contact]\nfriction = 0.4\n",
+        )
+        .unwrap();
+        let BondParams::Bpm(b) = p.bond else {
+            panic!("{:?}", p.bond)
+        };
+        assert!(b.smooth);
+        assert_eq!(b.modulus, 2e7);
+        assert_eq!(p.contact.linear().friction, 0.4);
+        // a key the chosen law does not take, written the new way: refused by name
+        let e =
+            ExperimentParams::from_toml_str("[bond]\nlaw = \"central\"\ntensile_strength = 1e5\n")
+                .unwrap_err();
+        assert!(e.contains("tensile_strength"), "{e}");
+        let e =
+            ExperimentParams::from_toml_str("[bond]\nlaw = \"pfc\"\nsmooth = true\n").unwrap_err();
+        assert!(e.contains("smooth"), "{e}");
+        let e = ExperimentParams::from_toml_str("[bond]\nlaw = \"beam\"\n").unwrap_err();
+        assert!(e.contains("beam"), "{e}");
+        // the earlier layout: the central spring ignored the strengths, and
+        // every law carried smooth = false
+        let p = ExperimentParams::from_toml_str(
+            "[material]\ntensile_strength = 1e5\nbond_modulus = 3e6\n[bond]\nlaw = \"central\"\nsmooth = false\n",
+        )
+        .unwrap();
+        assert_eq!(
+            p.bond,
+            BondParams::Central(CentralSpringParams {
+                modulus: 3e6,
+                ..Default::default()
+            })
+        );
+        // one key given both ways: refused, naming both
+        let e = ExperimentParams::from_toml_str(
+            "[material]\nbond_modulus = 3e6\n[bond]\nmodulus = 4e6\n",
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("material.bond_modulus") && e.contains("bond.modulus"),
+            "{e}"
+        );
+        // out of range: the law's key is named
+        let mut p = ExperimentParams::default();
+        p.contact.linear_mut().restitution = 0.0;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("contact.restitution"), "{e}");
+    }
+
+    #[test]
+    fn changing_the_bond_law_keeps_the_shared_keys() {
+        let p = ExperimentParams::from_toml_str(
+            "[bond]\nmodulus = 2e7\ntensile_strength = 5e5\nradius_ratio = 0.4\n",
+        )
+        .unwrap();
+        let bpm = p.bond.with_law(BondLawKind::Bpm);
+        assert_eq!(bpm.beam(), p.bond.beam());
+        let central = bpm.with_law(BondLawKind::Central);
+        assert_eq!((central.modulus(), central.radius_ratio()), (2e7, 0.4));
+        assert_eq!(central.strengths(), None);
+        assert_eq!(bpm.strengths(), Some((5e5, 1e6)));
     }
 
     #[test]

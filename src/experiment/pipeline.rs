@@ -189,7 +189,7 @@ pub fn run_specimen(
             let system = serde_json::from_value(cp.system.clone()).map_err(|e| {
                 Error::Other(format!(
                     "checkpoint: the solver state is not one of bond law {:?}: {e}",
-                    params.bond.law
+                    params.bond.law()
                 ))
             })?;
             let resume = Resume {

@@ -6,7 +6,8 @@
 
 use super::setup::{Member, SpecimenInfo};
 use crate::dem::laws::{BondLaw, ContactLaw, FailureMode};
-use crate::dem::{FailureEvent, MaterialParams, System};
+use crate::dem::{FailureEvent, System};
+use crate::experiment::params::BondParams;
 use serde::Serialize;
 
 /// The reactions of the two platens along z, N, compression positive: the
@@ -156,12 +157,14 @@ pub struct BondStressRow {
 }
 
 /// The stresses of every intact bond of `sim`, over the strengths of
-/// `material`; `packing_index` names the spheres by their packing index.
+/// `bond` (a central spring's over Table I's, as its beam has them);
+/// `packing_index` names the spheres by their packing index.
 pub fn bond_stresses<C: ContactLaw, B: BondLaw>(
     sim: &System<C, B>,
     packing_index: &[usize],
-    material: &MaterialParams,
+    bond: &BondParams,
 ) -> Vec<BondStressRow> {
+    let beam = bond.beam();
     sim.bonds()
         .enumerate()
         .filter(|(_, b)| b.intact)
@@ -171,8 +174,8 @@ pub fn bond_stresses<C: ContactLaw, B: BondLaw>(
                 bond: k,
                 i: packing_index[b.i as usize],
                 j: packing_index[b.j as usize],
-                tension_ratio: r.sigma_t_max / material.tensile_strength,
-                shear_ratio: r.sigma_s_max / material.shear_strength,
+                tension_ratio: r.sigma_t_max / beam.tensile_strength,
+                shear_ratio: r.sigma_s_max / beam.shear_strength,
                 normal_force: r.normal_force,
             }
         })

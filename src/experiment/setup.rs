@@ -116,12 +116,12 @@ pub fn prepare(packing: &Packing, params: &ExperimentParams) -> Result<Specimen>
     prepare_with(
         packing,
         params,
-        ParallelBond::from_params(&params.material.parallel_bond()),
+        ParallelBond::from_params(&params.bond.beam()),
     )
 }
 
 /// [`prepare`] with any bond law and the linear contact of
-/// `params.material`.
+/// `params.contact`.
 pub fn prepare_with<B: BondLaw>(
     packing: &Packing,
     params: &ExperimentParams,
@@ -130,12 +130,12 @@ pub fn prepare_with<B: BondLaw>(
     prepare_with_laws(
         packing,
         params,
-        LinearContact::from_params(&params.material.linear_contact()),
+        LinearContact::from_params(params.contact.linear()),
         bond,
     )
 }
 
-/// [`prepare`] with any contact and bond law (`params.material` still
+/// [`prepare`] with any contact and bond law (`params.solver_material()` still
 /// gives the density and the validated parameter set).
 pub fn prepare_with_laws<B: BondLaw, C: ContactLaw>(
     packing: &Packing,
@@ -232,7 +232,7 @@ pub fn prepare_with_laws<B: BondLaw, C: ContactLaw>(
         s
     });
     let sim = SystemBuilder::new(bx)
-        .material(params.material.clone())
+        .material(params.solver_material())
         .solver(params.solver.clone())
         .particles(specs)
         .bonds_by_gap(params.compression.bond_gap_ratio)

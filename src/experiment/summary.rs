@@ -331,7 +331,7 @@ pub fn summarize(
     params: &ExperimentParams,
     files: Vec<String>,
 ) -> Summary {
-    let m = &params.material;
+    let beam = params.bond.beam();
     let last = run.rows.last();
     let e = analysis.modulus.as_ref().map(|m| m.modulus);
     let strength = analysis.strength.as_ref();
@@ -359,9 +359,9 @@ pub fn summarize(
         bonds_broken_shear: last.map(|r| r.broken_shear).unwrap_or(0),
         paper_prediction: PaperPrediction {
             nu_c0: info.nu_c0,
-            e: PAPER_E_FIT.0 * m.bond_modulus * info.nu_c0.powf(PAPER_E_FIT.1),
+            e: PAPER_E_FIT.0 * beam.modulus * info.nu_c0.powf(PAPER_E_FIT.1),
             sigma_c: PAPER_SIGMA_C_FIT.0
-                * m.tensile_strength
+                * beam.tensile_strength
                 * info.nu_c0.powf(PAPER_SIGMA_C_FIT.1),
             lambda: 0.5,
         },

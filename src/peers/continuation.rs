@@ -23,7 +23,7 @@
 //! contact and wall tangential histories (the peers' `linear_history`
 //! springs restart at zero; normal forces follow from the overlaps and are
 //! kept); the native friction bound when the run did not use the peers'
-//! (`material.coulomb_normal = "total"`); the pfc law's incremental bond
+//! (`contact.coulomb_normal = "total"`); the pfc law's incremental bond
 //! state (LAMMPS runs bpm bonds referenced at creation); the curve so far
 //! (it stays in the checkpoint and the native run).
 
@@ -75,7 +75,7 @@ pub fn export_checkpoint(
     peer: Peer,
     dir: &Path,
 ) -> Result<(PeerScene, Vec<PathBuf>)> {
-    let law = cp.params.bond.law;
+    let law = cp.params.bond.law();
     if !peer.supports(law) {
         return Err(Error::Other(format!(
             "the checkpoint is of bond law {}, which {} cannot run (it runs bond law {}); \
@@ -136,7 +136,7 @@ fn continued<B: BondLaw>(
     let step0 = sim.step_count();
     let stress0 = cp.loop_state.rows.last().map_or(0.0, |r| r.stress);
     let mut lost = Vec::new();
-    if cp.params.bond.law == BondLawKind::Pfc {
+    if cp.params.bond.law() == BondLawKind::Pfc {
         lost.push(
             "the pfc law's incremental bond forces and moments: LAMMPS runs bpm/rotational \
              bonds (the same stiffnesses, total form) referenced at creation"
@@ -148,11 +148,11 @@ fn continued<B: BondLaw>(
          sphere-wall contacts with a shear spring restart it at zero (a data file holds no \
          pair history); normal forces follow from the overlaps and are kept"
     ));
-    if cp.params.material.coulomb_normal != CoulombNormal::Total {
+    if cp.params.contact.linear().coulomb_normal != CoulombNormal::Total {
         lost.push(
             "the friction bound: the native run bounded the shear force by mu times the \
              elastic normal force; the peers bound it by the total one, dashpot included \
-             (runs meant to continue in a peer set material.coulomb_normal = \"total\", \
+             (runs meant to continue in a peer set contact.coulomb_normal = \"total\", \
              as `validate` does)"
                 .into(),
         );

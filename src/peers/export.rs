@@ -308,6 +308,6 @@ pub fn header(packing: &Packing, source: &str, params: &ExperimentParams) -> Str
         packing.phi,
         packing.tau,
         packing.seed,
-        params.bond.law.name()
+        params.bond.law().name()
     )
 }

@@ -9,7 +9,7 @@
 use super::continuation::Continuation;
 use crate::dem::laws::{BondLaw, BpmCoeffs, LinearContact, PairKind};
 use crate::experiment::laws::with_specimen;
-use crate::experiment::params::{BondLawKind, ExperimentParams};
+use crate::experiment::params::{BondLawKind, BondParams, ExperimentParams};
 use crate::experiment::setup::{Member, Specimen};
 use crate::experiment::{AnySpecimen, Schedule};
 use serde::Serialize;
@@ -117,12 +117,12 @@ impl PeerScene {
         let st = sim.state();
         let r = spec.info.radius;
         let lengths = sim.periodic_box().lengths;
-        let m = &params.material;
-        let law = LinearContact::from_params(&m.linear_contact());
+        let c = params.contact.linear();
+        let law = LinearContact::from_params(c);
         let kn = law.kn(PairKind::SphereSphere, r, r);
         let kn_wall = law.kn(PairKind::SphereWall, r, r);
         let mass = st.mass[0];
-        let beta = m.damping_ratio();
+        let beta = c.damping_ratio();
         let bonds = sim
             .bonds()
             .map(|b| {
@@ -140,10 +140,10 @@ impl PeerScene {
             .collect();
         let (wall_bottom, wall_top) = (sim.walls()[0].point.z, sim.walls()[1].point.z);
         let schedule = Schedule::of(spec, &params.compression);
-        let bpm = BpmCoeffs::from_params(&m.parallel_bond(), r, r);
+        let bpm = BpmCoeffs::from_params(&params.bond.beam(), r, r);
         Self {
             radius: r,
-            density: m.density,
+            density: params.material.density,
             lx: lengths[0],
             ly: lengths[1],
             zlo: wall_bottom - r,
@@ -161,16 +161,16 @@ impl PeerScene {
             area: spec.info.area,
             contact: ContactMap {
                 kn,
-                kt: kn / m.contact_kappa(),
+                kt: kn / c.kappa(),
                 kn_wall,
-                kt_wall: kn_wall / m.contact_kappa(),
-                restitution: m.restitution,
-                friction: m.friction,
+                kt_wall: kn_wall / c.kappa(),
+                restitution: c.restitution,
+                friction: c.friction,
                 gamman: 2.0 * beta * (kn / (0.5 * mass)).sqrt(),
                 gamman_wall: 2.0 * beta * (kn_wall / mass).sqrt(),
             },
-            bond_law: params.bond.law,
-            smooth: params.bond.smooth,
+            bond_law: params.bond.law(),
+            smooth: matches!(params.bond, BondParams::Bpm(b) if b.smooth),
             bpm,
             continuation: None,
         }

@@ -38,12 +38,12 @@ pub fn peer_params(
     law: Option<BondLawKind>,
 ) -> Result<ExperimentParams> {
     super::export::one_speed(&base)?;
-    base.material.coulomb_normal = CoulombNormal::Total;
-    base.bond.law = law.unwrap_or(peer.matching_law());
-    if !peer.supports(base.bond.law) {
+    base.contact.linear_mut().coulomb_normal = CoulombNormal::Total;
+    base.bond = base.bond.with_law(law.unwrap_or(peer.matching_law()));
+    if !peer.supports(base.bond.law()) {
         return Err(Error::Other(format!(
             "bond_law {} cannot run in {}: use --bond-law {} (valid for this peer)",
-            base.bond.law.name(),
+            base.bond.law().name(),
             peer.name(),
             peer.matching_law().name()
         )));
@@ -258,7 +258,7 @@ fn compare_runs(
         out,
         ..
     } = *request;
-    let law = params.bond.law;
+    let law = params.bond.law();
     let native_curve = Curve::of_rows(&native.run.rows);
     let peer_curve = &peer_run.curve;
     let broken_strains: Vec<f64> = BROKEN_AT_STRAINS
@@ -360,14 +360,14 @@ mod tests {
     #[test]
     fn peer_policy_sets_the_peers_rules_and_refuses_what_a_peer_cannot_run() {
         let base = ExperimentParams::default();
-        assert_eq!(base.material.coulomb_normal, CoulombNormal::Elastic);
+        assert_eq!(base.contact.linear().coulomb_normal, CoulombNormal::Elastic);
         for peer in [Peer::Lammps, Peer::LammpsDebian, Peer::Liggghts] {
             let p = peer_params(base.clone(), peer, None).unwrap();
-            assert_eq!(p.material.coulomb_normal, CoulombNormal::Total);
-            assert_eq!(p.bond.law, peer.matching_law());
+            assert_eq!(p.contact.linear().coulomb_normal, CoulombNormal::Total);
+            assert_eq!(p.bond.law(), peer.matching_law());
         }
         let p = peer_params(base.clone(), Peer::Lammps, Some(BondLawKind::Pfc)).unwrap();
-        assert_eq!(p.bond.law, BondLawKind::Pfc);
+        assert_eq!(p.bond.law(), BondLawKind::Pfc);
         let e = peer_params(base.clone(), Peer::Liggghts, Some(BondLawKind::Bpm))
             .unwrap_err()
             .to_string();

@@ -146,7 +146,8 @@ pub enum ReportKind {
 #[serde(default, deny_unknown_fields)]
 pub struct GroupReport {
     pub kind: ReportKind,
-    /// Sensitivity: the parameter path (e.g. "material.bond_modulus") whose
+    /// Sensitivity: the parameter path (e.g. "bond.modulus", or the earlier
+    /// "material.bond_modulus") whose
     /// value in each variant is the abscissa.
     pub x: Option<String>,
     /// Axis label of `x` (with units).
@@ -639,14 +640,11 @@ params = { material = { bond_modulus = 2e7 }, compression = { strain_max = 0.3 }
         let b0 = &cases[12];
         assert_eq!((b0.n, b0.variant.as_str(), b0.seed), (256, "soft", 5));
         let p = b0.experiment_params().unwrap();
-        assert_eq!(p.material.bond_modulus, 5e6);
+        assert_eq!(p.bond.modulus(), 5e6);
         assert_eq!(p.compression.strain_max, 0.2);
         assert_eq!(p.solver.threads, 1);
         let p = cases[13].experiment_params().unwrap();
-        assert_eq!(
-            (p.material.bond_modulus, p.compression.strain_max),
-            (2e7, 0.3)
-        );
+        assert_eq!((p.bond.modulus(), p.compression.strain_max), (2e7, 0.3));
         let p = cases[2].experiment_params().unwrap();
         assert_eq!(p.compression.seating, crate::experiment::Seating::Touch);
         // the experiment's solver defaults are kept
@@ -754,7 +752,7 @@ points = [[0.25, 0.11]]
                 "stiff" => 2e7,
                 _ => 1e6,
             };
-            assert_eq!(e.material.bond_modulus, expect_e, "{}", c.label());
+            assert_eq!(e.bond.modulus(), expect_e, "{}", c.label());
             let strain = if c.variant == "stiff" { 0.3 } else { 0.4 };
             assert_eq!(e.compression.strain_max, strain, "{}", c.label());
         }

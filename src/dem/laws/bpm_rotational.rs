@@ -37,8 +37,23 @@
 //! (+ on body 2, - on body 1). With `smooth` every force and torque is then
 //! scaled by 1 - B^4 (1 without).
 //!
-//! Parameters: [`BpmParams`] (`[bond] law = "bpm"`): the parallel bond's
-//! (Table I by default) and `smooth`. The coefficients follow from the
+//! Parameters: [`BpmParams`], `[bond] law = "bpm"` in a parameter file:
+//!
+//! | key | symbol | unit | default (Table I) | range |
+//! |---|---|---|---|---|
+//! | `modulus` | E_b | Pa | 10e6 | > 0 |
+//! | `poisson` | nu_b | - | 0.3 | (-1, 0.5]; only for kappa_b when `kappa` is absent |
+//! | `kappa` | kn_b/ks_b | - | 2 (1 + nu_b) = 2.6 | > 0 |
+//! | `tensile_strength` | sigma_t | Pa | 1e6 | > 0 |
+//! | `shear_strength` | sigma_s | Pa | 1e6 | > 0 |
+//! | `radius_ratio` | lambda = r_b / min(R1, R2) | - | 0.5 | (0, 1] |
+//! | `smooth` | - | - | false | LAMMPS `smooth yes` when true |
+//!
+//! Restrictions: dampings gn, gs, gr, gt are 0 from a parameter file (the
+//! paper's bond has none); orientations must start as identity (total
+//! formulation from the creation state); brittle unless `smooth`.
+//!
+//! The coefficients follow from the
 //! parallel bond ([`BpmRotational::from_params`], per pair from
 //! its radii, damping 0): Kr = kn_b A, Ks = ks_b A, Kt = ks_b J, Kb = kn_b I,
 //! Fcr = sigma_t A, Fcs = sigma_s A, Tct = sigma_s J / r_b, Tcb = sigma_t I / r_b.
@@ -558,6 +573,7 @@ impl BondLaw for BpmRotational {
                 force: PairForce::default(),
                 failure: Some(Failure {
                     mode,
+                    utilisation: e.breaking,
                     sigma_t_max: s.sigma_t_max(),
                     sigma_s_max: s.sigma_s_max(),
                     energy: s.energy(),

@@ -11,6 +11,18 @@
 //!
 //! Energy k (d - d0)^2 / 2. LAMMPS and LIGGGHTS write E = K (r - r0)^2, so
 //! their K is k / 2.
+//!
+//! Parameters: [`CentralSpringParams`], `[bond] law = "central"` in a
+//! parameter file:
+//!
+//! | key | symbol | unit | default (Table I) | range |
+//! |---|---|---|---|---|
+//! | `modulus` | E_b | Pa | 10e6 | > 0 |
+//! | `radius_ratio` | lambda = r_b / min(R1, R2) | - | 0.5 | (0, 1] |
+//!
+//! Restrictions: no shear, bending or twisting stiffness, no failure, no
+//! damping; a comparison law for the peers that cannot run more, not a
+//! model of a cohesive granular material.
 
 use super::simd::F4;
 use super::{

@@ -1,7 +1,20 @@
 //! Linear spring-dashpot contact with Coulomb friction (PFC "linear" model).
 //!
-//! Parameters: [`LinearContactParams`] (`[contact] law = "linear"`), Table I
-//! by default: E_u (Pa), kappa = kn/ks (or nu_u), mu, e, the Coulomb rule.
+//! Parameters: [`LinearContactParams`], `[contact] law = "linear"` in a
+//! parameter file:
+//!
+//! | key | symbol | unit | default (Table I) | range |
+//! |---|---|---|---|---|
+//! | `modulus` | E_u | Pa | 10e6 | > 0 |
+//! | `poisson` | nu_u | - | 0.3 | (-1, 0.5]; only for kappa when `kappa` is absent |
+//! | `kappa` | kn/ks | - | 2 (1 + nu_u) = 2.6 | > 0 |
+//! | `friction` | mu_u | - | 0.2 | >= 0 |
+//! | `coulomb_normal` | - | - | `"elastic"` | `"elastic"` (PFC), `"total"` (LAMMPS, LIGGGHTS) |
+//! | `restitution` | e_u | - | 0.1 | (0, 1]; 1 = no dashpot |
+//!
+//! Restrictions: repulsive in overlap only (no cohesion, range 0); no
+//! rolling or twisting resistance; kn does not grow with the overlap
+//! (linear, not Hertz); the normal dashpot is not clipped (below).
 //!
 //! Equations, in overlap only (g < 0, overlap u = -g):
 //! - normal stiffness by PFC's deformability rule kn = A E_u / L with

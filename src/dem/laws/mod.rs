@@ -318,11 +318,20 @@ pub enum FailureMode {
     Shear,
 }
 
-/// Failure reported by a bond law.
+/// Failure reported by a bond law. `mode`, `utilisation` and `energy` are
+/// law-neutral; the Eq. 4-5 stresses are the report fields of laws with a
+/// beam cross-section (the parallel bond's criterion; bpm reports them for
+/// comparison).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
-    /// Mode.
+    /// Mode (a law with another criterion names its dominant term by the
+    /// nearer of the two: bpm's normal term is `Tension`, the others `Shear`).
     pub mode: FailureMode,
+    /// The largest of the law's load-over-strength ratios at failure, >= 1:
+    /// max(sigma_t_max / sigma_t, sigma_s_max / sigma_s) for the parallel
+    /// bond, the summed B for bpm. 0 in records written before it was kept.
+    #[serde(default)]
+    pub utilisation: f64,
     /// Maximum tensile stress at failure, Pa (Eq. 4).
     pub sigma_t_max: f64,
     /// Maximum shear stress at failure, Pa (Eq. 5).

@@ -1,8 +1,23 @@
 //! PFC parallel bond (Potyondy & Cundall 2004), as used by Gaume et al. 2017.
 //!
-//! Parameters: [`ParallelBondParams`] (`[bond] law = "pfc"`), Table I by
-//! default: E_b (Pa), kappa_b = kn_b/ks_b (or nu_b), sigma_t, sigma_s (Pa),
-//! lambda (r_b = lambda min(R1, R2)).
+//! Parameters: [`ParallelBondParams`], `[bond] law = "pfc"` in a parameter
+//! file:
+//!
+//! | key | symbol | unit | default (Table I) | range |
+//! |---|---|---|---|---|
+//! | `modulus` | E_b | Pa | 10e6 | > 0 |
+//! | `poisson` | nu_b | - | 0.3 | (-1, 0.5]; only for kappa_b when `kappa` is absent |
+//! | `kappa` | kn_b/ks_b | - | 2 (1 + nu_b) = 2.6 | > 0 |
+//! | `tensile_strength` | sigma_t | Pa | 1e6 | > 0 |
+//! | `shear_strength` | sigma_s | Pa | 1e6 | > 0 |
+//! | `radius_ratio` | lambda = r_b / min(R1, R2) | - | 0.5 | (0, 1] |
+//!
+//! Restrictions: bonds are made once, stress-free, at the start, and never
+//! re-form; no damping in the bond (the contact's dashpot and the solver's
+//! damping dissipate); the incremental shear, twist and bending springs
+//! are path-dependent (PFC's form), not a total formulation (use `bpm` for
+//! LAMMPS's total one); brittle: the loads drop to zero in the step the
+//! criterion is met.
 //!
 //! Bond disc: A = pi r_b^2, I = pi r_b^4 / 4, J = pi r_b^4 / 2; stiffness per
 //! area kn_b = E_b / (R1 + R2) (Pa/m), ks_b = kn_b / kappa_b.
@@ -381,6 +396,7 @@ impl BondLaw for ParallelBond {
                 force: PairForce::default(),
                 failure: Some(Failure {
                     mode,
+                    utilisation: (st / self.tensile_strength).max(ss / self.shear_strength),
                     sigma_t_max: st,
                     sigma_s_max: ss,
                     energy: s.energy(),

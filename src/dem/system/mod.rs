@@ -141,6 +141,13 @@ pub struct FailureEvent {
     pub sigma_t_max: f64,
     /// Eq. 5 at failure, Pa.
     pub sigma_s_max: f64,
+    /// The law's load over strength at failure ([`Failure::utilisation`]);
+    /// 0 in records written before it was kept.
+    #[serde(default)]
+    pub utilisation: f64,
+    /// Elastic energy the failure released, J (0 in older records).
+    #[serde(default)]
+    pub energy: f64,
 }
 
 /// The outputs of one contact evaluation (sphere-sphere or sphere-wall).

@@ -78,12 +78,13 @@ impl CaseEntry {
         }
     }
 
-    /// A parameter by dotted path ("material.bond_modulus"), from the
-    /// case's full parameter set (defaults included).
+    /// A parameter by dotted path ("bond.modulus", or the earlier
+    /// "material.bond_modulus"), from the case's full parameter set
+    /// (defaults included).
     pub fn param(&self, path: &str) -> Option<f64> {
         let v = serde_json::to_value(self.params.as_ref()?).ok()?;
         let mut at = &v;
-        for k in path.split('.') {
+        for k in crate::experiment::canonical_path(path).split('.') {
             at = at.get(k)?;
         }
         at.as_f64()

@@ -175,7 +175,7 @@ pub struct SetResult {
     pub complete: usize,
     pub failed: usize,
     pub missing: usize,
-    /// material.bond_radius_ratio of the set (for the r_b check).
+    /// bond.radius_ratio of the set (for the r_b check).
     pub bond_radius_ratio: Option<f64>,
     pub lambda: Option<crate::analysis::scaling::Spread>,
     pub fits: Vec<FitRecord>,
@@ -428,7 +428,7 @@ pub fn section(doc: &mut Doc, set: &FitSet, opts: &ScalingOptions) -> SetResult 
         complete: done.len(),
         failed,
         missing,
-        bond_radius_ratio: set.param("material.bond_radius_ratio"),
+        bond_radius_ratio: set.param("bond.radius_ratio"),
         lambda,
         fits,
     };

@@ -1,7 +1,7 @@
 //! Sensitivity groups (Figs. 11-12): E and sigma_c against the parameter a
 //! group varies, one panel pair per group, mean ± sd over seeds; and the
 //! r_b/r check of Fig. 13: the scaling exponents of the scaling fit sets
-//! that differ in `material.bond_radius_ratio`.
+//! that differ in `bond.radius_ratio`.
 //!
 //! The abscissa of a group is `[group.report] x`, a dotted parameter path
 //! read from each case's full parameters (defaults included); without it
