@@ -587,7 +587,12 @@ pub struct ExperimentParams {
 
 impl Default for ExperimentParams {
     fn default() -> Self {
-        let w = Written::default();
+        Written::default().into()
+    }
+}
+
+impl From<Written> for ExperimentParams {
+    fn from(w: Written) -> Self {
         Self {
             material: w.material,
             contact: w.contact,
@@ -764,14 +769,7 @@ impl ExperimentParams {
         let w: Written = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| e.to_string())?;
-        Ok(Self {
-            material: w.material,
-            contact: w.contact,
-            bond: w.bond,
-            solver: w.solver,
-            compression: w.compression,
-            analysis: w.analysis,
-        })
+        Ok(w.into())
     }
 
     /// The dem layer's pooled view of these parameters, which the solver's
