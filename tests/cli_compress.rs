@@ -75,6 +75,7 @@ fn compress_writes_every_output() {
         "sigma_t_max",
         "sigma_s_max",
         "utilisation",
+        "criterion",
         "energy",
     ] {
         assert!(ev.iter().any(|x| x == c), "events.csv lacks {c}: {ev:?}");

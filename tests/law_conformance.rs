@@ -606,6 +606,13 @@ fn bond_zero_after_failure<B: BondLaw>(make: impl Fn(&MaterialParams) -> B, spec
                     "pair {i} ({mode:?}): utilisation {} at failure",
                     f.utilisation
                 );
+                // and names its criterion in its own words
+                assert!(
+                    law.criteria().contains(&law.criterion_name(f.criterion)),
+                    "pair {i}: criterion {} not among {:?}",
+                    f.criterion,
+                    law.criteria()
+                );
                 break;
             }
             last = o.force;

@@ -133,6 +133,10 @@ pub struct EventRow {
     pub sigma_s_max: f64,
     /// The law's largest load over strength at failure (>= 1; bpm: B).
     pub utilisation: f64,
+    /// The criterion reached, in the law's words (pfc `tensile_stress_eq4`
+    /// or `shear_stress_eq5`; bpm `summed_normal`, `summed_shear`,
+    /// `summed_bending` or `summed_twist`, the dominant term of B).
+    pub criterion: String,
     /// Elastic energy released, J.
     pub energy: f64,
 }
@@ -250,7 +254,7 @@ fn measure<B: BondLaw, C: ContactLaw>(
     }
 }
 
-fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow {
+fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64, criterion: &str) -> EventRow {
     EventRow {
         step: e.step,
         time: e.time,
@@ -268,6 +272,7 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64) -> EventRow
         sigma_t_max: e.sigma_t_max,
         sigma_s_max: e.sigma_s_max,
         utilisation: e.utilisation,
+        criterion: criterion.to_string(),
         energy: e.energy,
     }
 }
@@ -497,7 +502,9 @@ fn run_loop<B: BondLaw, C: ContactLaw>(
         for e in spec.sim.drain_failure_events() {
             ls.broken.record(&e);
             let strain = gauge.strain(travel_at(e.step, start, end));
-            ls.events.push(event_row(&e, &spec.packing_index, strain));
+            let criterion = spec.sim.bond_law().criterion_name(e.criterion);
+            ls.events
+                .push(event_row(&e, &spec.packing_index, strain, criterion));
         }
         if let Err(e) = result {
             let reason = match e {

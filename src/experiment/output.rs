@@ -279,7 +279,7 @@ mod tests {
         write_table::<EventRow>(&events, &[]).unwrap();
         assert_eq!(
             std::fs::read_to_string(&events).unwrap(),
-            "step,time,strain,bond,i,j,mode,x,y,z,sigma_t_max,sigma_s_max,utilisation,energy\n"
+            "step,time,strain,bond,i,j,mode,x,y,z,sigma_t_max,sigma_s_max,utilisation,criterion,energy\n"
         );
         let bonds = dir.path().join("bond_stress_0.100.csv");
         write_table::<BondStressRow>(&bonds, &[]).unwrap();

@@ -564,7 +564,14 @@ impl BondLaw for BpmRotational {
                 len(&e.tb) / c.tcb,
                 len(&e.tt) / c.tct,
             ];
-            let mode = if terms[0] >= terms[1] && terms[0] >= terms[2] && terms[0] >= terms[3] {
+            // the dominant term (the first of equals), and the paper's class
+            let mut dominant = 0;
+            for (t, v) in terms.iter().enumerate() {
+                if *v > terms[dominant] {
+                    dominant = t;
+                }
+            }
+            let mode = if dominant == 0 {
                 FailureMode::Tension
             } else {
                 FailureMode::Shear
@@ -573,6 +580,7 @@ impl BondLaw for BpmRotational {
                 force: PairForce::default(),
                 failure: Some(Failure {
                     mode,
+                    criterion: dominant as u8,
                     utilisation: e.breaking,
                     sigma_t_max: s.sigma_t_max(),
                     sigma_s_max: s.sigma_s_max(),
@@ -640,6 +648,16 @@ impl BondLaw for BpmRotational {
 
     fn energy(&self, s: &BpmState) -> f64 {
         s.energy()
+    }
+
+    /// B >= 1, named by its largest term: Fr/Fcr, |Fs|/Fcs, |Tb|/Tcb, |Tt|/Tct.
+    fn criteria(&self) -> &'static [&'static str] {
+        &[
+            "summed_normal",
+            "summed_shear",
+            "summed_bending",
+            "summed_twist",
+        ]
     }
 
     fn stiffness(&self, s: &BpmState) -> Stiffness {
@@ -834,6 +852,8 @@ mod tests {
         let o = law.evaluate(&mut st, &kin(x1, x2 + n * (du_c * 1.001), id(), id()));
         let fail = o.failure.expect("breaks");
         assert_eq!(fail.mode, FailureMode::Tension);
+        assert_eq!(law.criterion_name(fail.criterion), "summed_normal");
+        assert!(close(fail.utilisation, 1.001, 1e-6), "{}", fail.utilisation);
         assert_eq!(o.force, PairForce::default());
         assert!(
             close(fail.sigma_t_max, 1.001e6, 1e-6),
@@ -846,6 +866,9 @@ mod tests {
         let q2 = UnitQuaternion::from_axis_angle(&Unit::new_normalize(x2 - x1), psi);
         let o = law.evaluate(&mut st, &kin(x1, x2, id(), q2));
         assert_eq!(o.failure.map(|f| f.mode), Some(FailureMode::Shear));
+        // a pure twist: the twist term dominates B
+        let c = o.failure.map(|f| law.criterion_name(f.criterion));
+        assert_eq!(c, Some("summed_twist"));
     }
 
     #[test]

@@ -324,9 +324,16 @@ pub enum FailureMode {
 /// comparison).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
-    /// Mode (a law with another criterion names its dominant term by the
-    /// nearer of the two: bpm's normal term is `Tension`, the others `Shear`).
+    /// Mode, the paper's two classes (a law with another criterion files
+    /// its dominant term under the nearer of the two: bpm's normal term is
+    /// `Tension`, the others `Shear`).
     pub mode: FailureMode,
+    /// The criterion that was reached, in the law's own words: an index
+    /// into [`BondLaw::criteria`] (pfc: Eq. 4 or Eq. 5; bpm: the dominant
+    /// term of its summed B). [`CRITERION_UNRECORDED`] in records written
+    /// before it was kept.
+    #[serde(default = "criterion_unrecorded")]
+    pub criterion: u8,
     /// The largest of the law's load-over-strength ratios at failure, >= 1:
     /// max(sigma_t_max / sigma_t, sigma_s_max / sigma_s) for the parallel
     /// bond, the summed B for bpm. 0 in records written before it was kept.
@@ -338,6 +345,14 @@ pub struct Failure {
     pub sigma_s_max: f64,
     /// Elastic energy released by the failure, J.
     pub energy: f64,
+}
+
+/// [`Failure::criterion`] of a record written before criteria were kept.
+pub const CRITERION_UNRECORDED: u8 = u8::MAX;
+
+/// Serde's default of [`Failure::criterion`].
+pub fn criterion_unrecorded() -> u8 {
+    CRITERION_UNRECORDED
 }
 
 /// Result of one bond evaluation.
@@ -422,6 +437,20 @@ pub trait BondLaw: Send + Sync {
     }
     /// Translational and rotational stiffnesses (for the time step).
     fn stiffness(&self, state: &Self::State) -> Stiffness;
+    /// The names of the law's failure criteria, which
+    /// [`Failure::criterion`] indexes (events.csv's `criterion`); none for
+    /// a law that does not fail.
+    fn criteria(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// The name of criterion `index` ("unrecorded" for an index the law
+    /// does not list).
+    fn criterion_name(&self, index: u8) -> &'static str {
+        self.criteria()
+            .get(index as usize)
+            .copied()
+            .unwrap_or("unrecorded")
+    }
 }
 
 /// The rotation that carries vectors lying in the old contact plane into the

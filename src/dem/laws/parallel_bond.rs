@@ -396,6 +396,10 @@ impl BondLaw for ParallelBond {
                 force: PairForce::default(),
                 failure: Some(Failure {
                     mode,
+                    criterion: match mode {
+                        FailureMode::Tension => 0,
+                        FailureMode::Shear => 1,
+                    },
                     utilisation: (st / self.tensile_strength).max(ss / self.shear_strength),
                     sigma_t_max: st,
                     sigma_s_max: ss,
@@ -438,6 +442,11 @@ impl BondLaw for ParallelBond {
 
     fn energy(&self, s: &ParallelBondState) -> f64 {
         s.energy()
+    }
+
+    /// Eq. 4 (sigma_t_max >= sigma_t, checked first), then Eq. 5.
+    fn criteria(&self) -> &'static [&'static str] {
+        &["tensile_stress_eq4", "shear_stress_eq5"]
     }
 
     fn stiffness(&self, s: &ParallelBondState) -> Stiffness {

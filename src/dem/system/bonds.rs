@@ -319,6 +319,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                     contact_point: bx.wrap(cp),
                     sigma_t_max: f.sigma_t_max,
                     sigma_s_max: f.sigma_s_max,
+                    criterion: f.criterion,
                     utilisation: f.utilisation,
                     energy: f.energy,
                 });

@@ -141,6 +141,10 @@ pub struct FailureEvent {
     pub sigma_t_max: f64,
     /// Eq. 5 at failure, Pa.
     pub sigma_s_max: f64,
+    /// The law's criterion ([`Failure::criterion`], named by
+    /// [`BondLaw::criterion_name`]).
+    #[serde(default = "crate::dem::laws::criterion_unrecorded")]
+    pub criterion: u8,
     /// The law's load over strength at failure ([`Failure::utilisation`]);
     /// 0 in records written before it was kept.
     #[serde(default)]
