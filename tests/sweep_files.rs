@@ -4,7 +4,6 @@
 //! (`report.x`) names a number in every case of its group: a renamed key
 //! would otherwise leave a study without its x axis, silently.
 
-use shsdem::experiment::canonical_path;
 use shsdem::sweep::SweepConfig;
 use shsdem::sweep::config::ReportKind;
 use std::path::PathBuf;
@@ -19,14 +18,6 @@ fn sweep_files() -> Vec<PathBuf> {
         .collect();
     files.sort();
     files
-}
-
-fn number_at(params: &serde_json::Value, path: &str) -> Option<f64> {
-    let mut at = params;
-    for k in canonical_path(path).split('.') {
-        at = at.get(k)?;
-    }
-    at.as_f64()
 }
 
 #[test]
@@ -51,9 +42,8 @@ fn committed_sweep_files_expand_into_valid_cases() {
             else {
                 continue;
             };
-            let v = serde_json::to_value(&p).unwrap();
             assert!(
-                number_at(&v, x).is_some(),
+                p.number_at(x).is_some(),
                 "{}: case {} has no number at report.x = {x}",
                 f.display(),
                 c.label()

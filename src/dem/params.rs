@@ -104,6 +104,27 @@ impl MaterialParams {
         Ok(())
     }
 
+    /// The pooled view of a linear contact, a parallel bond and a density
+    /// (the inverse of [`MaterialParams::linear_contact`] and
+    /// [`MaterialParams::parallel_bond`]).
+    pub fn from_laws(c: &LinearContactParams, b: &ParallelBondParams, density: f64) -> Self {
+        Self {
+            contact_modulus: c.modulus,
+            contact_poisson: c.poisson,
+            contact_kappa: c.kappa,
+            friction: c.friction,
+            coulomb_normal: c.coulomb_normal,
+            restitution: c.restitution,
+            bond_modulus: b.modulus,
+            bond_poisson: b.poisson,
+            bond_kappa: b.kappa,
+            tensile_strength: b.tensile_strength,
+            shear_strength: b.shear_strength,
+            bond_radius_ratio: b.radius_ratio,
+            density,
+        }
+    }
+
     /// The linear contact's parameters.
     pub fn linear_contact(&self) -> LinearContactParams {
         LinearContactParams {

@@ -720,8 +720,13 @@ fn translate_legacy(obj: &mut toml::Table) -> std::result::Result<(), String> {
         .and_then(|l| l.as_str())
         .unwrap_or("pfc")
         .to_string();
+    // the central spring's own keys, read off its parameter struct
+    let central_keys = match toml::Value::try_from(CentralSpringParams::default()) {
+        Ok(toml::Value::Table(t)) => t,
+        _ => toml::Table::new(),
+    };
     for (old, sec, new, x) in moved {
-        if sec == "bond" && bond_law == "central" && !matches!(new, "modulus" | "radius_ratio") {
+        if sec == "bond" && bond_law == "central" && !central_keys.contains_key(new) {
             continue;
         }
         let Some(toml::Value::Table(t)) = obj.get_mut(sec) else {
@@ -777,23 +782,23 @@ impl ExperimentParams {
     /// writes: the density, the linear contact's parameters and the bond's
     /// [`BondParams::beam`].
     pub fn solver_material(&self) -> MaterialParams {
-        let c = self.contact.linear();
-        let b = self.bond.beam();
-        MaterialParams {
-            contact_modulus: c.modulus,
-            contact_poisson: c.poisson,
-            contact_kappa: c.kappa,
-            friction: c.friction,
-            coulomb_normal: c.coulomb_normal,
-            restitution: c.restitution,
-            bond_modulus: b.modulus,
-            bond_poisson: b.poisson,
-            bond_kappa: b.kappa,
-            tensile_strength: b.tensile_strength,
-            shear_strength: b.shear_strength,
-            bond_radius_ratio: b.radius_ratio,
-            density: self.material.density,
+        MaterialParams::from_laws(
+            self.contact.linear(),
+            &self.bond.beam(),
+            self.material.density,
+        )
+    }
+
+    /// The number at a dotted parameter path ("bond.modulus", or the
+    /// earlier "material.bond_modulus": [`canonical_path`]), defaults
+    /// included; `None` where the path names no number.
+    pub fn number_at(&self, path: &str) -> Option<f64> {
+        let v = serde_json::to_value(self).ok()?;
+        let mut at = &v;
+        for k in canonical_path(path).split('.') {
+            at = at.get(k)?;
         }
+        at.as_f64()
     }
 
     /// Read a TOML file (see [`ExperimentParams::from_toml_str`]).
@@ -864,6 +869,11 @@ mod tests {
                 canonical_path(&format!("material.{old}")),
                 format!("{sec}.{new}")
             );
+            if old != "coulomb_normal" {
+                let want: f64 = v.parse().unwrap();
+                assert_eq!(legacy.number_at(&format!("material.{old}")), Some(want));
+                assert_eq!(legacy.number_at(&format!("{sec}.{new}")), Some(want));
+            }
             let written = toml::to_string(&legacy).unwrap();
             assert!(!written.contains(old) || old == new, "{written}");
             assert_eq!(ExperimentParams::from_toml_str(&written).unwrap(), legacy);

@@ -82,12 +82,7 @@ impl CaseEntry {
     /// "material.bond_modulus"), from the case's full parameter set
     /// (defaults included).
     pub fn param(&self, path: &str) -> Option<f64> {
-        let v = serde_json::to_value(self.params.as_ref()?).ok()?;
-        let mut at = &v;
-        for k in crate::experiment::canonical_path(path).split('.') {
-            at = at.get(k)?;
-        }
-        at.as_f64()
+        self.params.as_ref()?.number_at(path)
     }
 }
 
