@@ -1,12 +1,14 @@
 //! The static modulus against the explicit compression on a small SHS
 //! packing (N = 256 at the paper's reference point).
 //!
-//! The target (2 %) is NOT met: the initial tangent is 3.9 % below
-//! the explicit E here (4.5 % on N = 2048), the window-matched fit of the
-//! small-strain load path is far above it (the small-strain path stiffens
-//! as contacts close, the explicit curve much less; see docs/statics.md).
-//! The test pins the tangent to the band measured so that a regression in
-//! the assembly (a missing spring, a wrong lever) shows.
+//! The initial tangent is 3.9 % below the explicit E here (4.5 % on
+//! N = 2048) and 2.2 % above the explicit curve's small-strain slope
+//! (tests/study_statics.rs): the explicit curve softens between its first
+//! rows and its E window. The window-matched fit of the small-strain load
+//! path is far above it (the small-strain path stiffens as contacts close,
+//! the explicit curve much less; see docs/statics.md). The test pins the
+//! tangent to the band measured so that a regression in the assembly (a
+//! missing spring, a wrong lever) shows.
 
 mod common;
 use shsdem::experiment::{ExperimentParams, RunStatus, Silent, analyse, compress, prepare};
@@ -82,6 +84,19 @@ fn static_modulus_matches_explicit_on_small_packing() {
     // the first failure of the linear regime within 20 % of the explicit
     // run's (measured -14.5 %)
     assert!((tf.strain / first.strain - 1.0).abs() < 0.2);
+    // the tangent alone (`modulus --tangent-only`) is the same solve
+    let only = specimen_modulus(
+        &prepare(&pk, &p).unwrap(),
+        &StaticsOptions {
+            path: false,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(only.tangent_modulus, st.tangent_modulus);
+    assert_eq!(only.tangent_failure, st.tangent_failure);
+    assert_eq!(only.path.len(), 1);
+    assert!(only.window_modulus.is_none() && only.path_failure.is_none());
     // the path's platen reactions balance (static equilibrium)
     for q in &st.path[1..] {
         assert!((q.stress_bottom / q.stress - 1.0).abs() < 1e-9, "{q:?}");

@@ -27,6 +27,10 @@ pub struct ModulusArgs {
     /// Write the result as JSON to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The initial tangent only (E_0 and the linear-regime first failure),
+    /// without the load path: the cheap answer, ~10x faster than the full solve.
+    #[arg(long)]
+    pub tangent_only: bool,
     /// Print the JSON on standard output instead of the text summary.
     #[arg(long)]
     pub json: bool,
@@ -89,6 +93,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
     let seconds_prepare = t0.elapsed().as_secs_f64();
     let sopts = StaticsOptions {
         row_strain_interval: params.compression.output_strain_interval,
+        path: !a.tangent_only,
         ..Default::default()
     };
     let m = specimen_modulus(&spec, &sopts)
@@ -157,11 +162,13 @@ fn print_summary(info: &SpecimenInfo, m: &StaticModulus) {
         None => println!("first failure, {what}: none"),
     };
     show("linear (initial tangent)", &m.tangent_failure);
-    show("load path", &m.path_failure);
-    println!(
-        "contacts at the path's end: {} closed, {} slipping; unmodelled pairs closed: {}",
-        m.contacts.active_end, m.contacts.slipping_end, m.contacts.unmodelled_closed
-    );
+    if m.path.len() > 1 {
+        show("load path", &m.path_failure);
+        println!(
+            "contacts at the path's end: {} closed, {} slipping; unmodelled pairs closed: {}",
+            m.contacts.active_end, m.contacts.slipping_end, m.contacts.unmodelled_closed
+        );
+    }
     println!(
         "solve: {} unknowns, {} stored entries, {} factorisations, {} solves, {} equilibria; \
          {:.3} s (tangent {:.3} s)",

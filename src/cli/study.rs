@@ -12,6 +12,10 @@ use std::path::PathBuf;
 pub const ACCURACY_TOML: &str = include_str!("../../validation/sweeps/accuracy.toml");
 /// Its CI-sized variant (validation/sweeps/accuracy_quick.toml).
 pub const ACCURACY_QUICK_TOML: &str = include_str!("../../validation/sweeps/accuracy_quick.toml");
+/// The static-against-explicit study (validation/sweeps/statics.toml).
+pub const STATICS_TOML: &str = include_str!("../../validation/sweeps/statics.toml");
+/// Its CI-sized variant (validation/sweeps/statics_quick.toml).
+pub const STATICS_QUICK_TOML: &str = include_str!("../../validation/sweeps/statics_quick.toml");
 
 #[derive(Args)]
 pub struct StudyArgs {
@@ -23,6 +27,36 @@ pub struct StudyArgs {
 pub enum Study {
     /// Speed against accuracy: E and sigma_c errors against wall time, one knob at a time (wall speed, dt factor, density, damping, skin, N), with the stability map.
     Accuracy(AccuracyArgs),
+    /// The static tangent E (`shsdem modulus --tangent-only`) against the explicit runs of the same packings: a slow small-strain run and the paper's protocol, with the wall times.
+    Statics(StaticsArgs),
+}
+
+#[derive(Args)]
+pub struct StaticsArgs {
+    /// Output directory (a sweep directory: resumable, cases already complete are kept).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Sweep file with statics groups (default: the built-in study, written to DIR/statics.toml).
+    #[arg(long, conflicts_with = "quick")]
+    pub config: Option<PathBuf>,
+    /// The CI-sized study (N = 256, one packing; numbers not for quoting).
+    #[arg(long)]
+    pub quick: bool,
+    /// Cases at once (0 = one per core). The static solves run one at a time after the sweep.
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Another sweep's output directory whose complete cases with the same inputs are copied instead of rerun (repeatable).
+    #[arg(long, value_name = "DIR")]
+    pub reuse: Vec<PathBuf>,
+    /// Strain window of the explicit small-strain slope, lower and upper bound.
+    #[arg(long, num_args = 2, value_names = ["LO", "HI"], default_values_t = [0.001, 0.004])]
+    pub window: Vec<f64>,
+    /// Markdown report to write (default DIR/statics.md; statics.csv and figures/ beside it).
+    #[arg(long, value_name = "FILE.md")]
+    pub report: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(Args)]
@@ -53,6 +87,7 @@ pub struct AccuracyArgs {
 pub fn run(a: StudyArgs) -> anyhow::Result<()> {
     match a.study {
         Study::Accuracy(a) => run_accuracy(a),
+        Study::Statics(a) => run_statics(a),
     }
 }
 
@@ -94,4 +129,92 @@ fn run_accuracy(a: AccuracyArgs) -> anyhow::Result<()> {
         replicates: 4000,
         against: Vec::new(),
     })
+}
+
+fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
+    use shsdem::report::sweep::doc::Doc;
+    use shsdem::report::sweep::statics::{
+        StaticsStudyOptions, has_statics, rows, section, write_csv,
+    };
+    let (lo, hi) = (a.window[0], a.window[1]);
+    if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo && hi < 1.0) {
+        anyhow::bail!("--window {lo} {hi}: need 0 <= LO < HI < 1 (strains)");
+    }
+    let config = match &a.config {
+        Some(p) => p.clone(),
+        None => {
+            let (name, text) = if a.quick {
+                ("statics_quick.toml", STATICS_QUICK_TOML)
+            } else {
+                ("statics.toml", STATICS_TOML)
+            };
+            let p = a.out.join(name);
+            std::fs::create_dir_all(&a.out)?;
+            shsdem::io::write_atomic(&p, text.as_bytes())?;
+            p
+        }
+    };
+    let swept = super::sweep::run(SweepArgs {
+        config,
+        out: a.out.clone(),
+        jobs: a.jobs,
+        case: None,
+        emit: None,
+        dry_run: false,
+        quiet: a.quiet,
+        reuse: a.reuse.clone(),
+    });
+    if let Err(e) = &swept {
+        if e.to_string().starts_with("sweep interrupted") {
+            return swept;
+        }
+        eprintln!("warning: {e:#}");
+    }
+    let data = shsdem::report::sweep::load(&a.out)?;
+    if !has_statics(&data) {
+        anyhow::bail!(
+            "the sweep in {} has no group with report.kind = \"statics\"",
+            a.out.display()
+        );
+    }
+    let opts = StaticsStudyOptions { window: (lo, hi) };
+    let quiet = a.quiet;
+    let rows = rows(&data, &opts, |l| {
+        if !quiet {
+            eprintln!("statics: {l}");
+        }
+    })?;
+    let md = a.report.clone().unwrap_or_else(|| a.out.join("statics.md"));
+    let base = md
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."))
+        .to_path_buf();
+    let csv = md.with_file_name("statics.csv");
+    write_csv(&csv, &rows)?;
+    let mut doc = Doc::new(&base.join("figures"));
+    let command: Vec<String> = std::env::args()
+        .enumerate()
+        .map(|(k, s)| if k == 0 { "shsdem".into() } else { s })
+        .collect();
+    doc.h1(&format!(
+        "Static tangent against explicit: {}",
+        data.manifest.name
+    ));
+    doc.para(&format!(
+        "Command: `{}`; program {}; sweep {}; every row in [statics.csv](statics.csv).",
+        command.join(" "),
+        shsdem::io::program_version(),
+        a.out.display()
+    ));
+    section(&mut doc, &rows, &opts);
+    shsdem::io::write_atomic(&md, doc.md.as_bytes())?;
+    println!(
+        "wrote {} and {} ({} packings, {} figures)",
+        md.display(),
+        csv.display(),
+        rows.len(),
+        doc.figures.len() / 2
+    );
+    Ok(())
 }

@@ -177,7 +177,17 @@ pub struct EquilibriumSolver<'n> {
     pub factorizations: usize,
     /// Triangular solves done.
     pub solves: usize,
+    /// Newton steps solved iteratively, preconditioned by an earlier
+    /// factor, and their BiCGSTAB iterations.
+    pub krylov_solves: usize,
+    pub krylov_iterations: usize,
 }
+
+/// BiCGSTAB's relative tolerance on a Newton step (an inexact Newton step:
+/// the outer iteration still ends at 1e-10 of the loads).
+const KRYLOV_TOLERANCE: f64 = 1e-9;
+/// Iterations before the Newton step refactorises instead.
+const KRYLOV_ITERATIONS: usize = 40;
 
 fn free(m: Motion) -> Option<usize> {
     match m {
@@ -218,6 +228,8 @@ impl<'n> EquilibriumSolver<'n> {
             factor: None,
             factorizations: 0,
             solves: 0,
+            krylov_solves: 0,
+            krylov_iterations: 0,
         })
     }
 
@@ -560,6 +572,11 @@ impl<'n> EquilibriumSolver<'n> {
             Start::Step => res.states.clone(),
         };
         let mut refactor = true;
+        // the initial tangent's active set is found from the all-stick
+        // Cholesky factor as the preconditioner of every Newton step
+        // (measured: one factorisation instead of 8-16); on the load path
+        // consecutive equilibria are close and a kept factor does better
+        let krylov = start == Start::Tangent;
         let mut dq = vec![0.0; net.dofs];
         let mut iterations = 0;
         loop {
@@ -575,17 +592,38 @@ impl<'n> EquilibriumSolver<'n> {
             }
             iterations += 1;
             let sig = Self::signature(&lin);
+            let mut solved = false;
             if refactor || !matches!(&self.factor, Some((_, s)) if *s == sig) {
                 self.assemble(delta, load, &lin, &mut dq);
-                let symmetric = !lin.iter().any(|t| t.active && t.slip);
-                let f = self.matrix.factor(symmetric)?;
-                self.factorizations += 1;
-                self.factor = Some((f, sig));
+                // the last factor preconditions the new tangent (it differs
+                // in the contacts whose state changed); refactorise only
+                // when that does not converge quickly
+                if let Some((f, _)) = self.factor.as_ref().filter(|_| krylov) {
+                    dq.copy_from_slice(&res.vector);
+                    if let Some(k) = self.matrix.solve_preconditioned(
+                        f,
+                        &mut dq,
+                        KRYLOV_TOLERANCE,
+                        KRYLOV_ITERATIONS,
+                    )? {
+                        self.krylov_solves += 1;
+                        self.krylov_iterations += k;
+                        solved = true;
+                    }
+                }
+                if !solved {
+                    let symmetric = !lin.iter().any(|t| t.active && t.slip);
+                    let f = self.matrix.factor(symmetric)?;
+                    self.factorizations += 1;
+                    self.factor = Some((f, sig));
+                }
             }
-            let (f, _) = self.factor.as_ref().expect("factor set");
-            dq.copy_from_slice(&res.vector);
-            f.solve_in_place(&mut dq);
-            self.solves += 1;
+            if !solved {
+                let (f, _) = self.factor.as_ref().expect("factor set");
+                dq.copy_from_slice(&res.vector);
+                f.solve_in_place(&mut dq);
+                self.solves += 1;
+            }
             if dq.iter().any(|v| !v.is_finite()) {
                 return Err(StaticsError::Mechanism);
             }

@@ -47,6 +47,9 @@ pub struct StaticsOptions {
     pub row_strain_interval: f64,
     /// The explicit E's fit rule.
     pub modulus: ModulusOptions,
+    /// Follow the load path (window-matched E, path failure); `false`:
+    /// the initial tangent only, the cheap answer (one homogeneous solve).
+    pub path: bool,
 }
 
 impl Default for StaticsOptions {
@@ -58,6 +61,7 @@ impl Default for StaticsOptions {
             max_iterations: 50,
             row_strain_interval: 5e-4,
             modulus: ModulusOptions::default(),
+            path: true,
         }
     }
 }
@@ -310,7 +314,7 @@ pub fn static_modulus<B: LinearBond>(
     let mut path_failure = None;
     let zero_loads = vec![BondLoad::default(); net.bonds.len()];
     let mut k = 0usize;
-    loop {
+    while opts.path {
         k += 1;
         let strain = step * k as f64;
         if strain > opts.max_strain * (1.0 + 1e-12) {
@@ -385,6 +389,7 @@ pub fn static_modulus<B: LinearBond>(
 
     // the explicit rule on the path, sampled at the explicit rows
     let (window_modulus, window_note) = match &path_failure {
+        None if !opts.path => (None, Some("load path not followed (tangent only)".into())),
         None => (
             None,
             Some(format!("no bond failed up to strain {}", opts.max_strain)),

@@ -6,10 +6,14 @@
 //! slipping contact makes it unsymmetric.
 
 use super::StaticsError;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::Solve;
+use faer::matrix_free::bicgstab::{BicgParams, bicgstab, bicgstab_scratch};
+use faer::matrix_free::{InitialGuessStatus, LinOp, Precond};
 use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
 use faer::{MatMut, Side};
+use faer::{MatRef, Par};
 use nalgebra::Matrix6;
 
 /// A square sparse matrix assembled from 6 x 6 blocks into a fixed pattern.
@@ -35,11 +39,58 @@ impl Factor {
     /// Overwrite `rhs` with the solution.
     pub fn solve_in_place(&self, rhs: &mut [f64]) {
         let n = rhs.len();
-        let m = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        self.solve_mat(MatMut::from_column_major_slice_mut(rhs, n, 1));
+    }
+
+    fn solve_mat(&self, m: MatMut<'_, f64>) {
         match self {
             Factor::Llt(f) => f.solve_in_place(m),
             Factor::Lu(f) => f.solve_in_place(m),
         }
+    }
+}
+
+/// A factorisation of a nearby matrix as the preconditioner of an
+/// iterative solve (faer's BiCGSTAB).
+struct FactorPrecond<'a> {
+    factor: &'a Factor,
+    n: usize,
+}
+
+impl std::fmt::Debug for FactorPrecond<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "FactorPrecond({})", self.n)
+    }
+}
+
+impl LinOp<f64> for FactorPrecond<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.n
+    }
+    fn ncols(&self) -> usize {
+        self.n
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _s: &mut MemStack) {
+        out.copy_from(rhs);
+        self.factor.solve_mat(out);
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
+        self.apply(out, rhs, par, s);
+    }
+}
+
+impl Precond<f64> for FactorPrecond<'_> {
+    fn apply_in_place_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn apply_in_place(&self, rhs: MatMut<'_, f64>, _par: Par, _s: &mut MemStack) {
+        self.factor.solve_mat(rhs);
+    }
+    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, _par: Par, _s: &mut MemStack) {
+        self.factor.solve_mat(rhs);
     }
 }
 
@@ -98,15 +149,67 @@ impl BlockMatrix {
         }
     }
 
-    /// Factorise the assembled matrix: Cholesky when `symmetric`, else LU.
-    /// A Cholesky that meets a non-positive pivot reports a mechanism.
-    pub fn factor(&mut self, symmetric: bool) -> Result<Factor, StaticsError> {
-        let mat = SparseColMat::<usize, f64>::new_from_argsort(
+    fn assembled(&self) -> Result<SparseColMat<usize, f64>, StaticsError> {
+        SparseColMat::<usize, f64>::new_from_argsort(
             self.symbolic.clone(),
             &self.argsort,
             &self.values,
         )
-        .map_err(|e| solver_error("matrix values", e))?;
+        .map_err(|e| solver_error("matrix values", e))
+    }
+
+    /// Solve the assembled matrix for `rhs` (overwritten with the
+    /// solution) by BiCGSTAB, preconditioned by `factor`, a factorisation
+    /// of a nearby matrix (the same network with a few contacts in another
+    /// state: the two differ by a low-rank term, so few iterations
+    /// suffice). `None` when it does not reach `rel_tolerance` of |rhs|
+    /// within `max_iterations` (refactorise then); else the iterations.
+    pub fn solve_preconditioned(
+        &self,
+        factor: &Factor,
+        rhs: &mut [f64],
+        rel_tolerance: f64,
+        max_iterations: usize,
+    ) -> Result<Option<usize>, StaticsError> {
+        let mat = self.assembled()?;
+        let n = self.n;
+        let b = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
+        let mut x = faer::Mat::<f64>::zeros(n, 1);
+        let pre = FactorPrecond { factor, n };
+        let ident = faer::matrix_free::IdentityPrecond { dim: n };
+        let mut params = BicgParams::default();
+        // x = 0 given explicitly: faer 0.24.4's `Zero` leaves the first
+        // residual uninitialised (it reads r without setting r = b)
+        params.initial_guess = InitialGuessStatus::MaybeNonZero;
+        params.rel_tolerance = rel_tolerance;
+        params.max_iters = max_iterations;
+        let mut buf = MemBuffer::new(bicgstab_scratch(&ident, &pre, &mat, 1, Par::Seq));
+        let result = bicgstab(
+            x.as_mut(),
+            &ident,
+            &pre,
+            &mat,
+            b.as_ref(),
+            params,
+            |_| {},
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        match result {
+            Ok(info) if x.col(0).iter().all(|v| v.is_finite()) => {
+                for (r, v) in rhs.iter_mut().zip(x.col(0).iter()) {
+                    *r = *v;
+                }
+                Ok(Some(info.iter_count))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// Factorise the assembled matrix: Cholesky when `symmetric`, else LU.
+    /// A Cholesky that meets a non-positive pivot reports a mechanism.
+    pub fn factor(&mut self, symmetric: bool) -> Result<Factor, StaticsError> {
+        let mat = self.assembled()?;
         if symmetric {
             if self.llt.is_none() {
                 self.llt = Some(

@@ -139,6 +139,10 @@ pub enum ReportKind {
     /// against the run's cost, and whether a failing setting was reported
     /// (issue 12: `accuracy.csv`, the Pareto and stability charts).
     Accuracy,
+    /// The static tangent E against the explicit runs of the same packing
+    /// (`shsdem study statics`: variants `small-strain` and the
+    /// `reference`, default `explicit`); `shsdem report` leaves it out.
+    Statics,
 }
 
 /// `[group.report]`.

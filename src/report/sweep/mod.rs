@@ -27,6 +27,7 @@ pub mod load;
 pub mod protocol;
 pub mod scaling;
 pub mod sensitivity;
+pub mod statics;
 pub mod stats;
 
 pub use load::{CaseEntry, CaseStatus, SweepData, load};

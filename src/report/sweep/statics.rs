@@ -1,0 +1,413 @@
+//! The static tangent against the explicit runs (issue 12, `shsdem study
+//! statics`): per packing of a `statics` group, E from one static solve
+//! (the initial tangent, [`crate::statics`]) beside two explicit readings
+//! of the same specimen:
+//!
+//! - the **small-strain slope**: the least-squares slope of stress on
+//!   strain of a slow run (variant [`SMALL_VARIANT`]) over a strain window
+//!   near zero, what a small-strain solve represents;
+//! - the **explicit E** of the paper's reading (10-90 % tangent of the
+//!   pre-failure window) and its initial slope, from the full run (the
+//!   group's `report.reference` variant, default [`EXPLICIT_VARIANT`]),
+//!   with its wall time.
+//!
+//! Unlike the rest of the report this runs computations (the static solves,
+//! ~1-2 s each at N = 2048): the study command calls it after the sweep,
+//! one solve at a time, so the wall times compare on an idle machine.
+
+use super::doc::Doc;
+use super::figures::curves::read_curve;
+use super::format::{Table, sig3};
+use super::load::{CaseEntry, SweepData};
+use crate::analysis::fit::linear_fit;
+use crate::error::{Error, Result};
+use crate::experiment::{BondLawKind, prepare};
+use crate::report::chart::{Axis, Chart, Layer, Mark, Panel};
+use crate::shs::Packing;
+use crate::statics::{StaticsOptions, specimen_modulus};
+use crate::sweep::config::ReportKind;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// Label of the slow small-strain variant in a statics group.
+pub const SMALL_VARIANT: &str = "small-strain";
+/// Default label of the full explicit variant.
+pub const EXPLICIT_VARIANT: &str = "explicit";
+/// R^2 of the small-strain fit from which its slope counts as read.
+pub const READABLE_R2: f64 = 0.99;
+
+/// How the small-strain slope is read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticsStudyOptions {
+    /// Strain window of the slope fit (after a start ramp, before the
+    /// curve's softening), lower and upper bound.
+    pub window: (f64, f64),
+}
+
+impl Default for StaticsStudyOptions {
+    fn default() -> Self {
+        Self {
+            window: (0.001, 0.004),
+        }
+    }
+}
+
+/// One packing: the static tangent and the explicit readings.
+#[derive(Debug, Clone, Serialize)]
+pub struct StaticsRow {
+    pub group: String,
+    pub phi: f64,
+    pub tau: f64,
+    pub n: usize,
+    pub seed: u64,
+    pub seating: String,
+    /// nu_c0 of the explicit run's record.
+    pub nu_c0: Option<f64>,
+    /// Static initial tangent, Pa.
+    pub e_static: f64,
+    /// Wall time of the static answer: specimen preparation and the
+    /// tangent solve, s.
+    pub static_seconds: f64,
+    /// Unknowns and LU/Cholesky factorisations of the tangent.
+    pub dofs: usize,
+    pub factorizations: usize,
+    /// Strain and stress (Pa) of the first bond failure in the linear
+    /// regime (static).
+    pub static_failure_strain: Option<f64>,
+    pub static_failure_stress: Option<f64>,
+    /// Explicit small-strain slope, Pa, and its fit's R^2.
+    pub e_small: Option<f64>,
+    pub e_small_r2: Option<f64>,
+    /// The small-strain run's compression wall time, s.
+    pub small_seconds: Option<f64>,
+    /// Explicit E (10-90 % tangent), Pa.
+    pub e_tangent: Option<f64>,
+    /// Explicit initial slope (5-25 % of the first-failure stress), Pa.
+    pub e_initial: Option<f64>,
+    /// Explicit first-failure strain and stress (Pa).
+    pub explicit_failure_strain: Option<f64>,
+    pub explicit_failure_stress: Option<f64>,
+    /// The full run's compression wall time, s, and steps.
+    pub explicit_seconds: Option<f64>,
+    pub explicit_steps: Option<u64>,
+}
+
+impl StaticsRow {
+    /// e_static / e_small - 1.
+    pub fn error_small(&self) -> Option<f64> {
+        self.e_small.map(|e| self.e_static / e - 1.0)
+    }
+    /// e_static / e_tangent - 1.
+    pub fn error_tangent(&self) -> Option<f64> {
+        self.e_tangent.map(|e| self.e_static / e - 1.0)
+    }
+    /// e_small / e_tangent - 1: the explicit curve's own departure from
+    /// linearity over the window of its E.
+    pub fn small_over_tangent(&self) -> Option<f64> {
+        Some(self.e_small? / self.e_tangent? - 1.0)
+    }
+    /// The small-strain slope is read off a straight stretch
+    /// (R^2 >= [`READABLE_R2`]); below, the slow run's stress is within its
+    /// dynamic noise (loose states, E ~ 1e2-1e3 Pa).
+    pub fn small_readable(&self) -> bool {
+        self.e_small_r2.is_some_and(|r2| r2 >= READABLE_R2)
+    }
+    /// Static over explicit first-failure strain, minus 1.
+    pub fn failure_strain_error(&self) -> Option<f64> {
+        Some(self.static_failure_strain? / self.explicit_failure_strain? - 1.0)
+    }
+    /// Explicit full-run time over the static time.
+    pub fn speedup(&self) -> Option<f64> {
+        self.explicit_seconds.map(|t| t / self.static_seconds)
+    }
+}
+
+/// Whether the sweep has statics groups.
+pub fn has_statics(data: &SweepData) -> bool {
+    data.groups
+        .iter()
+        .any(|g| g.report.kind == ReportKind::Statics)
+}
+
+fn same_specimen(a: &CaseEntry, b: &CaseEntry) -> bool {
+    a.id.group == b.id.group
+        && a.id.phi == b.id.phi
+        && a.id.tau == b.id.tau
+        && a.id.n == b.id.n
+        && a.id.seed == b.id.seed
+        && a.id.passes == b.id.passes
+        && a.id.seating == b.id.seating
+}
+
+/// The least-squares slope of `dir/curve.csv` over `window`.
+fn small_strain_slope(dir: &Path, window: (f64, f64)) -> Option<(f64, f64)> {
+    let curve = read_curve(dir)?;
+    let (x, y): (Vec<f64>, Vec<f64>) = curve
+        .iter()
+        .filter(|p| p.strain >= window.0 && p.strain <= window.1)
+        .map(|p| (p.strain, p.stress))
+        .unzip();
+    if x.len() < 5 {
+        return None;
+    }
+    linear_fit(&x, &y).map(|f| (f.slope, f.r2))
+}
+
+/// Run the static tangent of every explicit case of the statics groups
+/// and join it with the cases' readings. `progress` gets a line per
+/// packing.
+pub fn rows(
+    data: &SweepData,
+    opts: &StaticsStudyOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<Vec<StaticsRow>> {
+    let mut out = Vec::new();
+    for g in data
+        .groups
+        .iter()
+        .filter(|g| g.report.kind == ReportKind::Statics)
+    {
+        let reference = g.report.reference.as_deref().unwrap_or(EXPLICIT_VARIANT);
+        let cases: Vec<&CaseEntry> = data.cases_of(&g.name).collect();
+        for c in cases.iter().filter(|c| c.id.variant == reference) {
+            let small = cases
+                .iter()
+                .find(|s| s.id.variant == SMALL_VARIANT && same_specimen(c, s));
+            let params = c.params.clone().ok_or_else(|| {
+                Error::Other(format!(
+                    "statics: case {} has no parameters (case.json)",
+                    c.id.label()
+                ))
+            })?;
+            if params.bond.law() != BondLawKind::Pfc {
+                return Err(Error::Other(format!(
+                    "statics group `{}`: the static solve takes bond.law = \"pfc\" only, not `{}`",
+                    g.name,
+                    params.bond.law().name()
+                )));
+            }
+            let key = format!(
+                "N{}-phi{}-tau{}-s{}-p{}",
+                c.id.n, c.id.phi, c.id.tau, c.id.seed, c.id.passes
+            );
+            let ppath = data.root.join("packings").join(format!("{key}.json"));
+            let packing = Packing::load(&ppath)?;
+            let t0 = Instant::now();
+            let spec = prepare(&packing, &params)?;
+            let sopts = StaticsOptions {
+                path: false,
+                ..Default::default()
+            };
+            let m = specimen_modulus(&spec, &sopts)
+                .map_err(|e| Error::Other(format!("static modulus of {key}: {e}")))?;
+            let static_seconds = t0.elapsed().as_secs_f64();
+            let measured = c.measured();
+            let small_fit = small
+                .filter(|s| s.measured().is_some())
+                .and_then(|s| small_strain_slope(&s.dir, opts.window));
+            let row = StaticsRow {
+                group: g.name.clone(),
+                phi: c.id.phi,
+                tau: c.id.tau,
+                n: c.id.n,
+                seed: c.id.seed,
+                seating: c.id.seating.clone(),
+                nu_c0: measured.map(|m| m.nu_c0),
+                e_static: m.tangent_modulus,
+                static_seconds,
+                dofs: m.dofs,
+                factorizations: m.factorizations,
+                static_failure_strain: m.tangent_failure.map(|f| f.strain),
+                static_failure_stress: m.tangent_failure.map(|f| f.stress),
+                e_small: small_fit.map(|f| f.0),
+                e_small_r2: small_fit.map(|f| f.1),
+                small_seconds: small
+                    .and_then(|s| s.measured())
+                    .map(|m| m.compression_seconds),
+                e_tangent: measured.and_then(|m| m.e_tangent),
+                e_initial: measured.and_then(|m| m.e_initial),
+                explicit_failure_strain: measured
+                    .and_then(|m| m.first_failure.as_ref())
+                    .map(|f| f.strain),
+                explicit_failure_stress: measured
+                    .and_then(|m| m.first_failure.as_ref())
+                    .map(|f| f.stress),
+                explicit_seconds: measured.map(|m| m.compression_seconds),
+                explicit_steps: measured.map(|m| m.steps),
+            };
+            progress(&format!(
+                "({}, {}) seed {}: static E {:.4e} Pa in {:.2} s; explicit small-strain {} Pa, E {} Pa",
+                row.phi,
+                row.tau,
+                row.seed,
+                row.e_static,
+                row.static_seconds,
+                row.e_small.map_or("-".into(), sig3),
+                row.e_tangent.map_or("-".into(), sig3),
+            ));
+            out.push(row);
+        }
+    }
+    Ok(out)
+}
+
+/// `statics.csv`: one row per packing.
+pub fn write_csv(path: &Path, rows: &[StaticsRow]) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r)
+            .map_err(|e| Error::Other(format!("statics.csv: {e}")))?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::Other(format!("statics.csv: {e}")))?;
+    crate::io::write_atomic(path, &bytes)
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{:+.1} %", 100.0 * x))
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    Some(if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    })
+}
+
+/// Median and largest |x| of a column.
+fn median_max(rows: &[StaticsRow], f: impl Fn(&StaticsRow) -> Option<f64>) -> String {
+    let v: Vec<f64> = rows.iter().filter_map(|r| f(r).map(f64::abs)).collect();
+    let max = v.iter().copied().fold(f64::NAN, f64::max);
+    match median(v) {
+        Some(m) => format!("{:.1} % ({:.1} %)", 100.0 * m, 100.0 * max),
+        None => "-".into(),
+    }
+}
+
+/// The report section: the table per packing, the medians, the chart.
+pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
+    doc.h2("The static tangent against the explicit runs");
+    doc.para(&format!(
+        "Per packing: E from one static solve about the initial state (`shsdem modulus \
+         --tangent-only`), the explicit small-strain slope (least squares over strain \
+         {}-{} of the slow `{SMALL_VARIANT}` run), and the explicit E of the paper's reading \
+         (10-90 % tangent of the pre-failure window) of the full run. Errors are the static \
+         E over the explicit reading, minus 1. Times: the static answer (preparation and \
+         solve) against the full run's compression.",
+        opts.window.0, opts.window.1
+    ));
+    let mut t = Table::new([
+        "(phi0, tau)",
+        "seed",
+        "nu_c0",
+        "static E (Pa)",
+        "small-strain slope (Pa)",
+        "R^2",
+        "static / small-strain",
+        "explicit E (Pa)",
+        "static / explicit E",
+        "small-strain / explicit E",
+        "first failure strain static / explicit",
+        "static s",
+        "small-strain s",
+        "explicit s",
+        "explicit / static time",
+    ]);
+    for r in rows {
+        t.row([
+            format!("({}, {})", r.phi, r.tau),
+            r.seed.to_string(),
+            r.nu_c0.map_or("-".into(), |v| format!("{v:.3}")),
+            sig3(r.e_static),
+            r.e_small.map_or("-".into(), sig3),
+            r.e_small_r2.map_or("-".into(), |v| format!("{v:.4}")),
+            pct(r.error_small()),
+            r.e_tangent.map_or("-".into(), sig3),
+            pct(r.error_tangent()),
+            pct(r.small_over_tangent()),
+            pct(r.failure_strain_error()),
+            format!("{:.2}", r.static_seconds),
+            r.small_seconds.map_or("-".into(), |s| format!("{s:.1}")),
+            r.explicit_seconds.map_or("-".into(), |s| format!("{s:.1}")),
+            r.speedup().map_or("-".into(), |s| format!("{s:.0}x")),
+        ]);
+    }
+    doc.table(&t);
+    let speed: Vec<f64> = rows.iter().filter_map(StaticsRow::speedup).collect();
+    let readable: Vec<StaticsRow> = rows
+        .iter()
+        .filter(|r| r.small_readable())
+        .cloned()
+        .collect();
+    let within = readable
+        .iter()
+        .filter(|r| r.error_small().is_some_and(|e| e.abs() <= 0.02))
+        .count();
+    doc.para(&format!(
+        "The small-strain slope is read (R^2 >= {READABLE_R2}) at {} of {} packings; there the \
+         static tangent is within 2 % of it at {within}, |error| median (largest) {}. Static \
+         against the explicit E (10-90 % tangent), all packings: {}; the explicit curve's own \
+         small-strain slope against its E, where read: {}. First-failure strain, static linear \
+         regime against the explicit run: {}. Explicit (full run) over static wall time: median \
+         {} (range {}).",
+        readable.len(),
+        rows.len(),
+        median_max(&readable, StaticsRow::error_small),
+        median_max(rows, StaticsRow::error_tangent),
+        median_max(&readable, StaticsRow::small_over_tangent),
+        median_max(rows, StaticsRow::failure_strain_error),
+        median(speed.clone()).map_or("-".into(), |s| format!("{s:.0}x")),
+        if speed.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.0}x-{:.0}x",
+                speed.iter().copied().fold(f64::INFINITY, f64::min),
+                speed.iter().copied().fold(0.0, f64::max)
+            )
+        },
+    ));
+    let pts = |f: fn(&StaticsRow) -> Option<f64>, keep: &dyn Fn(&StaticsRow) -> bool| {
+        rows.iter()
+            .filter(|r| keep(r))
+            .filter_map(|r| Some((r.nu_c0?, 1.0 + f(r)?)))
+            .collect::<Vec<_>>()
+    };
+    let small = pts(StaticsRow::error_small, &StaticsRow::small_readable);
+    let unread = pts(StaticsRow::error_small, &|r| !r.small_readable());
+    let tangent = pts(StaticsRow::error_tangent, &|_| true);
+    let (lo, hi) = small
+        .iter()
+        .chain(&tangent)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    let mut panel = Panel::new(
+        "static tangent over the explicit reading",
+        Axis::linear("nu_c0"),
+        Axis::log("E static / E explicit"),
+    )
+    .with(Layer::new("over the small-strain slope", small, Mark::Markers).color(0))
+    .with(
+        Layer::new(
+            format!("the same, slope not read (R^2 < {READABLE_R2})"),
+            unread,
+            Mark::Hollow,
+        )
+        .color(0),
+    )
+    .with(Layer::new("over the explicit E (10-90 %)", tangent, Mark::Markers).color(1));
+    if lo.is_finite() {
+        panel = panel.with(Layer::new("", vec![(lo, 1.0), (hi, 1.0)], Mark::Dashed).color(6));
+    }
+    let cap = "Static tangent E over the explicit readings";
+    doc.figure("statics_ratio", cap, &Chart::new(cap, vec![panel]));
+}

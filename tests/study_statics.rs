@@ -1,0 +1,92 @@
+//! `shsdem study statics --quick`: the static tangent against the explicit
+//! runs of the same packing, end to end (N = 256, one packing, ~1 s).
+//!
+//! At N = 256, (0.3, 0.13), seed 3 the static tangent was measured +2.2 %
+//! above the explicit small-strain slope (strain 0.001-0.004 of a run at
+//! 0.002 m/s) and -3.9 % below the explicit E (10-90 % tangent, the
+//! paper's protocol): the explicit curve softens by 6 % between its first
+//! rows and its E window, which a small-strain solve cannot follow. The
+//! bands below are those numbers with a margin; a wrong stiffness in the
+//! assembly or a slope read off the wrong window leaves them.
+
+mod common;
+use common::shsdem;
+use std::collections::HashMap;
+
+#[test]
+fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("st");
+    let o = shsdem(&[
+        "study",
+        "statics",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--quiet",
+    ]);
+    assert!(
+        o.status.success(),
+        "study failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut r = csv::Reader::from_path(out.join("statics.csv")).expect("statics.csv");
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let rows: Vec<HashMap<String, String>> = r
+        .records()
+        .map(|rec| {
+            head.iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let row = &rows[0];
+    let num = |k: &str| -> f64 {
+        row[k]
+            .parse()
+            .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", row[k]))
+    };
+    let (e_static, e_small, e_tangent) = (num("e_static"), num("e_small"), num("e_tangent"));
+    // static against the small-strain slope: measured +2.2 %
+    let small = e_static / e_small - 1.0;
+    assert!(
+        (-0.02..0.05).contains(&small),
+        "static / small-strain - 1 = {small}"
+    );
+    // static against the explicit E: measured -3.9 %
+    let tangent = e_static / e_tangent - 1.0;
+    assert!(
+        (-0.07..0.0).contains(&tangent),
+        "static / explicit E - 1 = {tangent}"
+    );
+    // the slow run's first rows are a straight line
+    assert!(num("e_small_r2") > 0.99, "{row:?}");
+    // the full explicit run reached its first failure, the static tangent
+    // predicts one in the linear regime
+    assert!(num("explicit_failure_strain") > 0.0);
+    assert!(num("static_failure_strain") > 0.0);
+    assert!(num("dofs") > 0.0 && num("factorizations") >= 1.0);
+    let md = std::fs::read_to_string(out.join("statics.md")).unwrap();
+    assert!(md.contains("static / small-strain"), "{md}");
+    assert!(out.join("figures/statics_ratio.png").is_file());
+
+    // a bad window is refused by name before anything runs
+    let o = shsdem(&[
+        "study",
+        "statics",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--window",
+        "0.004",
+        "0.001",
+        "--quiet",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--window"), "{err}");
+}
