@@ -314,7 +314,10 @@ pub fn static_modulus<B: LinearBond>(
     let mut path_failure = None;
     let zero_loads = vec![BondLoad::default(); net.bonds.len()];
     let mut k = 0usize;
-    while opts.path {
+    loop {
+        if !opts.path {
+            break;
+        }
         k += 1;
         let strain = step * k as f64;
         if strain > opts.max_strain * (1.0 + 1e-12) {

@@ -177,12 +177,14 @@ impl BlockMatrix {
         let mut x = faer::Mat::<f64>::zeros(n, 1);
         let pre = FactorPrecond { factor, n };
         let ident = faer::matrix_free::IdentityPrecond { dim: n };
-        let mut params = BicgParams::default();
-        // x = 0 given explicitly: faer 0.24.4's `Zero` leaves the first
-        // residual uninitialised (it reads r without setting r = b)
-        params.initial_guess = InitialGuessStatus::MaybeNonZero;
-        params.rel_tolerance = rel_tolerance;
-        params.max_iters = max_iterations;
+        let params = BicgParams {
+            // x = 0 given explicitly: faer 0.24.4's `Zero` leaves the first
+            // residual uninitialised (it reads r without setting r = b)
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            rel_tolerance,
+            max_iters: max_iterations,
+            ..Default::default()
+        };
         let mut buf = MemBuffer::new(bicgstab_scratch(&ident, &pre, &mat, 1, Par::Seq));
         let result = bicgstab(
             x.as_mut(),
