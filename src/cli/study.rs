@@ -51,6 +51,9 @@ pub struct StaticsArgs {
     /// Strain window of the explicit small-strain slope, lower and upper bound.
     #[arg(long, num_args = 2, value_names = ["LO", "HI"], default_values_t = [0.001, 0.004])]
     pub window: Vec<f64>,
+    /// Also follow each packing's static load path (contacts closing, small strain) and fit it like the explicit E (~10x the tangent's cost).
+    #[arg(long)]
+    pub path: bool,
     /// Markdown report to write (default DIR/statics.md; statics.csv and figures/ beside it).
     #[arg(long, value_name = "FILE.md")]
     pub report: Option<PathBuf>,
@@ -177,7 +180,10 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
             a.out.display()
         );
     }
-    let opts = StaticsStudyOptions { window: (lo, hi) };
+    let opts = StaticsStudyOptions {
+        window: (lo, hi),
+        path: a.path,
+    };
     let quiet = a.quiet;
     let rows = rows(&data, &opts, |l| {
         if !quiet {

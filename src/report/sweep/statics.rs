@@ -43,12 +43,17 @@ pub struct StaticsStudyOptions {
     /// Strain window of the slope fit (after a start ramp, before the
     /// curve's softening), lower and upper bound.
     pub window: (f64, f64),
+    /// Also follow the static load path (contacts closing, small strain)
+    /// to its first failure and fit it by the explicit rule (the
+    /// window-matched E; ~10x the tangent's cost).
+    pub path: bool,
 }
 
 impl Default for StaticsStudyOptions {
     fn default() -> Self {
         Self {
             window: (0.001, 0.004),
+            path: false,
         }
     }
 }
@@ -69,6 +74,10 @@ pub struct StaticsRow {
     /// Wall time of the static answer: specimen preparation and the
     /// tangent solve, s.
     pub static_seconds: f64,
+    /// Window-matched E of the static load path, Pa, and the path's wall
+    /// time, s (with `path`).
+    pub e_path: Option<f64>,
+    pub path_seconds: Option<f64>,
     /// Unknowns and LU/Cholesky factorisations of the tangent.
     pub dofs: usize,
     pub factorizations: usize,
@@ -101,6 +110,10 @@ impl StaticsRow {
     /// e_static / e_tangent - 1.
     pub fn error_tangent(&self) -> Option<f64> {
         self.e_tangent.map(|e| self.e_static / e - 1.0)
+    }
+    /// e_path / e_tangent - 1.
+    pub fn path_error(&self) -> Option<f64> {
+        Some(self.e_path? / self.e_tangent? - 1.0)
     }
     /// e_small / e_tangent - 1: the explicit curve's own departure from
     /// linearity over the window of its E.
@@ -202,6 +215,23 @@ pub fn rows(
             let m = specimen_modulus(&spec, &sopts)
                 .map_err(|e| Error::Other(format!("static modulus of {key}: {e}")))?;
             let static_seconds = t0.elapsed().as_secs_f64();
+            let path = if opts.path {
+                let t1 = Instant::now();
+                let full = specimen_modulus(
+                    &spec,
+                    &StaticsOptions {
+                        row_strain_interval: params.compression.output_strain_interval,
+                        ..Default::default()
+                    },
+                )
+                .map_err(|e| Error::Other(format!("static load path of {key}: {e}")))?;
+                Some((
+                    full.window_modulus.map(|w| w.modulus),
+                    t1.elapsed().as_secs_f64(),
+                ))
+            } else {
+                None
+            };
             let measured = c.measured();
             let small_fit = small
                 .filter(|s| s.measured().is_some())
@@ -216,6 +246,8 @@ pub fn rows(
                 nu_c0: measured.map(|m| m.nu_c0),
                 e_static: m.tangent_modulus,
                 static_seconds,
+                e_path: path.and_then(|p| p.0),
+                path_seconds: path.map(|p| p.1),
                 dofs: m.dofs,
                 factorizations: m.factorizations,
                 static_failure_strain: m.tangent_failure.map(|f| f.strain),
@@ -315,6 +347,7 @@ pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
         "explicit E (Pa)",
         "static / explicit E",
         "small-strain / explicit E",
+        "static path / explicit E",
         "first failure strain static / explicit",
         "static s",
         "small-strain s",
@@ -333,6 +366,7 @@ pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
             r.e_tangent.map_or("-".into(), sig3),
             pct(r.error_tangent()),
             pct(r.small_over_tangent()),
+            pct(r.path_error()),
             pct(r.failure_strain_error()),
             format!("{:.2}", r.static_seconds),
             r.small_seconds.map_or("-".into(), |s| format!("{s:.1}")),
@@ -356,7 +390,8 @@ pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
          static tangent is within 2 % of it at {within}, |error| median (largest) {}. Static \
          against the explicit E (10-90 % tangent), all packings: {}; the explicit curve's own \
          small-strain slope against its E, where read: {}. First-failure strain, static linear \
-         regime against the explicit run: {}. Explicit (full run) over static wall time: median \
+         regime against the explicit run: {}. Window-matched E of the static load path \
+         against the explicit E, where followed: {}. Explicit (full run) over static wall time: median \
          {} (range {}).",
         readable.len(),
         rows.len(),
@@ -364,6 +399,7 @@ pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
         median_max(rows, StaticsRow::error_tangent),
         median_max(&readable, StaticsRow::small_over_tangent),
         median_max(rows, StaticsRow::failure_strain_error),
+        median_max(rows, StaticsRow::path_error),
         median(speed.clone()).map_or("-".into(), |s| format!("{s:.0}x")),
         if speed.is_empty() {
             "-".to_string()
