@@ -185,7 +185,7 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
         path: a.path,
     };
     let quiet = a.quiet;
-    let rows = rows(&data, &opts, |l| {
+    let found = rows(&data, &opts, |l| {
         if !quiet {
             eprintln!("statics: {l}");
         }
@@ -197,7 +197,7 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
         .unwrap_or(std::path::Path::new("."))
         .to_path_buf();
     let csv = md.with_file_name("statics.csv");
-    write_csv(&csv, &rows)?;
+    write_csv(&csv, &found.rows)?;
     let mut doc = Doc::new(&base.join("figures"));
     let command: Vec<String> = std::env::args()
         .enumerate()
@@ -213,13 +213,13 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
         shsdem::io::program_version(),
         a.out.display()
     ));
-    section(&mut doc, &rows, &opts);
+    section(&mut doc, &found, &opts);
     shsdem::io::write_atomic(&md, doc.md.as_bytes())?;
     println!(
         "wrote {} and {} ({} packings, {} figures)",
         md.display(),
         csv.display(),
-        rows.len(),
+        found.rows.len(),
         doc.figures.len() / 2
     );
     Ok(())

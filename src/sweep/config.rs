@@ -285,11 +285,13 @@ impl Case {
 
     /// Key of the packing this case needs (cases sharing it share the file).
     pub fn packing_key(&self) -> String {
-        format!(
-            "N{}-phi{}-tau{}-s{}-p{}",
-            self.n, self.phi, self.tau, self.seed, self.passes
-        )
+        packing_key(self.n, self.phi, self.tau, self.seed, self.passes)
     }
+}
+
+/// The name of a packing file in a sweep's `packings/` (without `.json`).
+pub fn packing_key(n: usize, phi: f64, tau: f64, seed: u64, passes: u64) -> String {
+    format!("N{n}-phi{phi}-tau{tau}-s{seed}-p{passes}")
 }
 
 /// The readable label of a case ([`Case::label`], `CaseId::label`).

@@ -25,7 +25,7 @@ use crate::experiment::{BondLawKind, prepare};
 use crate::report::chart::{Axis, Chart, Layer, Mark, Panel};
 use crate::shs::Packing;
 use crate::statics::{StaticsOptions, specimen_modulus};
-use crate::sweep::config::ReportKind;
+use crate::sweep::config::{ReportKind, packing_key};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -78,6 +78,8 @@ pub struct StaticsRow {
     /// time, s (with `path`).
     pub e_path: Option<f64>,
     pub path_seconds: Option<f64>,
+    /// Why the path has no E (no failure on it, or no convergence).
+    pub path_note: Option<String>,
     /// Unknowns and LU/Cholesky factorisations of the tangent.
     pub dofs: usize,
     pub factorizations: usize,
@@ -174,8 +176,9 @@ pub fn rows(
     data: &SweepData,
     opts: &StaticsStudyOptions,
     mut progress: impl FnMut(&str),
-) -> Result<Vec<StaticsRow>> {
+) -> Result<StaticsRows> {
     let mut out = Vec::new();
+    let mut unsolved = Vec::new();
     for g in data
         .groups
         .iter()
@@ -200,10 +203,7 @@ pub fn rows(
                     params.bond.law().name()
                 )));
             }
-            let key = format!(
-                "N{}-phi{}-tau{}-s{}-p{}",
-                c.id.n, c.id.phi, c.id.tau, c.id.seed, c.id.passes
-            );
+            let key = packing_key(c.id.n, c.id.phi, c.id.tau, c.id.seed, c.id.passes);
             let ppath = data.root.join("packings").join(format!("{key}.json"));
             let packing = Packing::load(&ppath)?;
             let t0 = Instant::now();
@@ -212,10 +212,21 @@ pub fn rows(
                 path: false,
                 ..Default::default()
             };
-            let m = specimen_modulus(&spec, &sopts)
-                .map_err(|e| Error::Other(format!("static modulus of {key}: {e}")))?;
+            let m = match specimen_modulus(&spec, &sopts) {
+                Ok(m) => m,
+                Err(e) => {
+                    // a packing without a static answer (no load path, a
+                    // mechanism) is a finding of the study, not its end
+                    let why = format!("({}, {}) seed {}: {e}", c.id.phi, c.id.tau, c.id.seed);
+                    progress(&format!("no static tangent: {why}"));
+                    unsolved.push(why);
+                    continue;
+                }
+            };
             let static_seconds = t0.elapsed().as_secs_f64();
-            let path = if opts.path {
+            // a path that does not converge is a finding of the row, not
+            // the end of the study
+            let (path, path_note) = if opts.path {
                 let t1 = Instant::now();
                 let full = specimen_modulus(
                     &spec,
@@ -223,14 +234,17 @@ pub fn rows(
                         row_strain_interval: params.compression.output_strain_interval,
                         ..Default::default()
                     },
-                )
-                .map_err(|e| Error::Other(format!("static load path of {key}: {e}")))?;
-                Some((
-                    full.window_modulus.map(|w| w.modulus),
-                    t1.elapsed().as_secs_f64(),
-                ))
+                );
+                let secs = t1.elapsed().as_secs_f64();
+                match full {
+                    Ok(full) => (
+                        Some((full.window_modulus.map(|w| w.modulus), secs)),
+                        full.window_note,
+                    ),
+                    Err(e) => (Some((None, secs)), Some(e.to_string())),
+                }
             } else {
-                None
+                (None, None)
             };
             let measured = c.measured();
             let small_fit = small
@@ -248,6 +262,7 @@ pub fn rows(
                 static_seconds,
                 e_path: path.and_then(|p| p.0),
                 path_seconds: path.map(|p| p.1),
+                path_note,
                 dofs: m.dofs,
                 factorizations: m.factorizations,
                 static_failure_strain: m.tangent_failure.map(|f| f.strain),
@@ -281,7 +296,19 @@ pub fn rows(
             out.push(row);
         }
     }
-    Ok(out)
+    Ok(StaticsRows {
+        rows: out,
+        unsolved,
+    })
+}
+
+/// What [`rows`] found.
+#[derive(Debug, Clone)]
+pub struct StaticsRows {
+    /// One per packing with a static tangent.
+    pub rows: Vec<StaticsRow>,
+    /// "(phi0, tau) seed s: why" of each packing without one.
+    pub unsolved: Vec<String>,
 }
 
 /// `statics.csv`: one row per packing.
@@ -325,7 +352,8 @@ fn median_max(rows: &[StaticsRow], f: impl Fn(&StaticsRow) -> Option<f64>) -> St
 }
 
 /// The report section: the table per packing, the medians, the chart.
-pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
+pub fn section(doc: &mut Doc, found: &StaticsRows, opts: &StaticsStudyOptions) {
+    let rows = &found.rows[..];
     doc.h2("The static tangent against the explicit runs");
     doc.para(&format!(
         "Per packing: E from one static solve about the initial state (`shsdem modulus \
@@ -411,6 +439,25 @@ pub fn section(doc: &mut Doc, rows: &[StaticsRow], opts: &StaticsStudyOptions) {
             )
         },
     ));
+    let notes: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            let n = r.path_note.as_ref()?;
+            Some(format!("({}, {}) seed {}: {n}", r.phi, r.tau, r.seed))
+        })
+        .collect();
+    if !found.unsolved.is_empty() {
+        doc.para(&format!(
+            "No static tangent: {}.",
+            found.unsolved.join("; ")
+        ));
+    }
+    if !notes.is_empty() {
+        doc.para(&format!(
+            "Static load path without an E: {}.",
+            notes.join("; ")
+        ));
+    }
     let pts = |f: fn(&StaticsRow) -> Option<f64>, keep: &dyn Fn(&StaticsRow) -> bool| {
         rows.iter()
             .filter(|r| keep(r))
