@@ -94,38 +94,60 @@ pub fn run(a: StudyArgs) -> anyhow::Result<()> {
     }
 }
 
-fn run_accuracy(a: AccuracyArgs) -> anyhow::Result<()> {
-    let config = match &a.config {
+/// Run a study's sweep: the given sweep file, or the built-in one
+/// (`builtin`: file name and text) written to `out`. Failed cases are
+/// findings of the study (warned, the report says which); an interrupted
+/// sweep ends the study with its error.
+fn run_study_sweep(
+    out: &std::path::Path,
+    config: Option<&PathBuf>,
+    builtin: (&str, &str),
+    jobs: usize,
+    quiet: bool,
+    reuse: &[PathBuf],
+) -> anyhow::Result<()> {
+    let config = match config {
         Some(p) => p.clone(),
         None => {
-            let (name, text) = if a.quick {
-                ("accuracy_quick.toml", ACCURACY_QUICK_TOML)
-            } else {
-                ("accuracy.toml", ACCURACY_TOML)
-            };
-            let p = a.out.join(name);
-            shsdem::io::write_atomic(&p, text.as_bytes())?;
+            let p = out.join(builtin.0);
+            std::fs::create_dir_all(out)?;
+            shsdem::io::write_atomic(&p, builtin.1.as_bytes())?;
             p
         }
     };
     let swept = super::sweep::run(SweepArgs {
         config,
-        out: a.out.clone(),
-        jobs: a.jobs,
+        out: out.to_path_buf(),
+        jobs,
         case: None,
         emit: None,
         dry_run: false,
-        quiet: a.quiet,
-        reuse: a.reuse.clone(),
+        quiet,
+        reuse: reuse.to_vec(),
     });
-    // failed cases are findings of the study (a setting that could not
-    // run); the report says which. An interrupted sweep has no report.
     if let Err(e) = &swept {
         if e.to_string().starts_with("sweep interrupted") {
             return swept;
         }
         eprintln!("warning: {e:#}");
     }
+    Ok(())
+}
+
+fn run_accuracy(a: AccuracyArgs) -> anyhow::Result<()> {
+    let builtin = if a.quick {
+        ("accuracy_quick.toml", ACCURACY_QUICK_TOML)
+    } else {
+        ("accuracy.toml", ACCURACY_TOML)
+    };
+    run_study_sweep(
+        &a.out,
+        a.config.as_ref(),
+        builtin,
+        a.jobs,
+        a.quiet,
+        &a.reuse,
+    )?;
     super::report::run(ReportArgs {
         dir: a.out.clone(),
         out: a.report.clone(),
@@ -143,36 +165,19 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
     if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo && hi < 1.0) {
         anyhow::bail!("--window {lo} {hi}: need 0 <= LO < HI < 1 (strains)");
     }
-    let config = match &a.config {
-        Some(p) => p.clone(),
-        None => {
-            let (name, text) = if a.quick {
-                ("statics_quick.toml", STATICS_QUICK_TOML)
-            } else {
-                ("statics.toml", STATICS_TOML)
-            };
-            let p = a.out.join(name);
-            std::fs::create_dir_all(&a.out)?;
-            shsdem::io::write_atomic(&p, text.as_bytes())?;
-            p
-        }
+    let builtin = if a.quick {
+        ("statics_quick.toml", STATICS_QUICK_TOML)
+    } else {
+        ("statics.toml", STATICS_TOML)
     };
-    let swept = super::sweep::run(SweepArgs {
-        config,
-        out: a.out.clone(),
-        jobs: a.jobs,
-        case: None,
-        emit: None,
-        dry_run: false,
-        quiet: a.quiet,
-        reuse: a.reuse.clone(),
-    });
-    if let Err(e) = &swept {
-        if e.to_string().starts_with("sweep interrupted") {
-            return swept;
-        }
-        eprintln!("warning: {e:#}");
-    }
+    run_study_sweep(
+        &a.out,
+        a.config.as_ref(),
+        builtin,
+        a.jobs,
+        a.quiet,
+        &a.reuse,
+    )?;
     let data = shsdem::report::sweep::load(&a.out)?;
     if !has_statics(&data) {
         anyhow::bail!(
