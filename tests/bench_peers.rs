@@ -5,26 +5,7 @@
 //! wheel of `./validation/setup.sh` (run by CI); fails without it.
 
 mod common;
-use common::shsdem;
-use std::collections::HashMap;
-
-fn read_csv(path: &std::path::Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            head.iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
-fn num(r: &HashMap<String, String>, k: &str) -> f64 {
-    r[k].parse()
-        .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", r[k]))
-}
+use common::{num, read_csv_rows as read_csv, shsdem};
 
 #[test]
 fn peer_bench_rows_compare_the_same_scene() {

@@ -7,35 +7,14 @@
 //! inputs from another sweep directory.
 
 mod common;
-use common::shsdem;
-use std::collections::HashMap;
-use std::path::Path;
+use common::{CsvRow, num, read_csv_rows as read_csv, shsdem};
 
-type Row = HashMap<String, String>;
-
-fn read_csv(p: &Path) -> Vec<Row> {
-    let mut r = csv::Reader::from_path(p).expect("accuracy.csv");
-    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            head.iter()
-                .cloned()
-                .zip(rec.iter().map(String::from))
-                .collect()
-        })
-        .collect()
-}
+type Row = CsvRow;
 
 fn row<'a>(rows: &'a [Row], group: &str, setting: &str) -> &'a Row {
     rows.iter()
         .find(|r| r["group"] == group && r["setting"] == setting)
         .unwrap_or_else(|| panic!("no row {group}/{setting} in {rows:?}"))
-}
-
-fn num(r: &Row, k: &str) -> f64 {
-    r[k].parse()
-        .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", r[k]))
 }
 
 #[test]

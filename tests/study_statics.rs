@@ -10,8 +10,7 @@
 //! assembly or a slope read off the wrong window leaves them.
 
 mod common;
-use common::shsdem;
-use std::collections::HashMap;
+use common::{num, read_csv_rows, shsdem};
 
 #[test]
 fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
@@ -32,24 +31,10 @@ fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
         "study failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let mut r = csv::Reader::from_path(out.join("statics.csv")).expect("statics.csv");
-    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    let rows: Vec<HashMap<String, String>> = r
-        .records()
-        .map(|rec| {
-            head.iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect();
+    let rows = read_csv_rows(&out.join("statics.csv"));
     assert_eq!(rows.len(), 1, "{rows:?}");
     let row = &rows[0];
-    let num = |k: &str| -> f64 {
-        row[k]
-            .parse()
-            .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", row[k]))
-    };
+    let num = |k: &str| num(row, k);
     let (e_static, e_small, e_tangent) = (num("e_static"), num("e_small"), num("e_tangent"));
     // static against the small-strain slope: measured +2.2 %
     let small = e_static / e_small - 1.0;

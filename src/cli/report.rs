@@ -24,6 +24,16 @@ pub struct ReportArgs {
     pub against: Vec<PathBuf>,
 }
 
+/// This process's command line as a report quotes it (the program as
+/// `shsdem`, whatever path it was started by).
+pub fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(k, s)| if k == 0 { "shsdem".into() } else { s })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// The commit of the working directory's git checkout, or "unknown".
 fn git_commit() -> String {
     std::process::Command::new("git")
@@ -41,13 +51,9 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
     if a.replicates == 0 {
         anyhow::bail!("--replicates 0: at least 1 bootstrap replicate");
     }
-    let command: Vec<String> = std::env::args()
-        .enumerate()
-        .map(|(k, s)| if k == 0 { "shsdem".into() } else { s })
-        .collect();
     let opts = ReportOptions {
         out: a.out.clone(),
-        command: command.join(" "),
+        command: command_line(),
         commit: git_commit(),
         scaling: ScalingOptions {
             replicates: a.replicates,

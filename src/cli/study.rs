@@ -204,17 +204,13 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
     let csv = md.with_file_name("statics.csv");
     write_csv(&csv, &found.rows)?;
     let mut doc = Doc::new(&base.join("figures"));
-    let command: Vec<String> = std::env::args()
-        .enumerate()
-        .map(|(k, s)| if k == 0 { "shsdem".into() } else { s })
-        .collect();
     doc.h1(&format!(
         "Static tangent against explicit: {}",
         data.manifest.name
     ));
     doc.para(&format!(
         "Command: `{}`; program {}; sweep {}; every row in [statics.csv](statics.csv).",
-        command.join(" "),
+        super::report::command_line(),
         shsdem::io::program_version(),
         a.out.display()
     ));

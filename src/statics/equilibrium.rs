@@ -177,10 +177,6 @@ pub struct EquilibriumSolver<'n> {
     pub factorizations: usize,
     /// Triangular solves done.
     pub solves: usize,
-    /// Newton steps solved iteratively, preconditioned by an earlier
-    /// factor, and their BiCGSTAB iterations.
-    pub krylov_solves: usize,
-    pub krylov_iterations: usize,
 }
 
 /// BiCGSTAB's relative tolerance on a Newton step (an inexact Newton step:
@@ -228,8 +224,6 @@ impl<'n> EquilibriumSolver<'n> {
             factor: None,
             factorizations: 0,
             solves: 0,
-            krylov_solves: 0,
-            krylov_iterations: 0,
         })
     }
 
@@ -592,35 +586,31 @@ impl<'n> EquilibriumSolver<'n> {
             }
             iterations += 1;
             let sig = Self::signature(&lin);
-            let mut solved = false;
-            if refactor || !matches!(&self.factor, Some((_, s)) if *s == sig) {
+            let stale = refactor || !matches!(&self.factor, Some((_, s)) if *s == sig);
+            if stale {
+                // (dq is the assembly's scratch right-hand side)
                 self.assemble(delta, load, &lin, &mut dq);
-                // the last factor preconditions the new tangent (it differs
-                // in the contacts whose state changed); refactorise only
-                // when that does not converge quickly
-                if let Some((f, _)) = self.factor.as_ref().filter(|_| krylov) {
-                    dq.copy_from_slice(&res.vector);
-                    if let Some(k) = self.matrix.solve_preconditioned(
-                        f,
-                        &mut dq,
-                        KRYLOV_TOLERANCE,
-                        KRYLOV_ITERATIONS,
-                    )? {
-                        self.krylov_solves += 1;
-                        self.krylov_iterations += k;
-                        solved = true;
-                    }
-                }
-                if !solved {
+            }
+            dq.copy_from_slice(&res.vector);
+            // a stale factor preconditions the new tangent (it differs in
+            // the contacts whose state changed); refactorise only when that
+            // does not converge quickly
+            let iterated = stale
+                && match self.factor.as_ref().filter(|_| krylov) {
+                    Some((f, _)) => self
+                        .matrix
+                        .solve_preconditioned(f, &mut dq, KRYLOV_TOLERANCE, KRYLOV_ITERATIONS)?
+                        .is_some(),
+                    None => false,
+                };
+            if !iterated {
+                if stale {
                     let symmetric = !lin.iter().any(|t| t.active && t.slip);
                     let f = self.matrix.factor(symmetric)?;
                     self.factorizations += 1;
                     self.factor = Some((f, sig));
                 }
-            }
-            if !solved {
                 let (f, _) = self.factor.as_ref().expect("factor set");
-                dq.copy_from_slice(&res.vector);
                 f.solve_in_place(&mut dq);
                 self.solves += 1;
             }

@@ -163,7 +163,8 @@ impl BlockMatrix {
     /// of a nearby matrix (the same network with a few contacts in another
     /// state: the two differ by a low-rank term, so few iterations
     /// suffice). `None` when it does not reach `rel_tolerance` of |rhs|
-    /// within `max_iterations` (refactorise then); else the iterations.
+    /// within `max_iterations` (refactorise then; `rhs` is left as it
+    /// was); else the iterations.
     pub fn solve_preconditioned(
         &self,
         factor: &Factor,

@@ -7,6 +7,29 @@ use shsdem::space::PeriodicBox;
 use std::f64::consts::PI;
 use std::process::{Command, Output};
 
+/// One row of a CSV the program wrote, by column name.
+pub type CsvRow = std::collections::HashMap<String, String>;
+
+/// Every row of the CSV at `path`.
+pub fn read_csv_rows(path: &std::path::Path) -> Vec<CsvRow> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            head.iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+/// Column `k` of `r` as a number (a panic names the column otherwise).
+pub fn num(r: &CsvRow, k: &str) -> f64 {
+    r[k].parse()
+        .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", r[k]))
+}
+
 /// Run the `shsdem` binary with `args` and its output captured.
 pub fn shsdem(args: &[&str]) -> Output {
     shsdem_with_env(args, &[])

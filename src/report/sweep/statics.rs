@@ -20,6 +20,7 @@ use super::figures::curves::read_curve;
 use super::format::{Table, sig3};
 use super::load::{CaseEntry, SweepData};
 use crate::analysis::fit::linear_fit;
+use crate::analysis::scaling::quantile;
 use crate::error::{Error, Result};
 use crate::experiment::{BondLawKind, prepare};
 use crate::report::chart::{Axis, Chart, Layer, Mark, Panel};
@@ -75,7 +76,7 @@ pub struct StaticsRow {
     /// tangent solve, s.
     pub static_seconds: f64,
     /// Window-matched E of the static load path, Pa, and the path's wall
-    /// time, s (with `path`).
+    /// time after the tangent, s (with `path`).
     pub e_path: Option<f64>,
     pub path_seconds: Option<f64>,
     /// Why the path has no E (no failure on it, or no convergence).
@@ -208,11 +209,37 @@ pub fn rows(
             let packing = Packing::load(&ppath)?;
             let t0 = Instant::now();
             let spec = prepare(&packing, &params)?;
-            let sopts = StaticsOptions {
+            let prepare_seconds = t0.elapsed().as_secs_f64();
+            let tangent_only = StaticsOptions {
                 path: false,
                 ..Default::default()
             };
-            let m = match specimen_modulus(&spec, &sopts) {
+            // with the path one solve gives both (its tangent is the
+            // tangent-only solve's); a path that does not converge is a
+            // finding of the row, not the end of the study, and the
+            // tangent is then solved alone
+            let (solved, path_seconds, path_note) = if opts.path {
+                let t1 = Instant::now();
+                let with_path = StaticsOptions {
+                    row_strain_interval: params.compression.output_strain_interval,
+                    ..Default::default()
+                };
+                match specimen_modulus(&spec, &with_path) {
+                    Ok(full) => {
+                        let secs = full.seconds - full.seconds_tangent;
+                        let note = full.window_note.clone();
+                        (Ok(full), Some(secs), note)
+                    }
+                    Err(e) => (
+                        specimen_modulus(&spec, &tangent_only),
+                        Some(t1.elapsed().as_secs_f64()),
+                        Some(e.to_string()),
+                    ),
+                }
+            } else {
+                (specimen_modulus(&spec, &tangent_only), None, None)
+            };
+            let m = match solved {
                 Ok(m) => m,
                 Err(e) => {
                     // a packing without a static answer (no load path, a
@@ -223,29 +250,7 @@ pub fn rows(
                     continue;
                 }
             };
-            let static_seconds = t0.elapsed().as_secs_f64();
-            // a path that does not converge is a finding of the row, not
-            // the end of the study
-            let (path, path_note) = if opts.path {
-                let t1 = Instant::now();
-                let full = specimen_modulus(
-                    &spec,
-                    &StaticsOptions {
-                        row_strain_interval: params.compression.output_strain_interval,
-                        ..Default::default()
-                    },
-                );
-                let secs = t1.elapsed().as_secs_f64();
-                match full {
-                    Ok(full) => (
-                        Some((full.window_modulus.map(|w| w.modulus), secs)),
-                        full.window_note,
-                    ),
-                    Err(e) => (Some((None, secs)), Some(e.to_string())),
-                }
-            } else {
-                (None, None)
-            };
+            let static_seconds = prepare_seconds + m.seconds_tangent;
             let measured = c.measured();
             let small_fit = small
                 .filter(|s| s.measured().is_some())
@@ -260,8 +265,8 @@ pub fn rows(
                 nu_c0: measured.map(|m| m.nu_c0),
                 e_static: m.tangent_modulus,
                 static_seconds,
-                e_path: path.and_then(|p| p.0),
-                path_seconds: path.map(|p| p.1),
+                e_path: m.window_modulus.map(|w| w.modulus),
+                path_seconds,
                 path_note,
                 dofs: m.dofs,
                 factorizations: m.factorizations,
@@ -333,12 +338,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
         return None;
     }
     v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    })
+    Some(quantile(&v, 0.5))
 }
 
 /// Median and largest |x| of a column.
