@@ -173,3 +173,56 @@ fn bonded_cantilever_tip_deflection() {
     // the clamp carries the load: reaction on the held sphere
     assert!(rel(eq.reaction_bottom, p) < 1e-9, "{}", eq.reaction_bottom);
 }
+
+/// A failed bond leaves its pair's contact: in the touching lattice with
+/// the 9 vertical bonds of one layer gap broken, each column is nz - 2
+/// springs kn_b A + kn in series with one contact kn, so
+/// E = (nz - 1) / a / ((nz - 2) / (kn_b A + kn) + 1 / kn). A ground spring
+/// of 1e-9 kn on every unknown moves E by about that fraction.
+#[test]
+fn broken_bonds_leave_the_contact_in_series() {
+    let m = MaterialParams::default();
+    let (kb, kn) = stiffnesses(&m);
+    let nz = 6;
+    let (sim, member, h, area, a) = lattice(nz, 0.0);
+    let net = Network::new(&sim, &member, &NetworkOptions::default()).unwrap();
+    let z0 = sim.state().position[0].z;
+    // the vertical bonds between layers 2 and 3
+    let layer = |i: usize| ((sim.state().position[i].z - z0) / a).round() as usize;
+    let cut: Vec<usize> = (0..net.bonds.len())
+        .filter(|&k| {
+            let l = &net.bonds[k].link;
+            let (la, lb) = (layer(l.a), layer(l.b));
+            la.min(lb) == 2 && la.max(lb) == 3
+        })
+        .collect();
+    assert_eq!(cut.len(), 9, "one vertical bond per column");
+    let zero = vec![ContactState::default(); net.contacts.len()];
+    let none = vec![0.0; net.dofs];
+    let expected = (nz - 1) as f64 / a / ((nz - 2) as f64 / (kb + kn) + 1.0 / kn);
+    for ground in [0.0, 1e-9 * kn] {
+        let mut solver = EquilibriumSolver::new(&net).unwrap();
+        solver.set_ground(ground);
+        for &k in &cut {
+            solver.break_bond(k);
+        }
+        assert!(solver.is_broken(cut[0]) && !solver.is_broken(0));
+        let eq = solver
+            .solve(h, 0.0, &zero, &none, Start::Tangent, 20)
+            .unwrap();
+        let e = eq.reaction_top / area;
+        println!("broken layer, ground {ground:.3e} N/m: E = {e:.12e} Pa vs {expected:.12e} Pa");
+        let tol = if ground == 0.0 { 1e-9 } else { 1e-6 };
+        assert!(rel(e, expected) < tol, "E {e} vs {expected}");
+        assert!(rel(eq.reaction_bottom, eq.reaction_top) < tol);
+        // the broken bonds carry nothing, the others the column force
+        for (k, l) in eq.bonds.iter().enumerate() {
+            if cut.contains(&k) {
+                assert_eq!(l.normal_force, 0.0);
+            }
+        }
+    }
+    // against the intact lattice: E drops as the closed form says
+    let intact = (kb + kn) / a;
+    assert!(expected < intact);
+}

@@ -75,3 +75,52 @@ fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--window"), "{err}");
 }
+
+/// `--peak`: the static failure path's sigma_c beside the explicit one.
+/// Measured at N = 256, (0.3, 0.13), seed 3: +7.3 % (6131 against
+/// 5711 Pa), the static path stiffer before its first failure as its load
+/// path is (docs/statics.md); the band is that number with a margin, and
+/// a path that broke no bond, or read its peak by another rule, leaves it.
+#[test]
+fn quick_statics_study_with_the_failure_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("st");
+    let o = shsdem(&[
+        "study",
+        "statics",
+        "--quick",
+        "--peak",
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--quiet",
+    ]);
+    assert!(
+        o.status.success(),
+        "study failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows = read_csv_rows(&out.join("statics.csv"));
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let row = &rows[0];
+    let num = |k: &str| num(row, k);
+    let err = num("peak_sigma_c") / num("explicit_sigma_c") - 1.0;
+    assert!(
+        (0.0..0.15).contains(&err),
+        "static / explicit sigma_c - 1 = {err}"
+    );
+    assert!(num("peak_broken") >= 1.0, "{row:?}");
+    assert!(num("peak_first_failure_stress") <= num("peak_sigma_c"));
+    assert!(
+        row["peak_end"].contains("sigma_c established"),
+        "{}",
+        row["peak_end"]
+    );
+    let md = std::fs::read_to_string(out.join("statics.md")).unwrap();
+    assert!(
+        md.contains("The static failure path against the explicit sigma_c"),
+        "{md}"
+    );
+    assert!(out.join("figures/statics_peak.png").is_file());
+}

@@ -7,7 +7,10 @@ use serde::Serialize;
 use shsdem::experiment::{BondLawKind, ExperimentParams, SpecimenInfo, prepare};
 use shsdem::io::{program_version, write_json};
 use shsdem::shs::Packing;
-use shsdem::statics::{StaticModulus, StaticsOptions, specimen_modulus};
+use shsdem::statics::{
+    FailurePath, FailurePathOptions, StaticModulus, StaticsOptions, specimen_failure_path,
+    specimen_modulus,
+};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -31,6 +34,13 @@ pub struct ModulusArgs {
     /// without the load path: the cheap answer, ~10x faster than the full solve.
     #[arg(long)]
     pub tangent_only: bool,
+    /// Also follow the static failure path to sigma_c: bonds removed one by
+    /// one at their strength, each avalanche re-solved at fixed platen
+    /// (small strain; minutes at N = 2048). A diagnostic, not a route to
+    /// sigma_c: at the paper's state points it reached one at 2 of 13
+    /// packings, 38-70 % below the explicit sigma_c (docs/statics.md).
+    #[arg(long)]
+    pub peak: bool,
     /// Print the JSON on standard output instead of the text summary.
     #[arg(long)]
     pub json: bool,
@@ -47,6 +57,9 @@ struct Report<'a> {
     /// Wall-clock time of preparing the specimen (bonds, grips), s.
     seconds_prepare: f64,
     result: &'a StaticModulus,
+    /// With `--peak`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    failure_path: Option<&'a FailurePath>,
 }
 
 #[derive(Serialize)]
@@ -98,6 +111,28 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
     };
     let m = specimen_modulus(&spec, &sopts)
         .with_context(|| format!("static modulus of {}", a.packing.display()))?;
+    let fp = if a.peak {
+        let popts = FailurePathOptions {
+            statics: sopts.clone(),
+            ..Default::default()
+        };
+        let mut last = std::time::Instant::now();
+        let quiet = a.json;
+        Some(
+            specimen_failure_path(&spec, &popts, |p| {
+                if !quiet && last.elapsed().as_secs_f64() > 5.0 {
+                    eprintln!(
+                        "failure path: strain {:.4e}, stress {:.4e} Pa, {} bonds broken",
+                        p.strain, p.stress, p.broken
+                    );
+                    last = std::time::Instant::now();
+                }
+            })
+            .with_context(|| format!("static failure path of {}", a.packing.display()))?,
+        )
+    } else {
+        None
+    };
     let source = a.packing.display().to_string();
     let report = Report {
         program: "shsdem modulus",
@@ -114,6 +149,7 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         specimen: &spec.info,
         seconds_prepare,
         result: &m,
+        failure_path: fp.as_ref(),
     };
     if let Some(out) = &a.out {
         write_json(out, &report)?;
@@ -123,6 +159,9 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     print_summary(&spec.info, &m);
+    if let Some(f) = &fp {
+        print_failure_path(f);
+    }
     if let Some(out) = &a.out {
         println!("wrote {}", out.display());
     }
@@ -179,5 +218,28 @@ fn print_summary(info: &SpecimenInfo, m: &StaticModulus) {
         m.path.len() - 1,
         m.seconds,
         m.seconds_tangent
+    );
+}
+
+fn print_failure_path(f: &FailurePath) {
+    let peak = |what: &str, p: &Option<shsdem::statics::PathPeak>| match p {
+        Some(p) => println!(
+            "{what} (static failure path) = {:.5e} Pa at strain {:.5e}, {} bonds broken before it",
+            p.stress, p.strain, p.broken
+        ),
+        None => println!(
+            "{what} (static failure path): none (largest stress {:.5e} Pa)",
+            f.max_stress
+        ),
+    };
+    println!(
+        "note: the static failure path is small-strain; it is not the explicit sigma_c \
+         (measured 38-70 % below it where it reaches one, docs/statics.md)"
+    );
+    peak("sigma_c", &f.sigma_c);
+    peak("sigma_c (first drop)", &f.sigma_c_first_drop);
+    println!(
+        "failure path: {} of {} bonds broken, {} equilibria, {} factorisations, {:.2} s; ended: {}",
+        f.broken, f.bonds, f.solves, f.factorizations, f.seconds, f.end
     );
 }

@@ -54,6 +54,9 @@ pub struct StaticsArgs {
     /// Also follow each packing's static load path (contacts closing, small strain) and fit it like the explicit E (~10x the tangent's cost).
     #[arg(long)]
     pub path: bool,
+    /// Also follow each packing's static failure path to sigma_c (bonds removed one by one at their strength, small strain; minutes per packing at N = 2048) and compare it with the explicit sigma_c (a diagnostic: measured far from it, docs/statics.md).
+    #[arg(long)]
+    pub peak: bool,
     /// Markdown report to write (default DIR/statics.md; statics.csv and figures/ beside it).
     #[arg(long, value_name = "FILE.md")]
     pub report: Option<PathBuf>,
@@ -188,20 +191,26 @@ fn run_statics(a: StaticsArgs) -> anyhow::Result<()> {
     let opts = StaticsStudyOptions {
         window: (lo, hi),
         path: a.path,
+        peak: a.peak,
     };
     let quiet = a.quiet;
-    let found = rows(&data, &opts, |l| {
-        if !quiet {
-            eprintln!("statics: {l}");
-        }
-    })?;
     let md = a.report.clone().unwrap_or_else(|| a.out.join("statics.md"));
+    let csv = md.with_file_name("statics.csv");
+    let found = rows(
+        &data,
+        &opts,
+        |l| {
+            if !quiet {
+                eprintln!("statics: {l}");
+            }
+        },
+        |so_far| write_csv(&csv, so_far),
+    )?;
     let base = md
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(std::path::Path::new("."))
         .to_path_buf();
-    let csv = md.with_file_name("statics.csv");
     write_csv(&csv, &found.rows)?;
     let mut doc = Doc::new(&base.join("figures"));
     doc.h1(&format!(

@@ -173,6 +173,23 @@ pub struct EquilibriumSolver<'n> {
     /// Per element (bonds, then contacts): block slots of (aa, ab, ba, bb).
     blocks: Vec<[Option<usize>; 4]>,
     factor: Option<(Factor, Vec<u8>)>,
+    /// Bonds removed by [`EquilibriumSolver::break_bond`] (network order).
+    broken: Vec<bool>,
+    /// Bodies cut loose (in no bonded cluster held by a platen any more):
+    /// their contacts stay open.
+    released: Vec<bool>,
+    /// Bumped by each break: a factor of an older generation is stale.
+    generation: usize,
+    /// Generation of the kept factor.
+    factor_generation: usize,
+    /// Per free body: the block slot of its ground spring.
+    ground_slots: Vec<usize>,
+    /// Ground spring on every free unknown, N/m (torques: N m per rad over
+    /// R^2); 0 unless set by [`EquilibriumSolver::set_ground`].
+    ground: f64,
+    /// Iterate every Newton step with the kept factor as preconditioner
+    /// (else only the tangent's).
+    pub krylov_steps: bool,
     /// Numeric factorisations done.
     pub factorizations: usize,
     /// Triangular solves done.
@@ -215,16 +232,71 @@ impl<'n> EquilibriumSolver<'n> {
             blocks.push(slot);
         }
         // every unknown gets a diagonal block even if no element reaches it
-        // (cannot happen for a kept sphere, but keeps the pattern square)
+        // (cannot happen for a kept sphere, but keeps the pattern square);
+        // it holds the ground spring (zero unless set: adding 0 to a sum
+        // is exact, so the other solves are unchanged)
+        let mut ground_slots = Vec::with_capacity(net.dofs / 6);
+        for d in (0..net.dofs).step_by(6) {
+            ground_slots.push(pattern.len());
+            pattern.push((d, d));
+        }
         let matrix = BlockMatrix::new(net.dofs, &pattern)?;
         Ok(Self {
             net,
             matrix,
             blocks,
             factor: None,
+            broken: vec![false; net.bonds.len()],
+            released: vec![false; net.motion.len()],
+            generation: 0,
+            factor_generation: 0,
+            ground_slots,
+            ground: 0.0,
+            krylov_steps: false,
             factorizations: 0,
             solves: 0,
         })
+    }
+
+    /// Remove bond `k` (network order) from every later solve: a bond
+    /// that failed. The pair's contact (in parallel) stays.
+    pub fn break_bond(&mut self, k: usize) {
+        if !self.broken[k] {
+            self.broken[k] = true;
+            self.generation += 1;
+        }
+    }
+
+    /// Leave body `b` out of every contact from now on (a piece cut loose
+    /// by broken bonds: free to move off, it carries no load, as the
+    /// network leaves out a floppy cluster from the start).
+    pub fn release(&mut self, b: usize) {
+        if !self.released[b] {
+            self.released[b] = true;
+            self.generation += 1;
+        }
+    }
+
+    /// Whether body `b` was released.
+    pub fn is_released(&self, b: usize) -> bool {
+        self.released[b]
+    }
+
+    /// Whether bond `k` was broken.
+    pub fn is_broken(&self, k: usize) -> bool {
+        self.broken[k]
+    }
+
+    /// A ground spring of `stiffness` (N/m; N m/rad times 1/R^2 on the
+    /// rotations) on every free unknown, in the matrix and the residual
+    /// alike: it keeps a piece cut loose by broken bonds from making the
+    /// matrix singular. A tiny value (1e-9 of the contact stiffness)
+    /// changes loaded equilibria by that fraction.
+    pub fn set_ground(&mut self, stiffness: f64) {
+        if stiffness != self.ground {
+            self.ground = stiffness;
+            self.generation += 1;
+        }
     }
 
     /// Stored entries of the matrix.
@@ -290,6 +362,13 @@ impl<'n> EquilibriumSolver<'n> {
     }
 
     fn bond_springs(&self, k: usize) -> Springs {
+        if self.broken[k] {
+            return Springs {
+                dt: Matrix3::zeros(),
+                dr: Matrix3::zeros(),
+                f0: Vector3::zeros(),
+            };
+        }
         let b = &self.net.bonds[k];
         let n = b.link.normal;
         let nn = n * n.transpose();
@@ -311,7 +390,10 @@ impl<'n> EquilibriumSolver<'n> {
         let nb = self.net.bonds.len();
         for e in 0..nb + self.net.contacts.len() {
             let (link, springs) = if e < nb {
-                (self.net.bonds[e].link, Some(self.bond_springs(e)))
+                (
+                    self.net.bonds[e].link,
+                    (!self.broken[e]).then(|| self.bond_springs(e)),
+                )
             } else {
                 (
                     self.net.contacts[e - nb].link,
@@ -355,6 +437,20 @@ impl<'n> EquilibriumSolver<'n> {
                 }
             }
         }
+        if self.ground > 0.0 {
+            let kr = self.ground * self.net.radius * self.net.radius;
+            let g = Matrix6::from_diagonal(&nalgebra::Vector6::new(
+                self.ground,
+                self.ground,
+                self.ground,
+                kr,
+                kr,
+                kr,
+            ));
+            for &slot in &self.ground_slots {
+                self.matrix.set_block(slot, &g);
+            }
+        }
     }
 
     /// The state a contact takes for the solution `q`.
@@ -383,7 +479,11 @@ impl<'n> EquilibriumSolver<'n> {
             fn_lin: 0.0,
             trial_norm: 0.0,
         };
-        if gap + gap_tolerance >= 0.0 || (start == Start::Tangent && c.link.gap != 0.0) {
+        if gap + gap_tolerance >= 0.0
+            || (start == Start::Tangent && c.link.gap != 0.0)
+            || self.released[c.link.a]
+            || self.released[c.link.b]
+        {
             return inactive;
         }
         let (shear0, reference) = if hist.active {
@@ -462,6 +562,9 @@ impl<'n> EquilibriumSolver<'n> {
             }
         };
         for (k, b) in net.bonds.iter().enumerate() {
+            if self.broken[k] {
+                continue;
+            }
             let s = self.bond_springs(k);
             let (du, dth) = self.relative(&b.link, delta, q);
             add(&b.link, &(-(s.dt * du)), &(-(s.dr * dth)));
@@ -481,6 +584,14 @@ impl<'n> EquilibriumSolver<'n> {
                 n * fn_ + t.shear0 - p * (du - t.reference) * c.ks
             };
             add(&c.link, &f, &Vector3::zeros());
+        }
+        if self.ground > 0.0 {
+            let kr = self.ground * net.radius * net.radius;
+            for (d, x) in q.iter().enumerate() {
+                let f = -x * if d % 6 < 3 { self.ground } else { kr };
+                r[d] += f;
+                mag[d] += f.abs();
+            }
         }
         // torques weighed by 1 / R so both parts count alike
         let inv_r2 = 1.0 / (net.radius * net.radius);
@@ -570,7 +681,7 @@ impl<'n> EquilibriumSolver<'n> {
         // Cholesky factor as the preconditioner of every Newton step
         // (measured: one factorisation instead of 8-16); on the load path
         // consecutive equilibria are close and a kept factor does better
-        let krylov = start == Start::Tangent;
+        let krylov = start == Start::Tangent || self.krylov_steps;
         let mut dq = vec![0.0; net.dofs];
         let mut iterations = 0;
         loop {
@@ -586,7 +697,9 @@ impl<'n> EquilibriumSolver<'n> {
             }
             iterations += 1;
             let sig = Self::signature(&lin);
-            let stale = refactor || !matches!(&self.factor, Some((_, s)) if *s == sig);
+            let stale = refactor
+                || self.factor_generation != self.generation
+                || !matches!(&self.factor, Some((_, s)) if *s == sig);
             if stale {
                 // (dq is the assembly's scratch right-hand side)
                 self.assemble(delta, load, &lin, &mut dq);
@@ -609,6 +722,7 @@ impl<'n> EquilibriumSolver<'n> {
                     let f = self.matrix.factor(symmetric)?;
                     self.factorizations += 1;
                     self.factor = Some((f, sig));
+                    self.factor_generation = self.generation;
                 }
                 let (f, _) = self.factor.as_ref().expect("factor set");
                 f.solve_in_place(&mut dq);

@@ -16,17 +16,22 @@
 //! System + platens -> network (bodies, DOFs, elements)
 //!   -> equilibrium (assemble, factor, solve, active set)
 //!   -> modulus (tangent E, load path, window-matched E, first failure)
+//!   -> failure path (bond failures one by one to sigma_c)
 //! ```
 //!
 //! Details and measurements: `docs/statics.md`.
 
 pub mod equilibrium;
+pub mod failure_path;
 pub mod linear_bond;
 pub mod modulus;
 pub mod network;
 pub mod sparse;
 
 pub use equilibrium::{BondLoad, ContactState, Equilibrium, EquilibriumSolver, Start};
+pub use failure_path::{
+    FailureEvent, FailurePath, FailurePathOptions, FailurePoint, PathPeak, failure_path,
+};
 pub use linear_bond::{BondSpring, LinearBond};
 pub use modulus::{
     BondRate, ContactCounts, FirstFailure, PathPoint, StaticModulus, StaticsOptions, static_modulus,
@@ -92,4 +97,21 @@ pub fn specimen_modulus<B: LinearBond>(
         r.j = spec.packing_index[r.j];
     }
     Ok(m)
+}
+
+/// [`failure_path`] of a compression specimen (bond indices are the
+/// system's, as in [`FirstFailure::bond`]).
+pub fn specimen_failure_path<B: LinearBond>(
+    spec: &Specimen<B>,
+    opts: &FailurePathOptions,
+    progress: impl FnMut(&FailurePoint),
+) -> Result<FailurePath, StaticsError> {
+    failure_path(
+        &spec.sim,
+        &spec.member,
+        spec.info.height,
+        spec.info.area,
+        opts,
+        progress,
+    )
 }

@@ -25,7 +25,7 @@ use crate::error::{Error, Result};
 use crate::experiment::{BondLawKind, prepare};
 use crate::report::chart::{Axis, Chart, Layer, Mark, Panel};
 use crate::shs::Packing;
-use crate::statics::{StaticsOptions, specimen_modulus};
+use crate::statics::{FailurePathOptions, StaticsOptions, specimen_failure_path, specimen_modulus};
 use crate::sweep::config::{ReportKind, packing_key};
 use serde::Serialize;
 use std::path::Path;
@@ -48,6 +48,9 @@ pub struct StaticsStudyOptions {
     /// to its first failure and fit it by the explicit rule (the
     /// window-matched E; ~10x the tangent's cost).
     pub path: bool,
+    /// Also follow the static failure path to sigma_c
+    /// ([`crate::statics::failure_path`]).
+    pub peak: bool,
 }
 
 impl Default for StaticsStudyOptions {
@@ -55,6 +58,7 @@ impl Default for StaticsStudyOptions {
         Self {
             window: (0.001, 0.004),
             path: false,
+            peak: false,
         }
     }
 }
@@ -103,6 +107,20 @@ pub struct StaticsRow {
     /// The full run's compression wall time, s, and steps.
     pub explicit_seconds: Option<f64>,
     pub explicit_steps: Option<u64>,
+    /// Explicit sigma_c (sustained drop), Pa, and its strain.
+    pub explicit_sigma_c: Option<f64>,
+    pub explicit_strain_c: Option<f64>,
+    /// Static failure path (with `peak`): sigma_c by the same rule, Pa, its
+    /// strain, the bonds broken before it, the first failure's stress (Pa),
+    /// the bonds broken at the path's end, its wall time (s) and why it
+    /// ended.
+    pub peak_sigma_c: Option<f64>,
+    pub peak_strain_c: Option<f64>,
+    pub peak_broken_before: Option<usize>,
+    pub peak_first_failure_stress: Option<f64>,
+    pub peak_broken: Option<usize>,
+    pub peak_seconds: Option<f64>,
+    pub peak_end: Option<String>,
 }
 
 impl StaticsRow {
@@ -132,6 +150,18 @@ impl StaticsRow {
     /// Static over explicit first-failure strain, minus 1.
     pub fn failure_strain_error(&self) -> Option<f64> {
         Some(self.static_failure_strain? / self.explicit_failure_strain? - 1.0)
+    }
+    /// Static over explicit sigma_c, minus 1.
+    pub fn sigma_c_error(&self) -> Option<f64> {
+        Some(self.peak_sigma_c? / self.explicit_sigma_c? - 1.0)
+    }
+    /// Static over explicit strain at sigma_c, minus 1.
+    pub fn strain_c_error(&self) -> Option<f64> {
+        Some(self.peak_strain_c? / self.explicit_strain_c? - 1.0)
+    }
+    /// Explicit full-run time over the failure path's.
+    pub fn peak_speedup(&self) -> Option<f64> {
+        Some(self.explicit_seconds? / self.peak_seconds?)
     }
     /// Explicit full-run time over the static time.
     pub fn speedup(&self) -> Option<f64> {
@@ -172,11 +202,13 @@ fn small_strain_slope(dir: &Path, window: (f64, f64)) -> Option<(f64, f64)> {
 
 /// Run the static tangent of every explicit case of the statics groups
 /// and join it with the cases' readings. `progress` gets a line per
-/// packing.
+/// packing, `done` the rows so far after each (a long study's partial
+/// table survives an interruption).
 pub fn rows(
     data: &SweepData,
     opts: &StaticsStudyOptions,
     mut progress: impl FnMut(&str),
+    mut done: impl FnMut(&[StaticsRow]) -> Result<()>,
 ) -> Result<StaticsRows> {
     let mut out = Vec::new();
     let mut unsolved = Vec::new();
@@ -251,6 +283,23 @@ pub fn rows(
                 }
             };
             let static_seconds = prepare_seconds + m.seconds_tangent;
+            let peak = opts.peak.then(|| {
+                let popts = FailurePathOptions {
+                    statics: StaticsOptions {
+                        row_strain_interval: params.compression.output_strain_interval,
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                };
+                let t1 = Instant::now();
+                let r = specimen_failure_path(&spec, &popts, |_| {});
+                (r, t1.elapsed().as_secs_f64())
+            });
+            let (peak_path, peak_seconds, peak_error) = match peak {
+                Some((Ok(f), secs)) => (Some(f), Some(secs), None),
+                Some((Err(e), secs)) => (None, Some(secs), Some(e.to_string())),
+                None => (None, None, None),
+            };
             let measured = c.measured();
             let small_fit = small
                 .filter(|s| s.measured().is_some())
@@ -287,6 +336,22 @@ pub fn rows(
                     .map(|f| f.stress),
                 explicit_seconds: measured.map(|m| m.compression_seconds),
                 explicit_steps: measured.map(|m| m.steps),
+                explicit_sigma_c: measured
+                    .and_then(|m| m.sigma_c_sustained.as_ref())
+                    .map(|p| p.stress),
+                explicit_strain_c: measured
+                    .and_then(|m| m.sigma_c_sustained.as_ref())
+                    .map(|p| p.strain),
+                peak_sigma_c: peak_path.as_ref().and_then(|f| f.sigma_c).map(|p| p.stress),
+                peak_strain_c: peak_path.as_ref().and_then(|f| f.sigma_c).map(|p| p.strain),
+                peak_broken_before: peak_path.as_ref().and_then(|f| f.sigma_c).map(|p| p.broken),
+                peak_first_failure_stress: peak_path
+                    .as_ref()
+                    .and_then(|f| f.events.first())
+                    .map(|e| e.stress),
+                peak_broken: peak_path.as_ref().map(|f| f.broken),
+                peak_seconds,
+                peak_end: peak_path.as_ref().map(|f| f.end.clone()).or(peak_error),
             };
             progress(&format!(
                 "({}, {}) seed {}: static E {:.4e} Pa in {:.2} s; explicit small-strain {} Pa, E {} Pa",
@@ -298,7 +363,21 @@ pub fn rows(
                 row.e_small.map_or("-".into(), sig3),
                 row.e_tangent.map_or("-".into(), sig3),
             ));
+            if opts.peak {
+                progress(&format!(
+                    "({}, {}) seed {}: static sigma_c {} Pa ({} bonds broken, {:.1} s; {}), explicit {} Pa",
+                    row.phi,
+                    row.tau,
+                    row.seed,
+                    row.peak_sigma_c.map_or("-".into(), sig3),
+                    row.peak_broken.map_or("-".into(), |b| b.to_string()),
+                    row.peak_seconds.unwrap_or(f64::NAN),
+                    row.peak_end.as_deref().unwrap_or("-"),
+                    row.explicit_sigma_c.map_or("-".into(), sig3),
+                ));
+            }
             out.push(row);
+            done(&out)?;
         }
     }
     Ok(StaticsRows {
@@ -493,4 +572,97 @@ pub fn section(doc: &mut Doc, found: &StaticsRows, opts: &StaticsStudyOptions) {
     }
     let cap = "Static tangent E over the explicit readings";
     doc.figure("statics_ratio", cap, &Chart::new(cap, vec![panel]));
+    if opts.peak {
+        peak_section(doc, rows);
+    }
+}
+
+/// The static failure path against the explicit sigma_c.
+fn peak_section(doc: &mut Doc, rows: &[StaticsRow]) {
+    doc.h2("The static failure path against the explicit sigma_c");
+    doc.para(
+        "Per packing: sigma_c of the static failure path (`shsdem modulus --peak`: load steps \
+         at fixed geometry, each bond removed when it reaches its strength, the avalanche \
+         re-solved at fixed platen; the explicit sustained-drop rule on its equilibria) \
+         beside the explicit run's sigma_c (the same rule). Errors are static over explicit, \
+         minus 1. Times: the failure path against the full run's compression.",
+    );
+    let mut t = Table::new([
+        "(phi0, tau)",
+        "seed",
+        "nu_c0",
+        "explicit sigma_c (Pa)",
+        "static sigma_c (Pa)",
+        "static / explicit",
+        "strain_c explicit",
+        "strain_c static / explicit",
+        "static first failure (Pa)",
+        "bonds broken (static, before the peak / at the end)",
+        "static s",
+        "explicit s",
+        "path ended",
+    ]);
+    for r in rows {
+        t.row([
+            format!("({}, {})", r.phi, r.tau),
+            r.seed.to_string(),
+            r.nu_c0.map_or("-".into(), |v| format!("{v:.3}")),
+            r.explicit_sigma_c.map_or("-".into(), sig3),
+            r.peak_sigma_c.map_or("-".into(), sig3),
+            pct(r.sigma_c_error()),
+            r.explicit_strain_c
+                .map_or("-".into(), |v| format!("{v:.4}")),
+            pct(r.strain_c_error()),
+            r.peak_first_failure_stress.map_or("-".into(), sig3),
+            format!(
+                "{} / {}",
+                r.peak_broken_before.map_or("-".into(), |b| b.to_string()),
+                r.peak_broken.map_or("-".into(), |b| b.to_string())
+            ),
+            r.peak_seconds.map_or("-".into(), |s| format!("{s:.1}")),
+            r.explicit_seconds.map_or("-".into(), |s| format!("{s:.1}")),
+            r.peak_end.clone().unwrap_or("-".into()),
+        ]);
+    }
+    doc.table(&t);
+    let read = rows.iter().filter(|r| r.sigma_c_error().is_some()).count();
+    let within = rows
+        .iter()
+        .filter(|r| r.sigma_c_error().is_some_and(|e| e.abs() <= 0.1))
+        .count();
+    let speed: Vec<f64> = rows.iter().filter_map(StaticsRow::peak_speedup).collect();
+    doc.para(&format!(
+        "sigma_c from both at {read} of {} packings; within 10 % at {within}; |static / explicit \
+         - 1| median (largest) {}; strain at sigma_c {}. Explicit over failure-path wall time: \
+         median {}.",
+        rows.len(),
+        median_max(rows, StaticsRow::sigma_c_error),
+        median_max(rows, StaticsRow::strain_c_error),
+        median(speed).map_or("-".into(), |s| format!("{s:.2}x")),
+    ));
+    let pts = |f: fn(&StaticsRow) -> Option<f64>| {
+        rows.iter()
+            .filter_map(|r| Some((r.nu_c0?, 1.0 + f(r)?)))
+            .collect::<Vec<_>>()
+    };
+    let sig = pts(StaticsRow::sigma_c_error);
+    let strain = pts(StaticsRow::strain_c_error);
+    let (lo, hi) = sig
+        .iter()
+        .chain(&strain)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    let mut panel = Panel::new(
+        "static failure path over the explicit run",
+        Axis::linear("nu_c0"),
+        Axis::log("static / explicit"),
+    )
+    .with(Layer::new("sigma_c", sig, Mark::Markers).color(0))
+    .with(Layer::new("strain at sigma_c", strain, Mark::Hollow).color(1));
+    if lo.is_finite() {
+        panel = panel.with(Layer::new("", vec![(lo, 1.0), (hi, 1.0)], Mark::Dashed).color(6));
+    }
+    let cap = "Static failure path's sigma_c over the explicit one";
+    doc.figure("statics_peak", cap, &Chart::new(cap, vec![panel]));
 }
