@@ -180,7 +180,7 @@ fn spawn_short_run(p: &Path, out: &Path) -> Child {
 }
 
 /// The kill test: SIGKILL at 20 pseudo-random moments (a fixed
-/// seed) spread over the whole life of a short run, from before the
+/// seed) spread over twice the life of a short run, from before the
 /// specimen exists to after the run ended, into a directory holding a
 /// complete earlier run. After each, the directory holds the earlier run
 /// byte for byte, or a complete new run (the file set of a new run and a
@@ -212,7 +212,10 @@ fn sigkill_at_random_moments_leaves_old_or_complete_new_never_a_mixture() {
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1_442_695_040_888_963_407);
         let fraction = (rng >> 11) as f64 / (1u64 << 53) as f64;
-        let delay = duration.mul_f64(1.3 * fraction);
+        // over 2 run times: a run killed later than the reference took
+        // completes even when the machine is busier than when the
+        // reference ran (at 1.3 all 20 kills once landed before the end)
+        let delay = duration.mul_f64(2.0 * fraction);
         let mut child = spawn_short_run(&p, &out);
         std::thread::sleep(delay);
         let _ = Command::new("kill")
@@ -247,7 +250,7 @@ fn sigkill_at_random_moments_leaves_old_or_complete_new_never_a_mixture() {
         got_new += 1;
         current = after;
     }
-    // the moments covered both outcomes (the spread is over 1.3 run times)
+    // the moments covered both outcomes (the spread is over 2 run times)
     assert!(kept_old > 0 && got_new > 0, "old {kept_old}, new {got_new}");
     // the next start tidies what the killed runs left beside the directory
     complete_run(&p, &out);

@@ -12,28 +12,33 @@
 mod common;
 use common::{num, read_csv_rows, shsdem};
 
-#[test]
-fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("st");
-    let o = shsdem(&[
+/// `study statics --quick` with `extra` flags into `out`: its one row.
+fn quick_study(out: &std::path::Path, extra: &[&str]) -> common::CsvRow {
+    let mut args = vec![
         "study",
         "statics",
         "--quick",
         "--out",
         out.to_str().unwrap(),
-        "--jobs",
-        "2",
-        "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--jobs", "2", "--quiet"]);
+    let o = shsdem(&args);
     assert!(
         o.status.success(),
         "study failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let rows = read_csv_rows(&out.join("statics.csv"));
+    let mut rows = read_csv_rows(&out.join("statics.csv"));
     assert_eq!(rows.len(), 1, "{rows:?}");
-    let row = &rows[0];
+    rows.remove(0)
+}
+
+#[test]
+fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("st");
+    let row = &quick_study(&out, &[]);
     let num = |k: &str| num(row, k);
     let (e_static, e_small, e_tangent) = (num("e_static"), num("e_small"), num("e_tangent"));
     // static against the small-strain slope: measured +2.2 %
@@ -85,25 +90,7 @@ fn quick_statics_study_compares_static_tangent_with_explicit_slopes() {
 fn quick_statics_study_with_the_failure_path() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("st");
-    let o = shsdem(&[
-        "study",
-        "statics",
-        "--quick",
-        "--peak",
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-        "--quiet",
-    ]);
-    assert!(
-        o.status.success(),
-        "study failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let rows = read_csv_rows(&out.join("statics.csv"));
-    assert_eq!(rows.len(), 1, "{rows:?}");
-    let row = &rows[0];
+    let row = &quick_study(&out, &["--peak"]);
     let num = |k: &str| num(row, k);
     let err = num("peak_sigma_c") / num("explicit_sigma_c") - 1.0;
     assert!(

@@ -361,6 +361,16 @@ pub fn failure_path<B: LinearBond>(
         let b: Vec<usize> = pts.iter().map(|p| p.broken).collect();
         compressive_strength_at_failure(&s, &y, &b, o).ok()
     };
+    // an equilibrium after the last failure: a row, and the progress line
+    let mut record = |pts: &mut Vec<FailurePoint>, strain: f64, stress: f64, broken: usize| {
+        let p = FailurePoint {
+            strain,
+            stress,
+            broken,
+        };
+        pts.push(p);
+        progress(&p);
+    };
     let end = loop {
         if events.len() >= opts.max_failures {
             break format!("{} bond failures (the path's limit)", opts.max_failures);
@@ -410,13 +420,7 @@ pub fn failure_path<B: LinearBond>(
             prev = Some((strain, std::mem::take(&mut eq.q)));
             strain = next;
             eq = stepped;
-            let p = FailurePoint {
-                strain,
-                stress: path.stress(&eq),
-                broken: events.len(),
-            };
-            points.push(p);
-            progress(&p);
+            record(&mut points, strain, path.stress(&eq), events.len());
             continue;
         };
         // the equilibrium where the first bond reaches its strength
@@ -517,13 +521,7 @@ pub fn failure_path<B: LinearBond>(
             }
         }
         eq = current;
-        let p = FailurePoint {
-            strain,
-            stress: path.stress(&eq),
-            broken: events.len(),
-        };
-        points.push(p);
-        progress(&p);
+        record(&mut points, strain, path.stress(&eq), events.len());
         if let Some(why) = failed {
             break why;
         }
