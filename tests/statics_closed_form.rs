@@ -201,8 +201,7 @@ fn broken_bonds_leave_the_contact_in_series() {
     let none = vec![0.0; net.dofs];
     let expected = (nz - 1) as f64 / a / ((nz - 2) as f64 / (kb + kn) + 1.0 / kn);
     for ground in [0.0, 1e-9 * kn] {
-        let mut solver = EquilibriumSolver::new(&net).unwrap();
-        solver.set_ground(ground);
+        let mut solver = EquilibriumSolver::with_ground(&net, ground).unwrap();
         for &k in &cut {
             solver.break_bond(k);
         }

@@ -185,7 +185,7 @@ pub struct EquilibriumSolver<'n> {
     /// Per free body: the block slot of its ground spring.
     ground_slots: Vec<usize>,
     /// Ground spring on every free unknown, N/m (torques: N m per rad over
-    /// R^2); 0 unless set by [`EquilibriumSolver::set_ground`].
+    /// R^2); 0 unless built by [`EquilibriumSolver::with_ground`].
     ground: f64,
     /// Iterate every Newton step with the kept factor as preconditioner
     /// (else only the tangent's).
@@ -212,6 +212,17 @@ fn free(m: Motion) -> Option<usize> {
 impl<'n> EquilibriumSolver<'n> {
     /// Build the pattern of `net` (every bond and candidate contact).
     pub fn new(net: &'n Network) -> Result<Self, StaticsError> {
+        Self::with_ground(net, 0.0)
+    }
+
+    /// [`EquilibriumSolver::new`] with a ground spring of `ground` (N/m;
+    /// N m/rad times 1/R^2 on the rotations) on every free unknown, in the
+    /// matrix and the residual alike: it keeps a piece cut loose by broken
+    /// bonds from making the matrix singular. A tiny value (1e-9 of the
+    /// contact stiffness) changes loaded equilibria by that fraction. Its
+    /// blocks enter the pattern only when `ground > 0` (they change the
+    /// factor's round-off, ~1e-15 of E).
+    pub fn with_ground(net: &'n Network, ground: f64) -> Result<Self, StaticsError> {
         let mut pattern = Vec::new();
         let mut blocks = Vec::new();
         let links = net
@@ -231,14 +242,12 @@ impl<'n> EquilibriumSolver<'n> {
             }
             blocks.push(slot);
         }
-        // every unknown gets a diagonal block even if no element reaches it
-        // (cannot happen for a kept sphere, but keeps the pattern square);
-        // it holds the ground spring (zero unless set: adding 0 to a sum
-        // is exact, so the other solves are unchanged)
-        let mut ground_slots = Vec::with_capacity(net.dofs / 6);
-        for d in (0..net.dofs).step_by(6) {
-            ground_slots.push(pattern.len());
-            pattern.push((d, d));
+        let mut ground_slots = Vec::new();
+        if ground > 0.0 {
+            for d in (0..net.dofs).step_by(6) {
+                ground_slots.push(pattern.len());
+                pattern.push((d, d));
+            }
         }
         let matrix = BlockMatrix::new(net.dofs, &pattern)?;
         Ok(Self {
@@ -251,7 +260,7 @@ impl<'n> EquilibriumSolver<'n> {
             generation: 0,
             factor_generation: 0,
             ground_slots,
-            ground: 0.0,
+            ground,
             krylov_steps: false,
             factorizations: 0,
             solves: 0,
@@ -285,18 +294,6 @@ impl<'n> EquilibriumSolver<'n> {
     /// Whether bond `k` was broken.
     pub fn is_broken(&self, k: usize) -> bool {
         self.broken[k]
-    }
-
-    /// A ground spring of `stiffness` (N/m; N m/rad times 1/R^2 on the
-    /// rotations) on every free unknown, in the matrix and the residual
-    /// alike: it keeps a piece cut loose by broken bonds from making the
-    /// matrix singular. A tiny value (1e-9 of the contact stiffness)
-    /// changes loaded equilibria by that fraction.
-    pub fn set_ground(&mut self, stiffness: f64) {
-        if stiffness != self.ground {
-            self.ground = stiffness;
-            self.generation += 1;
-        }
     }
 
     /// Stored entries of the matrix.
@@ -361,24 +358,21 @@ impl<'n> EquilibriumSolver<'n> {
         })
     }
 
-    fn bond_springs(&self, k: usize) -> Springs {
+    /// The springs of bond `k`; none once it is broken.
+    fn bond_springs(&self, k: usize) -> Option<Springs> {
         if self.broken[k] {
-            return Springs {
-                dt: Matrix3::zeros(),
-                dr: Matrix3::zeros(),
-                f0: Vector3::zeros(),
-            };
+            return None;
         }
         let b = &self.net.bonds[k];
         let n = b.link.normal;
         let nn = n * n.transpose();
         let p = Matrix3::identity() - nn;
         let s = &b.spring;
-        Springs {
+        Some(Springs {
             dt: nn * s.normal + p * s.shear,
             dr: nn * s.twist + p * s.bending,
             f0: Vector3::zeros(),
-        }
+        })
     }
 
     /// Assemble the matrix and the right-hand side for the trial states.
@@ -390,10 +384,7 @@ impl<'n> EquilibriumSolver<'n> {
         let nb = self.net.bonds.len();
         for e in 0..nb + self.net.contacts.len() {
             let (link, springs) = if e < nb {
-                (
-                    self.net.bonds[e].link,
-                    (!self.broken[e]).then(|| self.bond_springs(e)),
-                )
+                (self.net.bonds[e].link, self.bond_springs(e))
             } else {
                 (
                     self.net.contacts[e - nb].link,
@@ -562,10 +553,9 @@ impl<'n> EquilibriumSolver<'n> {
             }
         };
         for (k, b) in net.bonds.iter().enumerate() {
-            if self.broken[k] {
+            let Some(s) = self.bond_springs(k) else {
                 continue;
-            }
-            let s = self.bond_springs(k);
+            };
             let (du, dth) = self.relative(&b.link, delta, q);
             add(&b.link, &(-(s.dt * du)), &(-(s.dr * dth)));
         }
@@ -783,7 +773,10 @@ impl<'n> EquilibriumSolver<'n> {
         };
         let mut bonds = Vec::with_capacity(net.bonds.len());
         for (k, b) in net.bonds.iter().enumerate() {
-            let s = self.bond_springs(k);
+            let Some(s) = self.bond_springs(k) else {
+                bonds.push(BondLoad::default());
+                continue;
+            };
             let (du, dth) = self.relative(&b.link, delta, &q);
             let f = -(s.dt * du);
             let m = -(s.dr * dth);

@@ -19,7 +19,7 @@
 //! (normals, levers, gaps) is the initial one, so it cannot follow the
 //! finite-strain stiffening the explicit curve shows before its peak
 //! (docs/statics.md). A piece cut loose by broken bonds is held by a ground
-//! spring 1e-9 of the contact stiffness ([`EquilibriumSolver::set_ground`])
+//! spring 1e-9 of the contact stiffness ([`EquilibriumSolver::with_ground`])
 //! and its contacts are left open, as the network leaves out floppy
 //! clusters from the start; two sides of a closed contact that move apart
 //! by more than [`COLLAPSE_DISPLACEMENT`] radii end the path as a local
@@ -33,8 +33,8 @@
 use super::StaticsError;
 use super::equilibrium::{BondLoad, ContactState, Equilibrium, EquilibriumSolver, Start};
 use super::linear_bond::{BondSpring, LinearBond};
-use super::modulus::StaticsOptions;
-use super::network::{Motion, Network};
+use super::modulus::{StaticsOptions, crossing, ratio};
+use super::network::{Motion, Network, root};
 use crate::analysis::{ReadingOptions, StrengthOptions, compressive_strength_at_failure};
 use crate::dem::System;
 use crate::dem::laws::{FailureMode, LinearContact};
@@ -139,36 +139,13 @@ pub struct FailurePath {
 
 /// Load over strength of a bond: (ratio, mode).
 fn overload(s: &BondSpring, l: &BondLoad) -> (f64, FailureMode) {
-    let t = s.sigma_t_max(l.normal_force, l.bending.norm()) / s.tensile_strength;
-    let sh = s.sigma_s_max(l.shear.norm(), l.twist.abs()) / s.shear_strength;
+    let (t, sh) = ratio(s, l);
+    let (t, sh) = (t / s.tensile_strength, sh / s.shear_strength);
     if t >= sh {
         (t, FailureMode::Tension)
     } else {
         (sh, FailureMode::Shear)
     }
-}
-
-/// Where along `a -> b` (t in (0, 1]) the bond's overload first reaches 1
-/// (`None` if it is below 1 at b). Each stress is convex along a segment of
-/// loads, so bisection on the first crossing is safe.
-fn crossing(s: &BondSpring, a: &BondLoad, b: &BondLoad) -> Option<f64> {
-    let over = |l: &BondLoad| overload(s, l).0 >= 1.0;
-    if !over(b) {
-        return None;
-    }
-    if over(a) {
-        return Some(0.0);
-    }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if over(&a.lerp(b, mid)) {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    Some(hi)
 }
 
 struct Path<'a, 'n> {
@@ -221,13 +198,6 @@ impl Path<'_, '_> {
         let net = self.net;
         let n = net.n_spheres;
         let mut parent: Vec<usize> = (0..n).collect();
-        fn root(p: &mut [usize], mut i: usize) -> usize {
-            while p[i] != i {
-                p[i] = p[p[i]];
-                i = p[i];
-            }
-            i
-        }
         for (k, b) in net.bonds.iter().enumerate() {
             if self.solver.is_broken(k) || b.link.b >= n {
                 continue;
@@ -301,8 +271,7 @@ pub fn failure_path<B: LinearBond>(
             .map(|b| b.spring.normal)
             .fold(0.0, f64::max),
     );
-    let mut solver = EquilibriumSolver::new(&net)?;
-    solver.set_ground(GROUND_RATIO * kn);
+    let mut solver = EquilibriumSolver::with_ground(&net, GROUND_RATIO * kn)?;
     let nc = net.contacts.len();
     let zero_contacts = vec![ContactState::default(); nc];
     let none = vec![0.0; net.dofs];
@@ -410,7 +379,7 @@ pub fn failure_path<B: LinearBond>(
             if path.solver.is_broken(k) {
                 continue;
             }
-            if let Some(t) = crossing(&b.spring, &eq.bonds[k], &stepped.bonds[k])
+            if let Some((t, _)) = crossing(&b.spring, &eq.bonds[k], &stepped.bonds[k])
                 && hit.is_none_or(|h| t < h.0)
             {
                 hit = Some((t, k));

@@ -177,7 +177,8 @@ pub struct StaticModulus {
     pub seconds: f64,
 }
 
-fn ratio(s: &BondSpring, l: &BondLoad) -> (f64, f64) {
+/// Eq. 4 and Eq. 5 of a bond's loads, Pa.
+pub(super) fn ratio(s: &BondSpring, l: &BondLoad) -> (f64, f64) {
     (
         s.sigma_t_max(l.normal_force, l.bending.norm()),
         s.sigma_s_max(l.shear.norm(), l.twist.abs()),
@@ -188,7 +189,7 @@ fn ratio(s: &BondSpring, l: &BondLoad) -> (f64, f64) {
 /// strength (`None` if it does not at b). Each stress is convex along a
 /// segment of loads, so bisection on the first crossing is safe once b fails
 /// and a does not.
-fn crossing(s: &BondSpring, a: &BondLoad, b: &BondLoad) -> Option<(f64, FailureMode)> {
+pub(super) fn crossing(s: &BondSpring, a: &BondLoad, b: &BondLoad) -> Option<(f64, FailureMode)> {
     let fails = |l: &BondLoad| {
         let (t, sh) = ratio(s, l);
         if t >= s.tensile_strength {

@@ -133,7 +133,8 @@ pub struct Network {
     pub n_spheres: usize,
 }
 
-fn root(parent: &mut [usize], mut i: usize) -> usize {
+/// The root of `i` in a union-find forest (with path halving).
+pub(super) fn root(parent: &mut [usize], mut i: usize) -> usize {
     while parent[i] != i {
         parent[i] = parent[parent[i]];
         i = parent[i];

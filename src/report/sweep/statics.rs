@@ -246,16 +246,17 @@ pub fn rows(
                 path: false,
                 ..Default::default()
             };
+            // the path's rows at the explicit run's spacing
+            let with_path = StaticsOptions {
+                row_strain_interval: params.compression.output_strain_interval,
+                ..Default::default()
+            };
             // with the path one solve gives both (its tangent is the
             // tangent-only solve's); a path that does not converge is a
             // finding of the row, not the end of the study, and the
             // tangent is then solved alone
             let (solved, path_seconds, path_note) = if opts.path {
                 let t1 = Instant::now();
-                let with_path = StaticsOptions {
-                    row_strain_interval: params.compression.output_strain_interval,
-                    ..Default::default()
-                };
                 match specimen_modulus(&spec, &with_path) {
                     Ok(full) => {
                         let secs = full.seconds - full.seconds_tangent;
@@ -285,10 +286,7 @@ pub fn rows(
             let static_seconds = prepare_seconds + m.seconds_tangent;
             let peak = opts.peak.then(|| {
                 let popts = FailurePathOptions {
-                    statics: StaticsOptions {
-                        row_strain_interval: params.compression.output_strain_interval,
-                        ..Default::default()
-                    },
+                    statics: with_path.clone(),
                     ..Default::default()
                 };
                 let t1 = Instant::now();
@@ -430,6 +428,32 @@ fn median_max(rows: &[StaticsRow], f: impl Fn(&StaticsRow) -> Option<f64>) -> St
     }
 }
 
+/// (nu_c0, 1 + f) of the rows that `keep` and where both are defined: a
+/// ratio against nu_c0.
+fn ratio_points(
+    rows: &[StaticsRow],
+    f: fn(&StaticsRow) -> Option<f64>,
+    keep: impl Fn(&StaticsRow) -> bool,
+) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter(|r| keep(r))
+        .filter_map(|r| Some((r.nu_c0?, 1.0 + f(r)?)))
+        .collect()
+}
+
+/// The dashed line at ratio 1 over the nu_c0 range of `sets` (none if
+/// they are empty).
+fn unity_line(sets: &[&[(f64, f64)]]) -> Option<Layer> {
+    let (lo, hi) = sets
+        .iter()
+        .flat_map(|s| s.iter())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    lo.is_finite()
+        .then(|| Layer::new("", vec![(lo, 1.0), (hi, 1.0)], Mark::Dashed).color(6))
+}
+
 /// The report section: the table per packing, the medians, the chart.
 pub fn section(doc: &mut Doc, found: &StaticsRows, opts: &StaticsStudyOptions) {
     let rows = &found.rows[..];
@@ -537,21 +561,10 @@ pub fn section(doc: &mut Doc, found: &StaticsRows, opts: &StaticsStudyOptions) {
             notes.join("; ")
         ));
     }
-    let pts = |f: fn(&StaticsRow) -> Option<f64>, keep: &dyn Fn(&StaticsRow) -> bool| {
-        rows.iter()
-            .filter(|r| keep(r))
-            .filter_map(|r| Some((r.nu_c0?, 1.0 + f(r)?)))
-            .collect::<Vec<_>>()
-    };
-    let small = pts(StaticsRow::error_small, &StaticsRow::small_readable);
-    let unread = pts(StaticsRow::error_small, &|r| !r.small_readable());
-    let tangent = pts(StaticsRow::error_tangent, &|_| true);
-    let (lo, hi) = small
-        .iter()
-        .chain(&tangent)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.0), hi.max(p.0))
-        });
+    let small = ratio_points(rows, StaticsRow::error_small, StaticsRow::small_readable);
+    let unread = ratio_points(rows, StaticsRow::error_small, |r| !r.small_readable());
+    let tangent = ratio_points(rows, StaticsRow::error_tangent, |_| true);
+    let unity = unity_line(&[&small, &tangent]);
     let mut panel = Panel::new(
         "static tangent over the explicit reading",
         Axis::linear("nu_c0"),
@@ -567,8 +580,8 @@ pub fn section(doc: &mut Doc, found: &StaticsRows, opts: &StaticsStudyOptions) {
         .color(0),
     )
     .with(Layer::new("over the explicit E (10-90 %)", tangent, Mark::Markers).color(1));
-    if lo.is_finite() {
-        panel = panel.with(Layer::new("", vec![(lo, 1.0), (hi, 1.0)], Mark::Dashed).color(6));
+    if let Some(l) = unity {
+        panel = panel.with(l);
     }
     let cap = "Static tangent E over the explicit readings";
     doc.figure("statics_ratio", cap, &Chart::new(cap, vec![panel]));
@@ -640,19 +653,9 @@ fn peak_section(doc: &mut Doc, rows: &[StaticsRow]) {
         median_max(rows, StaticsRow::strain_c_error),
         median(speed).map_or("-".into(), |s| format!("{s:.2}x")),
     ));
-    let pts = |f: fn(&StaticsRow) -> Option<f64>| {
-        rows.iter()
-            .filter_map(|r| Some((r.nu_c0?, 1.0 + f(r)?)))
-            .collect::<Vec<_>>()
-    };
-    let sig = pts(StaticsRow::sigma_c_error);
-    let strain = pts(StaticsRow::strain_c_error);
-    let (lo, hi) = sig
-        .iter()
-        .chain(&strain)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.0), hi.max(p.0))
-        });
+    let sig = ratio_points(rows, StaticsRow::sigma_c_error, |_| true);
+    let strain = ratio_points(rows, StaticsRow::strain_c_error, |_| true);
+    let unity = unity_line(&[&sig, &strain]);
     let mut panel = Panel::new(
         "static failure path over the explicit run",
         Axis::linear("nu_c0"),
@@ -660,8 +663,8 @@ fn peak_section(doc: &mut Doc, rows: &[StaticsRow]) {
     )
     .with(Layer::new("sigma_c", sig, Mark::Markers).color(0))
     .with(Layer::new("strain at sigma_c", strain, Mark::Hollow).color(1));
-    if lo.is_finite() {
-        panel = panel.with(Layer::new("", vec![(lo, 1.0), (hi, 1.0)], Mark::Dashed).color(6));
+    if let Some(l) = unity {
+        panel = panel.with(l);
     }
     let cap = "Static failure path's sigma_c over the explicit one";
     doc.figure("statics_peak", cap, &Chart::new(cap, vec![panel]));
