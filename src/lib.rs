@@ -31,6 +31,7 @@ pub mod dem;
 pub mod error;
 pub mod experiment;
 pub mod io;
+pub mod ownership;
 pub mod peers;
 pub mod report;
 pub mod shs;

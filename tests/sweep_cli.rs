@@ -63,6 +63,29 @@ fn records(out: &Path) -> Vec<serde_json::Value> {
     v
 }
 
+/// The directory of the case whose record has index `k`.
+fn case_dir(out: &Path, k: u64) -> std::path::PathBuf {
+    std::fs::read_dir(out.join("cases"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| {
+            std::fs::read_to_string(p.join("record.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .is_some_and(|r| r["case"]["index"] == k)
+        })
+        .unwrap_or_else(|| panic!("no case {k} in {}", out.display()))
+}
+
+/// A PID that ran a moment ago and no longer does.
+fn dead_pid() -> u32 {
+    let mut c = std::process::Command::new("true").spawn().unwrap();
+    let pid = c.id();
+    c.wait().unwrap();
+    pid
+}
+
 fn mtime(p: &Path) -> std::time::SystemTime {
     std::fs::metadata(p).unwrap().modified().unwrap()
 }
@@ -92,40 +115,30 @@ fn sweep_runs_resumes_and_reruns_only_changes() {
     let e = |k: usize| recs[k]["measured"]["e_tangent"].as_f64().unwrap();
     assert!(e(4) < 0.7 * e(5), "soft {} vs table1 {}", e(4), e(5));
     // packings shared by the cases that need them: 4 distinct for 6 cases
-    let packs = std::fs::read_dir(out.join("packings")).unwrap().count();
-    assert_eq!(packs, 4);
-
-    // a killed run: one case directory gone, a staging directory left
-    let case_dirs: Vec<_> = std::fs::read_dir(out.join("cases"))
+    let packs = std::fs::read_dir(out.join("packings"))
         .unwrap()
         .flatten()
-        .map(|e| e.path())
-        .collect();
-    let victim = case_dirs
-        .iter()
-        .find(|p| {
-            p.file_name()
-                .unwrap()
-                .to_string_lossy()
-                .starts_with("c0001")
-        })
-        .unwrap()
-        .clone();
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".json"))
+        .count();
+    assert_eq!(packs, 4);
+
+    // a killed run: one case directory gone, a staging directory of a
+    // process that no longer runs left (the old naming, PID only, too)
+    let victim = case_dir(&out, 1);
     std::fs::remove_dir_all(&victim).unwrap();
-    std::fs::create_dir_all(out.join("cases/.staging-c0001-x-123")).unwrap();
-    let keep = out.join("cases").join(
-        case_dirs
-            .iter()
-            .find(|p| {
-                p.file_name()
-                    .unwrap()
-                    .to_string_lossy()
-                    .starts_with("c0000")
-            })
-            .unwrap()
-            .file_name()
-            .unwrap(),
-    );
+    let dead = dead_pid();
+    let left = [
+        out.join(format!(
+            "cases/.staging-{}~{dead}@{}",
+            victim.file_name().unwrap().to_string_lossy(),
+            shsdem::ownership::host_name()
+        )),
+        out.join(format!("cases/.staging-c0001-x-{dead}")),
+    ];
+    for d in &left {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    let keep = case_dir(&out, 0);
     let t0 = mtime(&keep.join("record.json"));
     let (ok, text) = run(&[
         "sweep",
@@ -139,7 +152,9 @@ fn sweep_runs_resumes_and_reruns_only_changes() {
         "{text}"
     );
     assert!(victim.join("record.json").exists());
-    assert!(!out.join("cases/.staging-c0001-x-123").exists());
+    for d in &left {
+        assert!(!d.exists(), "{} left", d.display());
+    }
     assert_eq!(
         mtime(&keep.join("record.json")),
         t0,
@@ -325,39 +340,91 @@ params = { solver = { local_damping = 0.0 } }
 fn emit_slurm_writes_an_array_of_case_tasks() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = write(dir.path(), "s.toml", SWEEP);
-    let out = dir.path().join("out");
-    let (ok, msg) = run(&[
-        "sweep",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--emit",
-        "slurm",
+    let out = dir.path().join("out dir");
+    let emit = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--emit",
+            "slurm",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let (ok, msg) = emit(&[
+        "--sbatch",
+        "time=02:00:00",
+        "--sbatch",
+        "account=proj 42",
+        "--then-report",
     ]);
     assert!(ok, "{msg}");
     let script = std::fs::read_to_string(out.join("sweep.slurm")).unwrap();
     assert!(script.starts_with("#!/bin/bash\n"), "{script}");
-    let directive = |key: &str| {
+    let directive = |script: &str, key: &str| {
         script
             .lines()
             .find_map(|l| l.strip_prefix(&format!("#SBATCH --{key}=")))
             .unwrap_or_else(|| panic!("no --{key} in\n{script}"))
             .to_string()
     };
-    assert_eq!(directive("array"), "0-5");
-    assert_eq!(directive("cpus-per-task"), "1");
+    assert_eq!(directive(&script, "array"), "0-5");
+    assert_eq!(directive(&script, "cpus-per-task"), "1");
+    assert_eq!(directive(&script, "time"), "02:00:00");
+    assert_eq!(directive(&script, "account"), "\"proj 42\"");
+    assert_eq!(directive(&script, "open-mode"), "append");
+    let out_abs = std::path::absolute(&out).unwrap();
+    assert_eq!(
+        directive(&script, "output"),
+        format!("\"{}/slurm/%A_%a.out\"", out_abs.display()),
+        "the log path quoted (it has a space)"
+    );
+    // the tasks read a frozen copy of the sweep, not the file a user edits
     let exec = script.lines().find(|l| l.starts_with("exec ")).unwrap();
     assert!(exec.contains(" sweep ") && exec.contains("--case \"$SLURM_ARRAY_TASK_ID\""));
-    let cfg_abs = std::path::absolute(&cfg).unwrap();
-    assert!(exec.contains(cfg_abs.to_str().unwrap()), "{exec}");
-    assert!(
-        out.join("slurm").is_dir(),
-        "the output folder of the tasks exists"
-    );
+    let frozen = exec
+        .split('\'')
+        .find(|w| w.contains("/slurm/sweep-") && w.ends_with(".toml"))
+        .unwrap_or_else(|| panic!("no frozen sweep in {exec}"));
+    assert_eq!(std::fs::read_to_string(frozen).unwrap(), SWEEP);
+    assert!(!exec.contains(cfg.to_str().unwrap()), "{exec}");
+    // the report job and the script that submits both
+    let report = std::fs::read_to_string(out.join("report.slurm")).unwrap();
+    assert!(report.contains(" report '"), "{report}");
+    assert_eq!(directive(&report, "time"), "02:00:00");
+    let submit = std::fs::read_to_string(out.join("submit.sh")).unwrap();
+    assert!(submit.contains("--dependency=afterany:"), "{submit}");
+    assert!(msg.contains("submit.sh"), "{msg}");
     assert!(
         !out.join("cases").read_dir().unwrap().any(|_| true),
         "nothing run"
     );
+    // site options the array sets itself are refused by name
+    let (ok, msg) = emit(&["--sbatch", "array=0-3"]);
+    assert!(
+        !ok && msg.contains("--sbatch") && msg.contains("array"),
+        "{msg}"
+    );
+
+    // two cases done: the array holds the other four only
+    for k in ["1", "4"] {
+        let (ok, msg) = run(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--case",
+            k,
+            "--quiet",
+        ]);
+        assert!(ok, "{msg}");
+    }
+    let (ok, msg) = emit(&[]);
+    assert!(ok, "{msg}");
+    let script = std::fs::read_to_string(out.join("sweep.slurm")).unwrap();
+    assert_eq!(directive(&script, "array"), "0,2-3,5");
 }
 
 /// `--reuse`: a case spelled with an explicit default (another hash) is
@@ -547,4 +614,262 @@ params = { compression = { wall_speed = 0.04 } }
         "{text}"
     );
     assert_eq!(records(&s)[0]["measured"], ra[0]["measured"]);
+}
+
+/// Eight tiny cases (2 points x 4 seeds), ~1 s each.
+const EIGHT: &str = r#"
+[sweep]
+name = "shared"
+[defaults]
+n = 128
+passes = 100
+seeds = [1, 2, 3, 4]
+[defaults.params]
+compression.strain_max = 0.04
+compression.wall_speed = 0.02
+[[group]]
+name = "points"
+points = [[0.3, 0.13], [0.35, 0.13]]
+"#;
+
+fn run_now(text: &str) -> usize {
+    text.lines()
+        .find_map(|l| {
+            l.split_once(" run now,")
+                .map(|(n, _)| n.trim().parse().unwrap())
+        })
+        .unwrap_or_else(|| panic!("no 'run now' in {text}"))
+}
+
+/// What a sweep directory's cases/ holds besides case directories.
+fn leftovers(out: &Path) -> Vec<String> {
+    std::fs::read_dir(out.join("cases"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+/// Issue 30, item 1: three sweep processes on one directory at once (what
+/// a Slurm array or two terminals do), with dry runs while they run. Every
+/// case is run exactly once, by one of them, and completes whole; nothing
+/// is left behind. Before the claims, each start removed the others'
+/// staging (cases recorded without case.json, failed, or aborted), and
+/// every process ran every case.
+#[test]
+fn concurrent_sweeps_share_a_directory_and_run_every_case_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write(dir.path(), "e.toml", EIGHT);
+    let out = dir.path().join("out");
+    let spawn = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_shsdem"))
+            .args([
+                "sweep",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--jobs",
+                "1",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let children: Vec<_> = (0..3).map(|_| spawn()).collect();
+    let mut dry_runs = 0;
+    let t0 = std::time::Instant::now();
+    while out.join("sweep.json").exists() || t0.elapsed().as_secs() < 2 {
+        let (ok, text) = run(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--dry-run",
+        ]);
+        assert!(ok, "dry run: {text}");
+        dry_runs += 1;
+        let done = text.lines().filter(|l| l.contains("  done  ")).count();
+        if done == 8 || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(150));
+    }
+    let mut total = 0;
+    for c in children {
+        let o = c.wait_with_output().unwrap();
+        let text = format!(
+            "{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(o.status.success(), "{text}");
+        total += run_now(&text);
+    }
+    assert!(
+        dry_runs >= 2,
+        "the dry runs ran beside the sweeps ({dry_runs})"
+    );
+    assert_eq!(total, 8, "every case run once, by one process");
+    let recs = records(&out);
+    assert_eq!(recs.len(), 8);
+    for (k, r) in recs.iter().enumerate() {
+        assert_eq!(r["case"]["index"], k as u64);
+        assert!(r["error"].is_null(), "{r}");
+        let d = case_dir(&out, k as u64);
+        for f in ["case.json", "record.json", "curve.csv", "summary.json"] {
+            assert!(d.join(f).is_file(), "{} lacks {f}", d.display());
+        }
+    }
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+}
+
+/// Issue 30, items 5 and 1: a case interrupted mid-run (SIGINT, as a
+/// Slurm preemption's SIGTERM) leaves its checkpoint; the next run
+/// continues from it, and its curve is the uninterrupted run's, byte for
+/// byte.
+#[test]
+fn an_interrupted_case_continues_from_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = EIGHT
+        .replace("seeds = [1, 2, 3, 4]", "seeds = [1]")
+        .replace("[[0.3, 0.13], [0.35, 0.13]]", "[[0.3, 0.13]]")
+        .replace("strain_max = 0.04", "strain_max = 0.2");
+    let cfg = write(dir.path(), "one.toml", &text);
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let (ok, msg) = run(&[
+        "sweep",
+        cfg.to_str().unwrap(),
+        "--out",
+        b.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(ok, "{msg}");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_shsdem"))
+        .args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            a.to_str().unwrap(),
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let resume = || {
+        std::fs::read_dir(a.join("cases"))
+            .ok()?
+            .flatten()
+            .find(|e| e.file_name().to_string_lossy().starts_with(".resume-"))
+            .map(|e| e.path())
+    };
+    let t0 = std::time::Instant::now();
+    while resume().is_none() {
+        assert!(t0.elapsed().as_secs() < 60, "no checkpoint written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: signalling our own child
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let o = child.wait_with_output().unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && msg.contains("interrupted"), "{msg}");
+    assert!(resume().is_some(), "the checkpoint stays");
+    assert!(
+        records(&a).is_empty(),
+        "an interrupted case is not recorded"
+    );
+    let (ok, msg) = run(&["sweep", cfg.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    assert!(ok, "{msg}");
+    assert!(
+        msg.contains("continues from its checkpoint at strain"),
+        "{msg}"
+    );
+    assert!(
+        resume().is_none(),
+        "the checkpoint goes with the case's end"
+    );
+    assert_eq!(
+        std::fs::read(case_dir(&a, 0).join("curve.csv")).unwrap(),
+        std::fs::read(case_dir(&b, 0).join("curve.csv")).unwrap(),
+        "resumed curve = uninterrupted curve"
+    );
+}
+
+/// Issue 30, items 6 and 9: a case is found by its group, label and hash,
+/// not its position: a group added before it (every index moves) reruns
+/// nothing, and directories an earlier version named by index are taken
+/// over. A finished case whose curve.csv is gone runs again; a packing
+/// file replaced by another is refused by name.
+#[test]
+fn cases_are_found_by_name_not_position_and_stale_files_are_caught() {
+    let dir = tempfile::tempdir().unwrap();
+    let two = EIGHT.replace("seeds = [1, 2, 3, 4]", "seeds = [1]");
+    let cfg = write(dir.path(), "two.toml", &two);
+    let out = dir.path().join("out");
+    let sweep = |cfg: &Path| {
+        run(&[
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (ok, msg) = sweep(&cfg);
+    assert!(ok && run_now(&msg) == 2, "{msg}");
+    // a group before the others: indices 0, 1 become 1, 2
+    let moved = two.replace(
+        "[[group]]\nname = \"points\"",
+        "[[group]]\nname = \"first\"\npoints = [[0.3, 0.14]]\n[[group]]\nname = \"points\"",
+    );
+    let cfg2 = write(dir.path(), "moved.toml", &moved);
+    let (ok, msg) = sweep(&cfg2);
+    assert!(ok, "{msg}");
+    assert!(run_now(&msg) == 1 && msg.contains("2 skipped"), "{msg}");
+    assert_eq!(records(&out).len(), 3);
+    // directories of an earlier version, named cINDEX-LABEL-HASH
+    for k in 0..3 {
+        let d = case_dir(&out, k);
+        let name = d.file_name().unwrap().to_string_lossy().into_owned();
+        let (_group, rest) = name.split_once('-').unwrap();
+        std::fs::rename(&d, out.join("cases").join(format!("c{k:04}-{rest}"))).unwrap();
+    }
+    let (ok, msg) = sweep(&cfg2);
+    assert!(ok, "{msg}");
+    assert!(
+        run_now(&msg) == 0 && msg.contains("3 case directories named"),
+        "{msg}"
+    );
+    let d = case_dir(&out, 2);
+    assert!(
+        d.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("points-")
+    );
+    // a finished case without its curve is not finished
+    std::fs::remove_file(d.join("curve.csv")).unwrap();
+    let (ok, msg) = sweep(&cfg2);
+    assert!(ok && run_now(&msg) == 1, "{msg}");
+    assert!(d.join("curve.csv").is_file());
+    // a packing replaced by another file: the cases that need it fail,
+    // naming it, and the file is left as it is
+    let packs = out.join("packings");
+    let json: Vec<_> = std::fs::read_dir(&packs)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    let (p0, p1) = (&json[0], &json[1]);
+    std::fs::copy(p1, p0).unwrap();
+    std::fs::remove_dir_all(out.join("cases")).unwrap();
+    let (ok, msg) = sweep(&cfg2);
+    assert!(!ok, "{msg}");
+    assert!(
+        msg.contains("the packing file was replaced") && msg.contains(&*p0.to_string_lossy()),
+        "{msg}"
+    );
+    assert_eq!(std::fs::read(p0).unwrap(), std::fs::read(p1).unwrap());
 }

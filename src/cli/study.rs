@@ -124,6 +124,8 @@ fn run_study_sweep(
         jobs,
         case: None,
         emit: None,
+        sbatch: Vec::new(),
+        then_report: false,
         dry_run: false,
         quiet,
         reuse: reuse.to_vec(),

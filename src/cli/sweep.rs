@@ -4,7 +4,8 @@
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use shsdem::sweep::{self, Case, CaseState, Progress, Store, SweepConfig};
+use shsdem::ownership::Holder;
+use shsdem::sweep::{self, Busy, Case, CaseState, Progress, Store, SweepConfig};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -29,9 +30,15 @@ pub struct SweepArgs {
     /// Run only case K (its index in the expanded list; what a Slurm array task does).
     #[arg(long, value_name = "K")]
     pub case: Option<usize>,
-    /// Write a job script instead of running.
+    /// Write a job script instead of running (its tasks are the cases not yet complete).
     #[arg(long, value_enum)]
     pub emit: Option<Emit>,
+    /// With --emit slurm: a site option written as `#SBATCH --KEY=VALUE` (repeatable: time, mem, account, partition, qos, constraint, ...).
+    #[arg(long, value_name = "KEY=VALUE", requires = "emit")]
+    pub sbatch: Vec<String>,
+    /// With --emit slurm: also a job that runs `shsdem report DIR` when the array has ended (submit both with DIR/submit.sh).
+    #[arg(long, requires = "emit")]
+    pub then_report: bool,
     /// List the cases and whether each is done, without running anything.
     #[arg(long)]
     pub dry_run: bool,
@@ -77,9 +84,18 @@ impl Bar {
     }
     fn say(&self, msg: &str) {
         match &self.bar {
-            Some(b) => b.println(msg),
+            // above the bar; printed also where the bar is hidden (no terminal)
+            Some(b) => b.suspend(|| println!("{msg}")),
             None if !self.quiet => println!("{msg}"),
             None => {}
+        }
+    }
+    /// A line that must reach the log whatever the terminal and `--quiet`
+    /// (a failed case): on stderr, above the bar when there is one.
+    fn warn(&self, msg: &str) {
+        match &self.bar {
+            Some(b) => b.suspend(|| eprintln!("{msg}")),
+            None => eprintln!("{msg}"),
         }
     }
 }
@@ -102,13 +118,39 @@ impl Progress for Bar {
             self.done.fetch_add(1, Ordering::Relaxed);
         } else {
             self.failed.fetch_add(1, Ordering::Relaxed);
-            self.say(&format!(
+            self.warn(&format!(
                 "case {} ({}) failed: {message}",
                 c.index,
                 c.label()
             ));
         }
         self.update();
+    }
+    fn busy(&self, c: &Case, holder: &Holder, waiting: bool) {
+        let what = if waiting {
+            "waiting for it to end"
+        } else {
+            "left to it"
+        };
+        self.say(&format!(
+            "case {} ({}) is being run by {holder}: {what}",
+            c.index,
+            c.label()
+        ));
+    }
+    fn resumed(&self, c: &Case, strain: Result<f64, String>) {
+        match strain {
+            Ok(e) => self.say(&format!(
+                "case {} ({}) continues from its checkpoint at strain {e:.4}",
+                c.index,
+                c.label()
+            )),
+            Err(why) => self.warn(&format!(
+                "case {} ({}): its checkpoint is not used ({why}); the case starts again",
+                c.index,
+                c.label()
+            )),
+        }
     }
 }
 
@@ -125,11 +167,17 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         None => all.clone(),
     };
     if a.dry_run {
-        let store = a.out.exists().then(|| Store::open(&a.out)).transpose()?;
+        // reads only: a dry run beside running processes changes nothing
+        let store = a
+            .out
+            .exists()
+            .then(|| Store::open_read(&a.out))
+            .transpose()?;
         for c in &cases {
-            let state = match store.as_ref().map(|s| s.state(c)) {
-                Some(CaseState::Done(_)) => "done",
-                Some(CaseState::Failed(_)) => "failed",
+            let state = match store.as_ref().map(|s| (s.state(c), s.running_elsewhere(c))) {
+                Some((CaseState::Done(_), _)) => "done",
+                Some((_, Some(_))) => "running",
+                Some((CaseState::Failed(_), _)) => "failed",
                 _ => "todo",
             };
             println!("{:>5}  {:<6}  {}  {}", c.index, state, c.group, c.label());
@@ -138,18 +186,49 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let store = Store::open(&a.out)?;
+    let adopted = store.adopt(&all)?;
+    if adopted > 0 && !a.quiet {
+        println!(
+            "{adopted} case directories named by an earlier version (by index) renamed to group-label-hash"
+        );
+    }
     sweep::write_manifest(&store, &a.config, &text, &cfg, &all)?;
     if let Some(Emit::Slurm) = a.emit {
-        let exe = std::env::current_exe().context("locating the shsdem binary")?;
-        let script = sweep::slurm_script(&exe, &a.config, &a.out, &cfg.sweep.name, all.len());
-        let dst = a.out.join("sweep.slurm");
-        std::fs::create_dir_all(a.out.join("slurm"))?;
-        shsdem::io::write_atomic(&dst, script.as_bytes())?;
+        let site = a
+            .sbatch
+            .iter()
+            .map(|o| sweep::slurm::site_option(o))
+            .collect::<Result<Vec<_>, _>>()?;
+        let todo: Vec<usize> = all
+            .iter()
+            .filter(|c| !matches!(store.state(c), CaseState::Done(_)))
+            .map(|c| c.index)
+            .collect();
+        if todo.is_empty() {
+            println!(
+                "all {} cases are complete in {}: nothing to submit (shsdem report {})",
+                all.len(),
+                a.out.display(),
+                sweep::slurm::shell_quote(&a.out)
+            );
+            return Ok(());
+        }
+        let plan = sweep::slurm::SlurmPlan {
+            exe: std::env::current_exe().context("locating the shsdem binary")?,
+            out: a.out.clone(),
+            name: cfg.sweep.name.clone(),
+            cases: todo,
+            site,
+            then_report: a.then_report,
+        };
+        let files = plan.write(&text)?;
         println!(
-            "wrote {} ({} array tasks); submit with: sbatch {}",
-            dst.display(),
+            "wrote {} ({} array tasks of {} cases; the tasks read the frozen copy {}); submit with: {}",
+            files.array.display(),
+            plan.cases.len(),
             all.len(),
-            dst.display()
+            files.frozen.display(),
+            files.submit_hint()
         );
         return Ok(());
     }
@@ -214,19 +293,35 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         );
     }
     let t0 = std::time::Instant::now();
-    let out = sweep::run_among(&store, &all, &cases, jobs, &stop, &progress)?;
+    // a Slurm task owns its case: it waits for another process running it
+    // rather than end before the case is complete
+    let busy = if a.case.is_some() {
+        Busy::Wait
+    } else {
+        Busy::Skip
+    };
+    let out = sweep::run_among(&store, &all, &cases, jobs, busy, &stop, &progress)?;
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
     }
     if !quiet {
         println!(
-            "{} run now, {} failed, {} skipped (complete before), {} not started; {:.1} s",
+            "{} run now, {} failed, {} skipped (complete before), {} not started, {} running in other processes; {:.1} s",
             out.completed,
             out.failed,
             out.skipped,
             out.not_started,
+            out.elsewhere,
             t0.elapsed().as_secs_f64()
         );
+    }
+    if out.elsewhere > 0 {
+        progress.warn(&format!(
+            "{} cases are being run by other processes sharing {}; they are theirs to finish \
+             (`shsdem sweep ... --dry-run` shows them as running)",
+            out.elsewhere,
+            a.out.display()
+        ));
     }
     if stop.load(Ordering::Relaxed) {
         bail!(

@@ -266,27 +266,44 @@ impl Case {
         )
     }
 
-    /// The directory name of the case: index, label and hash (a changed
-    /// case gets a new directory, so nothing of the old one is mixed in).
+    /// The directory name of the case: group, label and hash — not its
+    /// position in the file, so that editing the file (a group added
+    /// before it) leaves a finished case where it is; a changed case gets
+    /// a new hash, so nothing of the old one is mixed in.
     pub fn dir_name(&self) -> String {
-        let safe: String = self
-            .label()
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || ".-_".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        format!("c{:04}-{safe}-{}", self.index, &self.hash[..8])
+        format!(
+            "{}-{}-{}",
+            file_safe(&self.group),
+            file_safe(&self.label()),
+            &self.hash[..8]
+        )
+    }
+
+    /// The directory name earlier versions gave the case
+    /// (`cINDEX-LABEL-HASH`), whatever its index was then: the suffix after
+    /// `cNNNN`.
+    pub fn legacy_dir_suffix(&self) -> String {
+        format!("-{}-{}", file_safe(&self.label()), &self.hash[..8])
     }
 
     /// Key of the packing this case needs (cases sharing it share the file).
     pub fn packing_key(&self) -> String {
         packing_key(self.n, self.phi, self.tau, self.seed, self.passes)
     }
+}
+
+/// `name` with every character other than letters, digits, `.`, `-` and
+/// `_` replaced by `_` (a file name on any file system).
+fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || ".-_".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// The name of a packing file in a sweep's `packings/` (without `.json`).

@@ -7,17 +7,19 @@
 //! `shsdem report`.
 //!
 //! Scale-out: every case can run alone (`shsdem sweep FILE --out DIR --case
-//! K`), which is what the Slurm job array of [`slurm_script`] does; the
-//! store needs nothing but a shared file system.
+//! K`), which is what the Slurm job array of [`slurm`] does; the store needs
+//! nothing but a shared file system, and any number of processes may share
+//! it (see [`store`]).
 
 pub mod config;
 pub mod record;
 pub mod runner;
+pub mod slurm;
 pub mod store;
 
 pub use config::{Case, SweepConfig};
 pub use record::{CaseRecord, Measured};
-pub use runner::{Progress, Quiet, SweepOutcome, cost, run, run_among};
+pub use runner::{Busy, Progress, Quiet, RESUME_EVERY_STRAIN, SweepOutcome, cost, run, run_among};
 pub use store::{CaseState, Store};
 
 use crate::error::Result;
@@ -74,43 +76,4 @@ pub fn write_manifest(
             .collect(),
     };
     crate::io::write_json(&store.root().join("sweep.json"), &m)
-}
-
-/// A Slurm job-array script whose task K runs case K of the sweep alone:
-/// `exe sweep CONFIG --out DIR --case $SLURM_ARRAY_TASK_ID`. Paths are
-/// made absolute so the script runs from any directory.
-pub fn slurm_script(exe: &Path, config: &Path, out: &Path, name: &str, cases: usize) -> String {
-    let abs = |p: &Path| {
-        std::path::absolute(p)
-            .unwrap_or_else(|_| p.to_path_buf())
-            .display()
-            .to_string()
-    };
-    let job = if name.is_empty() {
-        "shsdem-sweep"
-    } else {
-        name
-    };
-    let q = |s: String| format!("'{}'", s.replace('\'', r"'\''"));
-    format!(
-        "#!/bin/bash\n\
-         # Slurm job array: one task per case of the sweep ({cases} cases).\n\
-         # Submit with: sbatch {script}\n\
-         # A finished case is never recomputed; rerun the array (or the\n\
-         # failed indices) after a crash. Then: shsdem report {outdir}\n\
-         #SBATCH --job-name={job}\n\
-         #SBATCH --array=0-{last}\n\
-         #SBATCH --cpus-per-task=1\n\
-         #SBATCH --ntasks=1\n\
-         #SBATCH --output={outdir}/slurm/%A_%a.out\n\
-         set -euo pipefail\n\
-         mkdir -p {outdir_q}/slurm\n\
-         exec {exe} sweep {config} --out {outdir_q} --case \"$SLURM_ARRAY_TASK_ID\" --quiet\n",
-        script = abs(&out.join("sweep.slurm")),
-        outdir = abs(out),
-        outdir_q = q(abs(out)),
-        last = cases.saturating_sub(1),
-        exe = q(abs(exe)),
-        config = q(abs(config)),
-    )
 }

@@ -1,7 +1,11 @@
 //! Running the cases: in parallel across cases (one solver thread each by
 //! default, which beats one case on all threads), packings sampled once and
 //! shared, complete cases skipped, failures recorded without stopping the
-//! others.
+//! others, and each case run only under its claim, so that processes
+//! sharing the directory (a Slurm array, two commands) never run one case
+//! twice or remove each other's work. A running case checkpoints itself
+//! every [`RESUME_EVERY_STRAIN`]: an interrupted case (Ctrl-C, a Slurm
+//! preemption's SIGTERM) continues from there, bit for bit.
 
 use super::config::Case;
 use super::record::{CaseId, CaseRecord, Measured};
@@ -9,6 +13,7 @@ use super::store::{CaseState, Store, resolved_key};
 use crate::analysis::{ReadingOptions, readings};
 use crate::error::{Error, Result};
 use crate::experiment::{self, CompressionRun, CurveColumns, RunStatus};
+use crate::ownership::Holder;
 use crate::shs::{self, Packing, SamplerConfig};
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
@@ -35,6 +40,11 @@ pub trait Progress: Sync {
     fn finished(&self, _c: &Case, _ok: bool, _message: &str) {}
     /// Case `c` is `fraction` (0..1) through its compression.
     fn advanced(&self, _c: &Case, _fraction: f64) {}
+    /// Case `c` is claimed by another process (`waiting`: this one waits).
+    fn busy(&self, _c: &Case, _holder: &Holder, _waiting: bool) {}
+    /// Case `c` resumes from the checkpoint of an interrupted run (at
+    /// `strain`), or its checkpoint could not be used (`Err`: why).
+    fn resumed(&self, _c: &Case, _strain: std::result::Result<f64, String>) {}
 }
 
 /// No progress output.
@@ -52,7 +62,26 @@ pub struct SweepOutcome {
     pub failed: usize,
     /// Not started because `stop` was set.
     pub not_started: usize,
+    /// Claimed by another process still running (left to it).
+    pub elsewhere: usize,
 }
+
+/// Axial strain between the checkpoints of a running case.
+pub const RESUME_EVERY_STRAIN: f64 = 0.05;
+
+/// How a worker treats a case another live process claims.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Busy {
+    /// Leave it to that process (count it as [`SweepOutcome::elsewhere`]).
+    #[default]
+    Skip,
+    /// Wait until that process ends (complete, failed, or gone: then run
+    /// it), as the one task of a Slurm array that owns the case must.
+    Wait,
+}
+
+/// How often a waiting worker looks at a claim again.
+const WAIT_POLL: std::time::Duration = std::time::Duration::from_secs(5);
 
 /// One cached packing with its sampling wall time (s), or why it failed.
 type PackingCell = OnceLock<std::result::Result<(Packing, f64), String>>;
@@ -121,7 +150,7 @@ impl Packings {
     fn get(&self, store: &Store, c: &Case) -> Result<(Packing, f64)> {
         let cell = self.cell(c);
         let r = cell.get_or_init(|| {
-            if let Some(p) = store.cached_packing(c) {
+            if let Some(p) = store.cached_packing(c).map_err(|e| e.to_string())? {
                 return Ok((p, 0.0));
             }
             let t = Instant::now();
@@ -168,6 +197,7 @@ impl experiment::Progress for CaseProgress<'_> {
 /// The compression of one case into `dir` by the library pipeline
 /// (tables, figures, summary.json) and the measured record.
 fn run_compression(
+    store: &Store,
     c: &Case,
     packing: &Packing,
     dir: &Path,
@@ -175,6 +205,16 @@ fn run_compression(
     progress: &dyn Progress,
 ) -> Result<(Measured, CompressionRun)> {
     let params = c.experiment_params()?;
+    let resume_path = store.resume_path(c);
+    let resume = resumable(&resume_path, packing, &params);
+    match &resume {
+        Some(Ok(cp)) => progress.resumed(c, Ok(cp.strain)),
+        Some(Err(why)) => {
+            progress.resumed(c, Err(why.clone()));
+            let _ = std::fs::remove_file(&resume_path);
+        }
+        None => {}
+    }
     let mut case_progress = CaseProgress {
         case: c,
         progress,
@@ -190,8 +230,11 @@ fn run_compression(
             stop: Some(stop),
             // the case's directory is a staging one: no partial curve
             checkpoint: None,
-            checkpoint_file: None,
-            resume: None,
+            checkpoint_file: Some(experiment::CheckpointPlan {
+                path: resume_path,
+                every_strain: RESUME_EVERY_STRAIN,
+            }),
+            resume: resume.and_then(|r| r.ok()),
         },
     )?;
     let info = outcome.summary.specimen.clone();
@@ -269,20 +312,81 @@ fn run_compression(
     Ok((m, run))
 }
 
-/// Run one case into the store; returns whether it completed (false: a
-/// failure, recorded). An interrupted compression is not recorded at all
-/// (it reruns next time).
+/// The checkpoint an interrupted run of the case left, if it continues
+/// this case (`Err`: it exists but cannot: why).
+fn resumable(
+    path: &Path,
+    packing: &Packing,
+    params: &crate::experiment::ExperimentParams,
+) -> Option<std::result::Result<experiment::CompressionCheckpoint, String>> {
+    if !path.is_file() {
+        return None;
+    }
+    Some(
+        experiment::CompressionCheckpoint::load(path)
+            .map_err(|e| e.to_string())
+            .and_then(|cp| {
+                let mut saved = cp.params.clone();
+                saved.solver.threads = params.solver.threads;
+                if saved == *params && cp.packing == *packing {
+                    Ok(cp)
+                } else {
+                    Err("it was written for other inputs".into())
+                }
+            }),
+    )
+}
+
+/// How one case ended in this process.
+#[derive(Debug, Clone, PartialEq)]
+enum CaseEnd {
+    /// Run and complete.
+    Completed,
+    /// Run and failed (recorded).
+    Failed,
+    /// Complete by the time its claim was had (another process ran it).
+    DoneBefore,
+    /// Claimed by another live process.
+    Elsewhere,
+}
+
+/// Run one case into the store under its claim. An interrupted
+/// compression is not recorded (it continues from its checkpoint next
+/// time).
 fn run_case(
     store: &Store,
     packings: &Packings,
     c: &Case,
     stop: &AtomicBool,
+    busy: Busy,
     progress: &dyn Progress,
-) -> Result<bool> {
+) -> Result<CaseEnd> {
+    let claim = loop {
+        match store.claim(c)? {
+            Ok(claim) => break claim,
+            Err(holder) => {
+                progress.busy(c, &holder, busy == Busy::Wait);
+                if busy == Busy::Skip {
+                    return Ok(CaseEnd::Elsewhere);
+                }
+                let t = std::time::Instant::now();
+                while t.elapsed() < WAIT_POLL {
+                    if stop.load(Ordering::Relaxed) {
+                        return Err(Error::Other("interrupted".into()));
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+            }
+        }
+    };
+    // another process may have completed it since the list was made
+    if matches!(store.state(c), CaseState::Done(_)) {
+        return Ok(CaseEnd::DoneBefore);
+    }
     let staging = store.staging(c)?;
     crate::io::write_json(&staging.join("case.json"), c)?;
     let result = packings.get(store, c).and_then(|(p, secs)| {
-        let (mut m, _run) = run_compression(c, &p, &staging, stop, progress)?;
+        let (mut m, _run) = run_compression(store, c, &p, &staging, stop, progress)?;
         m.sampling_seconds = secs;
         Ok(m)
     });
@@ -306,15 +410,27 @@ fn run_case(
         },
     };
     let ok = record.error.is_none();
+    if !claim.still_held() {
+        // another process took the claim for abandoned (this one was
+        // stopped for longer than STALE_AFTER): its result stands
+        let _ = std::fs::remove_dir_all(&staging);
+        return Ok(CaseEnd::Elsewhere);
+    }
     store.commit(c, &staging, &record)?;
-    Ok(ok)
+    let _ = std::fs::remove_file(store.resume_path(c));
+    drop(claim);
+    Ok(if ok {
+        CaseEnd::Completed
+    } else {
+        CaseEnd::Failed
+    })
 }
 
 /// Run the cases that are not complete, `jobs` at a time (0: one per
 /// core), the lowest seed of every state point first and within a seed
 /// the costliest first (see [`run_order`], [`next_case`]). Stops starting
 /// new cases when `stop` is set (running cases stop at their next output
-/// row and are not recorded).
+/// row and are not recorded). Cases another process runs are left to it.
 pub fn run(
     store: &Store,
     cases: &[Case],
@@ -322,7 +438,7 @@ pub fn run(
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome> {
-    run_among(store, cases, cases, jobs, stop, progress)
+    run_among(store, cases, cases, jobs, Busy::Skip, stop, progress)
 }
 
 /// [`run`] for `cases` selected from the sweep's `all` (`--case k`, a Slurm
@@ -333,6 +449,7 @@ pub fn run_among(
     all: &[Case],
     cases: &[Case],
     jobs: usize,
+    busy: Busy,
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome> {
@@ -380,6 +497,7 @@ pub fn run_among(
     .min(todo.len().max(1));
     let taken = Mutex::new(vec![false; todo.len()]);
     let (done, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let (before, elsewhere) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let fatal: Mutex<Option<Error>> = Mutex::new(None);
     let packings = Packings::default();
     std::thread::scope(|s| {
@@ -400,12 +518,19 @@ pub fn run_among(
                     };
                     let c = todo[k];
                     progress.started(c);
-                    match run_case(store, &packings, c, stop, progress) {
-                        Ok(true) => {
+                    match run_case(store, &packings, c, stop, busy, progress) {
+                        Ok(CaseEnd::Completed) => {
                             done.fetch_add(1, Ordering::Relaxed);
                             progress.finished(c, true, "");
                         }
-                        Ok(false) => {
+                        Ok(CaseEnd::DoneBefore) => {
+                            before.fetch_add(1, Ordering::Relaxed);
+                            progress.finished(c, true, "");
+                        }
+                        Ok(CaseEnd::Elsewhere) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                        }
+                        Ok(CaseEnd::Failed) => {
                             failed.fetch_add(1, Ordering::Relaxed);
                             let msg = match store.state(c) {
                                 CaseState::Failed(e) => e,
@@ -430,17 +555,24 @@ pub fn run_among(
     }
     out.completed = done.into_inner();
     out.failed = failed.into_inner();
-    out.not_started = todo.len() - out.completed - out.failed;
+    out.elsewhere = elsewhere.into_inner();
+    let before = before.into_inner();
+    out.skipped += before;
+    out.not_started = todo.len() - out.completed - out.failed - out.elsewhere - before;
     for (dup, key) in twins {
         let src = first_of[&key];
         match store.state(src) {
             CaseState::Done(r) => {
                 let mut r = *r;
                 r.case = CaseId::from(dup);
-                store.copy_case(src, dup, &r)?;
-                progress.finished(dup, true, "");
-                out.completed += 1;
+                if store.copy_case(src, dup, &r)? {
+                    progress.finished(dup, true, "");
+                    out.completed += 1;
+                } else {
+                    out.elsewhere += 1;
+                }
             }
+            _ if store.running_elsewhere(src).is_some() => out.elsewhere += 1,
             _ => out.not_started += 1,
         }
     }
