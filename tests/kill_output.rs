@@ -256,3 +256,137 @@ fn sigkill_at_random_moments_leaves_old_or_complete_new_never_a_mixture() {
     complete_run(&p, &out);
     assert_eq!(others(&runs, &["run"]), Vec::<String>::new());
 }
+
+/// Issue 30, item 2: a run into the directory of an earlier run replaces
+/// only what the program wrote there. The user's notes, a subfolder and
+/// the input packing put into it stay (before, the whole directory was
+/// replaced and they were gone); a file of the user's under the name of a
+/// new output stays as NAME.earlier. A commit killed while it carried them
+/// has them put back at the next start.
+#[test]
+fn a_new_run_replaces_only_the_files_the_program_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let out = dir.path().join("run");
+    complete_run(&p, &out);
+    std::fs::write(out.join("notes.txt"), "my notes").unwrap();
+    std::fs::create_dir(out.join("extra")).unwrap();
+    std::fs::write(out.join("extra/f.txt"), "mine").unwrap();
+    std::fs::copy(&p, out.join("input.json")).unwrap();
+    // the earlier run had no dump: a user file of that name
+    std::fs::write(out.join("dump.lammpstrj"), "user's").unwrap();
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    let o = shsdem(&[
+        "compress",
+        out.join("input.json").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--strain-max",
+        "0.01",
+        "--wall-velocity",
+        "0.05",
+        "--dump-every",
+        "1000",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let after = snapshot_tree(&out);
+    assert_eq!(after["notes.txt"], b"my notes");
+    assert_eq!(after["extra/f.txt"], b"mine");
+    assert_eq!(after["input.json"], std::fs::read(&p).unwrap());
+    assert_eq!(after["dump.lammpstrj.earlier"], b"user's");
+    assert!(after["dump.lammpstrj"].starts_with(b"ITEM: TIMESTEP"));
+    assert_ne!(after["summary.json"], before, "the run's own files are new");
+    assert!(!after.contains_key(".shsdem-kept"));
+    let own = String::from_utf8(after[".shsdem-files"].clone()).unwrap();
+    assert!(
+        own.lines().any(|l| l == "curve.csv") && !own.contains("notes.txt"),
+        "{own}"
+    );
+
+    // a commit killed after it carried the notes into its staging
+    let stale = dir.path().join(format!(".run.staging-{DEAD_PID}"));
+    std::fs::create_dir(&stale).unwrap();
+    std::fs::rename(out.join("notes.txt"), stale.join("notes.txt")).unwrap();
+    std::fs::write(stale.join(".shsdem-kept"), "notes.txt\tnotes.txt\n").unwrap();
+    complete_run(&p, &out);
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"my notes");
+    assert!(!stale.exists());
+}
+
+/// Issue 30, item 2: an output that is, or holds, the working directory
+/// or the home directory is refused, and nothing changes (before,
+/// `--out "$PWD"` inside an earlier run's directory replaced it, with the
+/// input packing and the notes in it).
+#[test]
+fn an_output_holding_the_working_or_home_directory_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = small_packing(dir.path());
+    let out = dir.path().join("run");
+    complete_run(&p, &out);
+    std::fs::copy(&p, out.join("g.json")).unwrap();
+    std::fs::create_dir(out.join("sub")).unwrap();
+    let before = snapshot_tree(dir.path());
+    let compress = |cwd: &Path, target: &Path, home: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_shsdem"))
+            .current_dir(cwd)
+            .env("HOME", home)
+            .arg("compress")
+            .arg(out.join("g.json"))
+            .args(["--strain-max", "0.01", "--quiet", "--out"])
+            .arg(target)
+            .output()
+            .unwrap()
+    };
+    let elsewhere = dir.path().join("elsewhere");
+    for (cwd, target, home, what) in [
+        (
+            out.clone(),
+            out.clone(),
+            elsewhere.clone(),
+            "is the working directory",
+        ),
+        (
+            out.join("sub"),
+            out.clone(),
+            elsewhere.clone(),
+            "contains the working directory",
+        ),
+        (
+            out.clone(),
+            out.clone(),
+            out.clone(),
+            "is the working directory",
+        ),
+        (
+            dir.path().to_path_buf(),
+            out.clone(),
+            out.join("sub"),
+            "contains the home directory",
+        ),
+    ] {
+        let o = compress(&cwd, &target, &home);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(what), "{what}: {err}");
+        assert!(snapshot_tree(dir.path()) == before, "{what}: files changed");
+    }
+}
+
+/// Every file under `dir` (relative names) with its bytes.
+fn snapshot_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
