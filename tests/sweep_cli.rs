@@ -183,7 +183,8 @@ fn sweep_runs_resumes_and_reruns_only_changes() {
 #[test]
 fn failing_case_is_recorded_and_others_complete() {
     let dir = tempfile::tempdir().unwrap();
-    // tau <= 0 is refused by the sampler: that case fails, the other runs
+    // a platen so slow that the run would take more steps than the limit:
+    // refused when the case starts (after its packing), the other runs
     let text = r#"
 [defaults]
 n = 128
@@ -193,23 +194,98 @@ compression.strain_max = 0.02
 compression.wall_speed = 0.02
 [[group]]
 name = "g"
-points = [[0.3, 0.13], [0.3, -1.0]]
+points = [[0.3, 0.13]]
+[[group.variant]]
+label = "ok"
+[[group.variant]]
+label = "slow"
+params = { compression = { wall_speed = 1e-12 } }
 "#;
     let cfg = write(dir.path(), "f.toml", text);
     let out = dir.path().join("out");
-    let (ok, msg) = run(&[
+    let o = shsdem(&[
         "sweep",
         cfg.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(!ok, "a failed case makes the exit non-zero: {msg}");
-    assert!(msg.contains("1 of 2 cases failed"), "{msg}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "a failed case makes the exit non-zero: {stderr}"
+    );
+    assert!(stderr.contains("1 of 2 cases failed"), "{stderr}");
+    // issue 30, item 7: why, one line on stderr even with --quiet and no
+    // terminal
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("case 1 (") && l.contains("failed:"))
+        .unwrap_or_else(|| panic!("no failure line in {stderr}"));
+    assert!(line.contains("refusing a run"), "{line}");
     let recs = records(&out);
     assert!(recs[0]["error"].is_null());
     let err = recs[1]["error"].as_str().unwrap();
-    assert!(err.contains("tau"), "{err}");
+    assert!(err.contains("wall_speed"), "{err}");
+}
+
+/// Issue 30, item 7: what the sampler would refuse, and values of the
+/// wrong type, are refused when the file is read, naming the group and
+/// the key; nothing is written.
+#[test]
+fn bad_sweep_entries_are_refused_by_group_and_key_when_read() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, needles) in [
+        ("points = [[0.3, -1.0]]", vec!["group 'g'", "tau", "-1"]),
+        ("points = [[0.9, 0.13]]", vec!["group 'g'", "phi", "0.9"]),
+        (
+            "points = [[0.3, 0.13]]\nn = 8",
+            vec!["group 'g'", "n = 8", "more spheres"],
+        ),
+        (
+            "points = [[0.3, 0.13]]\npasses = 99999999999",
+            vec!["group 'g'", "passes"],
+        ),
+        (
+            "points = [[0.3, 0.13, 0.5]]",
+            vec!["group 'g'", "points[0]", "pair"],
+        ),
+        (
+            "points = [[0.3, 0.13]]\nn = 64.5",
+            vec!["group 'g'", "n = 64.5", "whole number"],
+        ),
+        (
+            "points = [[0.3, 0.13]]\npasses = -3",
+            vec!["group 'g'", "passes = -3"],
+        ),
+        (
+            "points = [[0.3, 0.13]]\n[[group]]\nname = \"g\"\npoints = [[0.3, 0.14]]",
+            vec!["group[1].name", "two groups of one name"],
+        ),
+    ] {
+        let cfg = write(
+            dir.path(),
+            "bad.toml",
+            &format!("[[group]]\nname = \"g\"\n{body}\n"),
+        );
+        let out = dir.path().join("out");
+        for extra in [&["--dry-run"][..], &[]] {
+            let mut args = vec![
+                "sweep",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ];
+            args.extend_from_slice(extra);
+            let o = shsdem(&args);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(1), "{body}: {err}");
+            for n in &needles {
+                assert!(err.contains(n), "{body}: no {n:?} in {err}");
+            }
+            assert!(!out.exists(), "{body}: {} written", out.display());
+        }
+    }
 }
 
 #[test]

@@ -328,6 +328,73 @@ pub fn merge_tables(base: &mut toml::Table, over: &toml::Table) {
     }
 }
 
+/// The case fields of `[defaults]` and each `[[group]]` checked by key
+/// before serde reads them (a group's fields are flattened into it, so
+/// serde's own errors would name only the group): `n` and `seeds` whole
+/// numbers or lists of them, `passes` a whole number, `seating` strings,
+/// `points` pairs of numbers.
+fn check_field_types(table: &toml::Table) -> std::result::Result<(), String> {
+    use toml::Value;
+    let whole = |v: &Value, min: i64| matches!(v, Value::Integer(i) if *i >= min);
+    let one_or_many = |v: &Value, ok: &dyn Fn(&Value) -> bool| match v {
+        Value::Array(a) => a.iter().all(ok),
+        v => ok(v),
+    };
+    let check = |place: String, t: &toml::Table| -> std::result::Result<(), String> {
+        let fail =
+            |key: &str, v: &Value, want: &str| Err(format!("{place}: {key} = {v}: must be {want}"));
+        if let Some(v) = t.get("n")
+            && !one_or_many(v, &|x| whole(x, 1))
+        {
+            return fail("n", v, "a whole number of spheres >= 1, or a list of them");
+        }
+        if let Some(v) = t.get("passes")
+            && !whole(v, 0)
+        {
+            return fail("passes", v, "a whole number of sampler passes >= 0");
+        }
+        if let Some(v) = t.get("seeds")
+            && !one_or_many(v, &|x| whole(x, 0))
+        {
+            return fail("seeds", v, "a whole number >= 0, or a list of them");
+        }
+        if let Some(v) = t.get("seating")
+            && !one_or_many(v, &|x| x.is_str())
+        {
+            return fail("seating", v, "\"grip\" or \"touch\", or a list of them");
+        }
+        if let Some(v) = t.get("points") {
+            let number = |x: &Value| x.is_float() || x.is_integer();
+            let Value::Array(points) = v else {
+                return fail("points", v, "a list of [phi, tau] pairs");
+            };
+            for (k, p) in points.iter().enumerate() {
+                let pair = matches!(p, Value::Array(a) if a.len() == 2 && a.iter().all(number));
+                if !pair {
+                    return fail(
+                        &format!("points[{k}]"),
+                        p,
+                        "a pair [phi, tau] of two numbers",
+                    );
+                }
+            }
+        }
+        Ok(())
+    };
+    if let Some(toml::Value::Table(d)) = table.get("defaults") {
+        check("[defaults]".into(), d)?;
+    }
+    if let Some(toml::Value::Array(groups)) = table.get("group") {
+        for (k, g) in groups.iter().enumerate() {
+            if let toml::Value::Table(g) = g {
+                let name = g.get("name").and_then(|n| n.as_str()).unwrap_or("?");
+                check(format!("group '{name}' (group[{k}])"), g)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// FNV-1a of bytes, 64 bit.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -361,9 +428,33 @@ fn case_hash(phi: f64, tau: f64, seed: u64, n: usize, passes: u64, params: &toml
 }
 
 impl SweepConfig {
-    /// Parse TOML text; unknown keys are refused by name.
+    /// Parse TOML text; unknown keys and values of the wrong type are
+    /// refused by name (`group[1].n: ...`), and so are two groups of one
+    /// name.
     pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        check_field_types(&table)?;
+        let cfg: Self =
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                let what = e.inner().to_string().replace(
+                "data did not match any variant of untagged enum OneOrMany",
+                "expected one value or a list of them (n, seeds: whole numbers; seating: strings)",
+            );
+                format!("{}: {what}", e.path())
+            })?;
+        if cfg.base.is_empty() {
+            let mut names = std::collections::HashSet::new();
+            for (k, g) in cfg.group.iter().enumerate() {
+                if !names.insert(&g.name) {
+                    return Err(format!(
+                        "group[{k}].name = {:?}: two groups of one name (the report's sections, \
+                         the case directories); give each group its own name",
+                        g.name
+                    ));
+                }
+            }
+        }
+        Ok(cfg)
     }
 
     /// Read a sweep file, its `[[base]]` files resolved.
@@ -534,6 +625,25 @@ impl SweepConfig {
                     "no state points",
                     "`points = [[phi, tau], ...]` or `phi = [...]` with `tau = [...]`",
                 ));
+            }
+            // what the sampler would refuse, refused now, by group and key
+            for &(phi, tau) in &points {
+                for &n in &ns {
+                    let sampler = crate::shs::SamplerConfig {
+                        n,
+                        phi,
+                        tau,
+                        passes,
+                        ..Default::default()
+                    };
+                    sampler.validate().map_err(|e| {
+                        Error::Other(format!(
+                            "invalid sweep entry in group '{}': state point (phi {phi}, tau {tau}) \
+                             with n = {n}, passes = {passes}: {e}",
+                            g.name
+                        ))
+                    })?;
+                }
             }
             if ns.is_empty() || seeds.is_empty() || seatings.is_empty() {
                 return Err(bad(
