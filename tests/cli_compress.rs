@@ -47,6 +47,12 @@ fn compress_writes_every_output() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(stdout.contains("E       ="), "{stdout}");
+    // the known gap beside the paper's fit: N = 128 reads the smallest
+    // measured N, 256 (E 6.33x the fit there)
+    assert!(
+        stdout.contains("known gap: ") && stdout.contains("at N = 256 expect ~6.3x"),
+        "{stdout}"
+    );
     let cols = header(&out.join("curve.csv"));
     for c in [
         "step",
@@ -109,6 +115,14 @@ fn compress_writes_every_output() {
     }
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["packing"]["seed"], 2);
+    let gap = &summary["known_gap"];
+    assert_eq!(gap["nearest_n"], 256, "{gap}");
+    assert_eq!(gap["large_n"], 16384, "{gap}");
+    assert!(
+        (gap["law_prefactor_ratio"].as_f64().unwrap() - 6.41e-3 / 1.92e-3).abs() < 1e-12,
+        "{gap}"
+    );
+    assert_eq!(gap["source"], "validation/prefactor_gap.md");
     assert!(summary["E"].as_f64().unwrap() > 0.0);
     assert!(summary["program"].as_str().unwrap().starts_with("shsdem "));
     for f in ["stress_strain", "coordination"] {
@@ -138,6 +152,35 @@ fn compress_writes_every_output() {
             "{name}"
         );
     }
+}
+
+/// `demo` prints the same known-gap line (a 128-sphere demo, a short run).
+#[test]
+fn demo_states_the_known_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = shsdem(&[
+        "demo",
+        "--n",
+        "128",
+        "--out",
+        out.to_str().unwrap(),
+        "--strain-max",
+        "0.05",
+        "--wall-velocity",
+        "0.02",
+        "--quiet",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("known gap: ") && stdout.contains("validation/prefactor_gap.md"),
+        "{stdout}"
+    );
 }
 
 #[test]

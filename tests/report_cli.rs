@@ -74,7 +74,14 @@ fn sweep_then_report() {
         runs_row.contains("shsdem ") && runs_row.contains(" (4)"),
         "{runs_row}"
     );
-    // two state points: a fit, but no bootstrap (fewer than 3 clusters)
+    // the known gap against the paper's fit, on the terminal and in the report
+    assert!(
+        t.contains("known gap: ") && t.contains("validation/prefactor_gap.md"),
+        "{t}"
+    );
+    assert!(md.contains("known gap: "), "{md}");
+    // two state points: a fit, OLS quoted and the reason given (fewer than
+    // analysis::scaling::MIN_CLUSTERS = 5)
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let fits = j["outcome"]["scaling"][0]["fits"].as_array().unwrap();
@@ -90,6 +97,9 @@ fn sweep_then_report() {
     assert_eq!(e["used"], 4, "{e}");
     assert!(e["fit"]["exponent"].as_f64().unwrap().is_finite(), "{e}");
     assert!(e["fit"]["exponent_boot"].is_null(), "{e}");
+    let why = e["fit"]["bootstrap_withheld"].as_str().unwrap_or_default();
+    assert!(why.contains("2 state points, fewer than 5"), "{e}");
+    assert!(md.contains("OLS quoted"), "{md}");
     for stem in [
         "fig01_py_diagram",
         "fig03_zc_shs_vs_py",
@@ -107,6 +117,31 @@ fn sweep_then_report() {
         );
     }
     assert!(secs < 30.0, "report took {secs} s");
+
+    // a figure the earlier report drew (listed in its report.json) and this
+    // one does not is removed; a file of the user's in figures/ is kept
+    let json_path = out.join("report.json");
+    let mut j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let old = out.join("figures/fig99_drawn_before.png");
+    std::fs::write(&old, b"old figure").unwrap();
+    j["outcome"]["figures"]
+        .as_array_mut()
+        .unwrap()
+        .push(old.to_str().unwrap().into());
+    std::fs::write(&json_path, j.to_string()).unwrap();
+    let mine = out.join("figures/my_notes.png");
+    std::fs::write(&mine, b"the user's").unwrap();
+    let o = shsdem(&["report", out.to_str().unwrap(), "--replicates", "100"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        !old.exists(),
+        "the earlier report's stale figure is still there"
+    );
+    assert!(mine.exists(), "a file the report never wrote was removed");
+    assert!(out.join("figures/fig01_py_diagram.png").exists());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("fig99_drawn_before.png"), "{md}");
 
     // --out elsewhere: the Markdown there, its figures beside it
     let other = dir.path().join("elsewhere/r.md");

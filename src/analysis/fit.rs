@@ -24,11 +24,20 @@ impl LinearFit {
     }
 }
 
+/// Relative x spread below which [`linear_fit`] finds no slope: the
+/// round-off of the centred sums is ~n eps = 1e-14 for n = 40, so 1e-10
+/// leaves four orders of margin to n ~ 4e5 and refuses nothing a slope
+/// could be read from (a relative spread of 1e-10 in ln x).
+pub const X_SPREAD_TOL: f64 = 1e-10;
+
 /// Ordinary least squares of `y` on `x`.
 ///
 /// Sums are centred on the means (no cancellation of large x^2 terms).
 /// `None` when fewer than 2 points, unequal lengths, a non-finite value, or
-/// zero variance in x (the slope is undefined).
+/// no spread in x (the slope is undefined): the x standard deviation at or
+/// below [`X_SPREAD_TOL`] times max |x|. The test is relative because x
+/// values that are all one number leave a round-off sxx of ~(n eps |x|)^2,
+/// not 0 (ln nu_c0 ~ 0.5: sxx ~ 1e-33), whose slope sxy / sxx is noise.
 pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<LinearFit> {
     let n = x.len();
     if n < 2 || y.len() != n {
@@ -48,7 +57,8 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<LinearFit> {
         sxy += dx * dy;
         syy += dy * dy;
     }
-    if sxx <= 0.0 {
+    let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if sxx <= 0.0 || (sxx / nf).sqrt() <= X_SPREAD_TOL * scale {
         return None;
     }
     let slope = sxy / sxx;
@@ -159,6 +169,24 @@ mod tests {
         assert!(linear_fit(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_none());
         assert!(linear_fit(&[1.0, 2.0], &[1.0]).is_none());
         assert!(linear_fit(&[1.0, f64::NAN], &[1.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn one_abscissa_with_round_off_is_none() {
+        // Nine copies of ln(1.5): the mean is not exactly the value, so
+        // sxx is a round-off 1.1e-31 > 0 and sxy / sxx was once a slope.
+        let v = 1.5f64.ln();
+        let x = [v; 9];
+        let mx = x.iter().sum::<f64>() / 9.0;
+        let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+        let y = [0.1, 0.2, 0.3, 0.1, 0.2, 0.3, 0.1, 0.2, 0.3];
+        assert!(sxx > 0.0, "the case this test is for: sxx = {sxx:e}");
+        assert!(linear_fit(&x, &y).is_none(), "sxx = {sxx:e}");
+        // a relative spread of 1e-8 is a line (slope 1 recovered to 1e-6)
+        let x: Vec<f64> = (0..9).map(|i| 2.0 * (1.0 + 1e-8 * i as f64)).collect();
+        let y: Vec<f64> = x.iter().map(|a| a - 2.0).collect();
+        let f = linear_fit(&x, &y).unwrap();
+        assert!((f.slope - 1.0).abs() < 1e-6, "{}", f.slope);
     }
 
     #[test]

@@ -10,7 +10,9 @@
 //!   each with all its realizations, and the fit repeated; the interval is
 //!   the percentile range of the refitted values. This is the interval to
 //!   quote: it keeps the realization spread and the scatter between state
-//!   points, and assumes only that state points are exchangeable.
+//!   points, and assumes only that state points are exchangeable. Not with
+//!   fewer than [`MIN_CLUSTERS`] state points: there it undercovers (0.65-0.70
+//!   at 3 points on synthetic data), and OLS is quoted with the reason.
 
 use super::fit::linear_fit;
 use rand::{RngExt, SeedableRng};
@@ -52,7 +54,24 @@ pub struct ScalingOptions {
     pub replicates: usize,
     /// Seed of the bootstrap's resampling.
     pub seed: u64,
+    /// Fewest state points whose cluster bootstrap is quoted (below it,
+    /// OLS; never below 3). See [`MIN_CLUSTERS`].
+    pub min_clusters: usize,
 }
+
+/// The default fewest state points for a cluster bootstrap. Its 95 %
+/// percentile interval's coverage of the true exponent on synthetic data
+/// (the test `coverage_by_cluster_count`, 400 data sets per count) is
+/// 0.65-0.70 at 3 points, where it can be 7x narrower than OLS, and
+/// 0.88-0.93 from 4 to 13 points (0.89-0.92 at 5, 0.88-0.91 at 13).
+/// Coverage alone would allow 4; 5 keeps one point of margin (at 4 a
+/// resample is one of only 35 multisets, 1 in 64 degenerate).
+pub const MIN_CLUSTERS: usize = 5;
+
+/// Why a bootstrap is not quoted below [`MIN_CLUSTERS`], as printed.
+const FEW_CLUSTERS: &str = "a cluster bootstrap over so few points undercovers \
+     (on synthetic data its 95 % interval held the true exponent in 0.65-0.70 of cases at 3 points, \
+     where it can be 7x narrower than OLS; 0.88-0.93 from 4 to 13)";
 
 impl Default for ScalingOptions {
     fn default() -> Self {
@@ -60,6 +79,7 @@ impl Default for ScalingOptions {
             level: 0.95,
             replicates: 4000,
             seed: 1,
+            min_clusters: MIN_CLUSTERS,
         }
     }
 }
@@ -82,13 +102,18 @@ pub struct ScalingFit {
     /// OLS intervals (t quantile with points - 2 degrees of freedom).
     pub exponent_ols: Interval,
     pub prefactor_ols: Interval,
-    /// Cluster-bootstrap percentile intervals (None with fewer than 3
-    /// state points: resampling them says nothing).
+    /// Cluster-bootstrap percentile intervals (None with fewer than
+    /// `options.min_clusters` state points: see `bootstrap_withheld`).
     pub exponent_boot: Option<Interval>,
     pub prefactor_boot: Option<Interval>,
-    /// Bootstrap replicates used (replicates whose resample had a single
-    /// abscissa are redrawn and not counted here).
+    /// Bootstrap replicates used.
     pub replicates: usize,
+    /// Resamples redrawn because all their points shared one abscissa (no
+    /// slope; not among `replicates`).
+    pub degenerate: usize,
+    /// Why there is no bootstrap interval (too few state points), as the
+    /// report prints it.
+    pub bootstrap_withheld: Option<String>,
     /// The options used.
     pub options: ScalingOptions,
 }
@@ -207,41 +232,14 @@ pub fn scaling_fit(
         }
     }
     let ng = members.len();
-    let (mut exponent_boot, mut prefactor_boot, mut replicates) = (None, None, 0);
-    if ng >= 3 {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-        let (mut slopes, mut pref) = (Vec::new(), Vec::new());
-        let (mut bx, mut by) = (Vec::new(), Vec::new());
-        let mut tries = 0usize;
-        while slopes.len() < opts.replicates && tries < 20 * opts.replicates {
-            tries += 1;
-            bx.clear();
-            by.clear();
-            for _ in 0..ng {
-                for &k in &members[rng.random_range(0..ng)] {
-                    bx.push(lx[k]);
-                    by.push(ly[k]);
-                }
-            }
-            if let Some(l) = linear_fit(&bx, &by) {
-                slopes.push(l.slope);
-                pref.push(l.intercept.exp());
-            }
-        }
-        if !slopes.is_empty() {
-            slopes.sort_by(f64::total_cmp);
-            pref.sort_by(f64::total_cmp);
-            let a = 0.5 * (1.0 - opts.level);
-            exponent_boot = Some(Interval {
-                lo: quantile(&slopes, a),
-                hi: quantile(&slopes, 1.0 - a),
-            });
-            prefactor_boot = Some(Interval {
-                lo: quantile(&pref, a),
-                hi: quantile(&pref, 1.0 - a),
-            });
-            replicates = slopes.len();
-        }
+    let (mut boot, mut bootstrap_withheld) = (None, None);
+    if ng < opts.min_clusters.max(3) {
+        bootstrap_withheld = Some(format!(
+            "{ng} state points, fewer than {}: OLS quoted; {FEW_CLUSTERS}",
+            opts.min_clusters.max(3)
+        ));
+    } else {
+        boot = cluster_bootstrap(&lx, &ly, &members, opts);
     }
     Ok(ScalingFit {
         prefactor: intercept.exp(),
@@ -253,10 +251,75 @@ pub fn scaling_fit(
         ln_prefactor_se: se_i,
         exponent_ols,
         prefactor_ols,
-        exponent_boot,
-        prefactor_boot,
-        replicates,
+        exponent_boot: boot.map(|b| b.exponent),
+        prefactor_boot: boot.map(|b| b.prefactor),
+        replicates: boot.map_or(0, |b| b.replicates),
+        degenerate: boot.map_or(0, |b| b.degenerate),
+        bootstrap_withheld,
         options: opts.clone(),
+    })
+}
+
+/// A cluster bootstrap's percentile intervals and its counts.
+#[derive(Debug, Clone, Copy)]
+struct Bootstrap {
+    exponent: Interval,
+    prefactor: Interval,
+    replicates: usize,
+    degenerate: usize,
+}
+
+/// Resample whole clusters (`members`: point indices per state point) with
+/// replacement and refit ln y on ln x. A resample whose points share one
+/// abscissa (all clusters drawn the same state point, 1 in ng^(ng-1)) has
+/// no slope: it is redrawn and counted in `degenerate`, not kept as a
+/// round-off slope. None when no resample had a slope.
+fn cluster_bootstrap(
+    lx: &[f64],
+    ly: &[f64],
+    members: &[Vec<usize>],
+    opts: &ScalingOptions,
+) -> Option<Bootstrap> {
+    let ng = members.len();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let (mut slopes, mut pref) = (Vec::new(), Vec::new());
+    let (mut bx, mut by) = (Vec::new(), Vec::new());
+    let (mut tries, mut degenerate) = (0usize, 0usize);
+    while slopes.len() < opts.replicates && tries < 20 * opts.replicates {
+        tries += 1;
+        bx.clear();
+        by.clear();
+        for _ in 0..ng {
+            for &k in &members[rng.random_range(0..ng)] {
+                bx.push(lx[k]);
+                by.push(ly[k]);
+            }
+        }
+        match linear_fit(&bx, &by) {
+            Some(l) => {
+                slopes.push(l.slope);
+                pref.push(l.intercept.exp());
+            }
+            None => degenerate += 1,
+        }
+    }
+    if slopes.is_empty() {
+        return None;
+    }
+    slopes.sort_by(f64::total_cmp);
+    pref.sort_by(f64::total_cmp);
+    let a = 0.5 * (1.0 - opts.level);
+    Some(Bootstrap {
+        exponent: Interval {
+            lo: quantile(&slopes, a),
+            hi: quantile(&slopes, 1.0 - a),
+        },
+        prefactor: Interval {
+            lo: quantile(&pref, a),
+            hi: quantile(&pref, 1.0 - a),
+        },
+        replicates: slopes.len(),
+        degenerate,
     })
 }
 
@@ -381,6 +444,105 @@ mod tests {
         println!("coverage: bootstrap {cb:.3}, OLS {co:.3}");
         assert!((0.86..=0.99).contains(&cb), "bootstrap coverage {cb}");
         assert!(co < cb - 0.05, "OLS coverage {co} vs bootstrap {cb}");
+    }
+
+    /// (bootstrap, OLS) coverage of mu = 4.9 over `trials` seeded data sets
+    /// of `groups` state points x 3 realizations (bootstrap always drawn).
+    fn coverage(
+        groups: usize,
+        seeds: usize,
+        trials: u64,
+        between: f64,
+        within: f64,
+    ) -> (f64, f64, f64) {
+        let opts = ScalingOptions {
+            replicates: 400,
+            min_clusters: 3,
+            ..Default::default()
+        };
+        let (mut boot, mut ols, mut ratio) = (0, 0, 0.0);
+        for t in 0..trials {
+            let p = synthetic(2e-3, 4.9, groups, seeds, between, within, 5000 + t);
+            let f = scaling_fit(&p, &opts).unwrap();
+            let b = f.exponent_boot.unwrap();
+            boot += usize::from(b.contains(4.9));
+            ols += usize::from(f.exponent_ols.contains(4.9));
+            ratio += (b.hi - b.lo) / (f.exponent_ols.hi - f.exponent_ols.lo);
+        }
+        let n = trials as f64;
+        (boot as f64 / n, ols as f64 / n, ratio / n)
+    }
+
+    /// The minimum of [`MIN_CLUSTERS`]: coverage at 3, 5 and 13 state
+    /// points, 400 seeded data sets each (so deterministic), in two
+    /// regimes: 3 realizations per point with a shared deviation (sd 0.15)
+    /// larger than the realizations' (0.05), and 1 realization per point.
+    /// Measured (bootstrap / OLS coverage, mean bootstrap width over OLS
+    /// width):
+    /// - 3 realizations: 3 points 0.695 / 0.562 (1.44x); 5 points 0.905 /
+    ///   0.705 (2.23x); 13 points 0.907 / 0.762 (1.63x);
+    /// - 1 realization: 3 points 0.645 / 0.925 (0.14x: the bootstrap 7x
+    ///   narrower than OLS, as in the committed reports); 5 points 0.915 /
+    ///   0.955 (0.80x); 13 points 0.880 / 0.948 (0.86x).
+    ///
+    /// At 3 points the bootstrap fails in both regimes; from 4 to 13 it
+    /// holds 0.88-0.93 (4: 0.93 / 0.91, 7: 0.91 / 0.94, same runs). The
+    /// bounds are the measured values -/+ ~3 binomial standard errors
+    /// (0.023 at p = 0.9, n = 400).
+    #[test]
+    fn coverage_by_cluster_count() {
+        let bands = [
+            // (points, seeds, between, within, boot range, OLS range)
+            (3, 3, 0.15, 0.05, (0.62, 0.77), (0.49, 0.64)),
+            (5, 3, 0.15, 0.05, (0.86, 0.95), (0.63, 0.78)),
+            (13, 3, 0.15, 0.05, (0.86, 0.95), (0.69, 0.83)),
+            (3, 1, 0.15, 0.05, (0.57, 0.72), (0.89, 0.96)),
+            (5, 1, 0.15, 0.05, (0.87, 0.96), (0.92, 0.99)),
+            (13, 1, 0.15, 0.05, (0.83, 0.93), (0.91, 0.99)),
+        ];
+        for (g, seeds, b, w, bb, ob) in bands {
+            let (cb, co, r) = coverage(g, seeds, 400, b, w);
+            println!("{g} points x {seeds}: bootstrap {cb:.3}, OLS {co:.3}, width {r:.2}x OLS");
+            assert!((bb.0..=bb.1).contains(&cb), "{g} x {seeds}: bootstrap {cb}");
+            assert!((ob.0..=ob.1).contains(&co), "{g} x {seeds}: OLS {co}");
+            if g == 3 && seeds == 1 {
+                assert!(r < 0.3, "3 points, 1 seed: bootstrap width {r} x OLS");
+            }
+        }
+    }
+
+    #[test]
+    fn too_few_state_points_quote_ols_and_say_why() {
+        let p = synthetic(2e-3, 4.9, MIN_CLUSTERS - 1, 3, 0.1, 0.1, 3);
+        let f = scaling_fit(&p, &ScalingOptions::default()).unwrap();
+        assert!(f.exponent_boot.is_none() && f.prefactor_boot.is_none());
+        let why = f.bootstrap_withheld.unwrap();
+        assert!(
+            why.contains(&format!("{} state points", MIN_CLUSTERS - 1)),
+            "{why}"
+        );
+        let p = synthetic(2e-3, 4.9, MIN_CLUSTERS, 3, 0.1, 0.1, 3);
+        let f = scaling_fit(&p, &ScalingOptions::default()).unwrap();
+        assert!(f.exponent_boot.is_some() && f.bootstrap_withheld.is_none());
+    }
+
+    /// Three exact state points, bootstrap forced: a resample of one state
+    /// point 3 times (1 in 9) has x all one value; once kept with a
+    /// round-off sxx it put slopes of 0 or ~30 into the interval (the
+    /// committed [0, 15.4]). Now each is redrawn and counted: expected
+    /// 4000 / 8 = 500 (binomial sd ~21), and every kept slope is exact.
+    #[test]
+    fn degenerate_resamples_are_counted_not_kept() {
+        let p = synthetic(2e-3, 4.9, 3, 3, 0.0, 0.0, 3);
+        let opts = ScalingOptions {
+            min_clusters: 3,
+            ..Default::default()
+        };
+        let f = scaling_fit(&p, &opts).unwrap();
+        let b = f.exponent_boot.unwrap();
+        assert!(b.lo > 4.9 - 1e-9 && b.hi < 4.9 + 1e-9, "{b:?}");
+        assert_eq!(f.replicates, 4000);
+        assert!((415..=585).contains(&f.degenerate), "{}", f.degenerate);
     }
 
     #[test]

@@ -486,6 +486,7 @@ fn print_summary(s: &Summary, dir: &Path) {
         s.lambda.map_or("undefined".into(), |x| format!("{x:.4}")),
         s.lambda_r2.map_or("-".into(), |x| format!("{x:.4}"))
     );
+    println!("{}", s.known_gap.line());
     for n in &s.analysis.notes {
         println!("note: {n}");
     }

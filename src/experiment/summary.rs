@@ -314,6 +314,9 @@ pub struct Summary {
     pub bonds_broken_tension: usize,
     pub bonds_broken_shear: usize,
     pub paper_prediction: PaperPrediction,
+    /// What is known of E against the paper's fit (older files: absent).
+    #[serde(default)]
+    pub known_gap: super::known_gap::KnownGap,
     pub specimen: SpecimenInfo,
     pub analysis: CurveAnalysis,
     pub packing: PackingInfo,
@@ -365,6 +368,7 @@ pub fn summarize(
                 * info.nu_c0.powf(PAPER_SIGMA_C_FIT.1),
             lambda: 0.5,
         },
+        known_gap: super::known_gap::KnownGap::for_n(info.n),
         specimen: info.clone(),
         analysis,
         packing,

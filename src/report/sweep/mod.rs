@@ -76,6 +76,9 @@ pub struct ReportOutcome {
     pub markdown: PathBuf,
     pub json: PathBuf,
     pub figures: Vec<PathBuf>,
+    /// Figures of an earlier report here that this one did not draw,
+    /// removed (see `stale_figures`).
+    pub removed_figures: Vec<PathBuf>,
     /// "what: why" of every figure not drawn.
     pub skipped: Vec<String>,
     pub complete: usize,
@@ -114,7 +117,10 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."))
         .to_path_buf();
-    let mut doc = Doc::new(&base.join("figures"));
+    let figures_dir = base.join("figures");
+    let json_path = md_path.with_extension("json");
+    let earlier = earlier_figures(&json_path);
+    let mut doc = Doc::new(&figures_dir);
     header(&mut doc, &data, opts);
 
     doc.h2("Initial states");
@@ -142,13 +148,25 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
         let list: String = doc.skipped.iter().map(|s| format!("- {s}\n")).collect();
         doc.para(&list);
     }
+    let stale = stale_figures(&earlier, &figures_dir, &doc.figures);
+    if !stale.is_empty() {
+        let names: Vec<String> = stale
+            .iter()
+            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        doc.para(&format!(
+            "Removed {} figure files the earlier report here drew and this one did not: {}.",
+            stale.len(),
+            names.join(", ")
+        ));
+    }
 
     let (complete, failed, missing) = data.counts();
-    let json_path = md_path.with_extension("json");
     let mut outcome = ReportOutcome {
         markdown: md_path.clone(),
         json: json_path.clone(),
         figures: doc.figures.clone(),
+        removed_figures: stale.clone(),
         skipped: doc.skipped.clone(),
         complete,
         failed,
@@ -170,7 +188,49 @@ pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<ReportOutcome> {
             outcome: &outcome,
         },
     )?;
+    for p in &stale {
+        std::fs::remove_file(p).map_err(|e| crate::error::Error::io(p, e))?;
+    }
     Ok(outcome)
+}
+
+/// The figure file names an earlier report at `json_path` says it wrote
+/// (`outcome.figures` of its report.json); none when there is no such
+/// report or it is not one of ours.
+fn earlier_figures(json_path: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(json_path) else {
+        return Vec::new();
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Vec::new();
+    };
+    if !v["program"]
+        .as_str()
+        .is_some_and(|p| p.starts_with("shsdem"))
+    {
+        return Vec::new();
+    }
+    v["outcome"]["figures"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| Path::new(p.as_str()?).file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect()
+}
+
+/// The earlier report's figures (by name, in `figures_dir`) that this one
+/// did not draw and that are still there: an old figure must not stand
+/// beside a report that says it was not drawn. Only names the earlier
+/// report.json lists; a file of the user's in the same folder is kept.
+fn stale_figures(earlier: &[String], figures_dir: &Path, drawn: &[PathBuf]) -> Vec<PathBuf> {
+    let drawn: Vec<&std::ffi::OsStr> = drawn.iter().filter_map(|p| p.file_name()).collect();
+    earlier
+        .iter()
+        .filter(|n| !drawn.contains(&std::ffi::OsStr::new(n.as_str())))
+        .map(|n| figures_dir.join(n))
+        .filter(|p| p.is_file())
+        .collect()
 }
 
 /// Title, provenance, counts, the groups, failed and missing cases.
@@ -220,6 +280,10 @@ fn header(doc: &mut Doc, data: &SweepData, opts: &ReportOptions) {
         ),
     ]);
     doc.table(&t);
+    doc.para(&format!(
+        "Note: {}.",
+        crate::experiment::known_gap::KnownGap::default().line()
+    ));
     if let Some(p) = &data.config_problem {
         doc.para(&format!(
             "Note: {p}; group roles read from the raw TOML, case parameters from case.json."
@@ -317,12 +381,17 @@ fn summary_lines(data: &SweepData, o: &ReportOutcome) -> Vec<String> {
             let (pa, pe, pr2) = q.paper();
             let line = match r.find(q, name, false) {
                 Some(FitRecord { fit: Some(f), .. }) => format!(
-                    "{ps} = {}, {es} = {}, R^2 = {} ({} cases, {} state points)",
+                    "{ps} = {}, {es} = {}, R^2 = {} ({} cases, {} state points{})",
                     scaling::with_interval(f.prefactor, f.prefactor_boot, f.prefactor_ols),
                     scaling::with_interval(f.exponent, f.exponent_boot, f.exponent_ols),
                     sig3(f.r2),
                     f.points,
-                    f.groups
+                    f.groups,
+                    if f.bootstrap_withheld.is_some() {
+                        ": too few for the bootstrap"
+                    } else {
+                        ""
+                    }
                 ),
                 Some(FitRecord { error: Some(e), .. }) => format!("no fit: {e}"),
                 _ => "no fit".into(),
@@ -335,6 +404,9 @@ fn summary_lines(data: &SweepData, o: &ReportOutcome) -> Vec<String> {
                 sig3(pr2)
             ));
         }
+    }
+    if !o.scaling.is_empty() {
+        v.push(crate::experiment::known_gap::KnownGap::default().line());
     }
     v
 }

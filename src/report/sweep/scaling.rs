@@ -14,7 +14,9 @@ use super::doc::{Doc, slug};
 use super::format::{Table, interval, mean_sd, opt, sig3};
 use super::load::{CaseEntry, CaseStatus, SweepData};
 use super::stats::{group_by, pearson, spread_of, state_point};
-use crate::analysis::scaling::{Interval, ScalingFit, ScalingOptions, ScalingPoint, scaling_fit};
+use crate::analysis::scaling::{
+    Interval, MIN_CLUSTERS, ScalingFit, ScalingOptions, ScalingPoint, scaling_fit,
+};
 use crate::report::chart::{Axis, Chart, Layer, Legend, Mark, Panel};
 use crate::sweep::Measured;
 use crate::sweep::config::ReportKind;
@@ -265,8 +267,14 @@ fn full_table(fits: &[&FitRecord], q: Quantity) -> Table {
     t
 }
 
+/// A column header: `what`, with the bootstrap interval or OLS below
+/// [`MIN_CLUSTERS`] state points.
+pub fn boot_or_ols(what: &str) -> String {
+    format!("{what} [bootstrap 95 %; OLS below {MIN_CLUSTERS} state points]")
+}
+
 /// A value with its bootstrap interval, or its OLS interval (so marked)
-/// when there is no bootstrap (fewer than 3 state points).
+/// when there is no bootstrap (fewer than [`MIN_CLUSTERS`] state points).
 pub fn with_interval(v: f64, boot: Option<Interval>, ols: Interval) -> String {
     match boot {
         Some(b) => format!("{} {}", sig3(v), interval(Some(b))),
@@ -342,12 +350,12 @@ fn paper_table(res: &SetResult) -> Table {
 /// Fits against the other abscissae, compactly.
 fn compact_table(fits: &[FitRecord]) -> Table {
     let mut t = Table::new([
-        "reading",
-        "abscissa",
-        "cases",
-        "prefactor",
-        "exponent [bootstrap 95 %, else OLS]",
-        "R^2",
+        "reading".to_string(),
+        "abscissa".into(),
+        "cases".into(),
+        "prefactor".into(),
+        boot_or_ols("exponent"),
+        "R^2".into(),
     ]);
     for f in fits.iter().filter(|f| f.abscissa != "nu_c0") {
         let q = if f.quantity == "E" {
@@ -401,13 +409,15 @@ pub fn section(doc: &mut Doc, set: &FitSet, opts: &ScalingOptions) -> SetResult 
     doc.para(&format!(
         "{} state points, {} complete realizations ({} failed, {} missing). \
          Fits of ln(y) on ln(x) (`analysis::scaling_fit`): OLS intervals treat every realization as independent; \
-         the cluster bootstrap ({} replicates, seed {}) resamples whole state points and is the interval to quote.",
+         the cluster bootstrap ({} replicates, seed {}) resamples whole state points and is the interval to quote \
+         for a fit of at least {} state points; below that the OLS interval is quoted, marked \"OLS\".",
         points_of.len(),
         done.len(),
         failed,
         missing,
         opts.replicates,
-        opts.seed
+        opts.seed,
+        opts.min_clusters.max(3)
     ));
     let mut fits = Vec::new();
     for a in &ABSCISSAE {
@@ -417,6 +427,7 @@ pub fn section(doc: &mut Doc, set: &FitSet, opts: &ScalingOptions) -> SetResult 
             }
         }
     }
+    bootstrap_notes(doc, &fits);
     let lambda = spread_of(done.iter().map(|(c, _)| *c), |c| c.measured()?.lambda);
     let res = SetResult {
         set: set.label(),
@@ -467,6 +478,29 @@ pub fn section(doc: &mut Doc, set: &FitSet, opts: &ScalingOptions) -> SetResult 
     figures(doc, set, &done, &res);
     case_table(doc, &done);
     res
+}
+
+/// Why some fits quote OLS, and how many resamples had no slope.
+fn bootstrap_notes(doc: &mut Doc, fits: &[FitRecord]) {
+    let fitted = || fits.iter().filter_map(|f| f.fit.as_ref());
+    let withheld: Vec<&ScalingFit> = fitted()
+        .filter(|f| f.bootstrap_withheld.is_some())
+        .collect();
+    if let Some(why) = withheld.first().and_then(|f| f.bootstrap_withheld.as_ref()) {
+        doc.para(&format!(
+            "{} of {} fits quote OLS (for example: {why}).",
+            withheld.len(),
+            fitted().count()
+        ));
+    }
+    let (degenerate, kept) =
+        fitted().fold((0, 0), |(d, k), f| (d + f.degenerate, k + f.replicates));
+    if degenerate > 0 {
+        doc.para(&format!(
+            "Bootstrap resamples whose points all shared one abscissa (no slope) were redrawn: \
+             {degenerate}, beside {kept} kept over this section's fits (per fit in report.json, `degenerate`)."
+        ));
+    }
 }
 
 /// Per state point: seeds, z_c0, nu_c0, E/E_fit, sigma_c/sigma_fit, lambda;

@@ -148,10 +148,10 @@ pub fn bond_radius_check(doc: &mut Doc, sets: &[FitSet], results: &[SetResult]) 
         "fit set",
         "state points",
         "a (E/E_b)",
-        "mu [bootstrap 95 %, else OLS]",
+        &super::scaling::boot_or_ols("mu"),
         "R^2 (E)",
         "b (sigma_c/sigma_t)",
-        "alpha [bootstrap 95 %, else OLS]",
+        &super::scaling::boot_or_ols("alpha"),
         "R^2 (sigma_c)",
     ]);
     for (rb, _, r) in &with_rb {
