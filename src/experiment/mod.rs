@@ -8,6 +8,7 @@
 
 pub mod checkpoint;
 pub mod compression;
+pub mod counting;
 pub mod known_gap;
 pub mod laws;
 pub mod output;
