@@ -11,7 +11,7 @@
 //!   the percentile range of the refitted values. This is the interval to
 //!   quote: it keeps the realization spread and the scatter between state
 //!   points, and assumes only that state points are exchangeable. Not with
-//!   fewer than [`MIN_CLUSTERS`] state points: there it undercovers (0.65-0.70
+//!   fewer than [`MIN_CLUSTERS`] state points: there it undercovers (0.63-0.70
 //!   at 3 points on synthetic data), and OLS is quoted with the reason.
 
 use super::fit::linear_fit;
@@ -62,16 +62,18 @@ pub struct ScalingOptions {
 /// The default fewest state points for a cluster bootstrap. Its 95 %
 /// percentile interval's coverage of the true exponent on synthetic data
 /// (the test `coverage_by_cluster_count`, 400 data sets per count) is
-/// 0.65-0.70 at 3 points, where it can be 7x narrower than OLS, and
-/// 0.88-0.93 from 4 to 13 points (0.89-0.92 at 5, 0.88-0.91 at 13).
+/// 0.63-0.70 at 3 points, where it can be 7x narrower than OLS, and
+/// 0.86-0.94 from 4 to 13 points (0.89-0.93 at 5, 0.88-0.92 at 13),
+/// measured in four noise regimes (shared or per-realization deviation
+/// dominant, 1-3 realizations per point).
 /// Coverage alone would allow 4; 5 keeps one point of margin (at 4 a
 /// resample is one of only 35 multisets, 1 in 64 degenerate).
 pub const MIN_CLUSTERS: usize = 5;
 
 /// Why a bootstrap is not quoted below [`MIN_CLUSTERS`], as printed.
 const FEW_CLUSTERS: &str = "a cluster bootstrap over so few points undercovers \
-     (on synthetic data its 95 % interval held the true exponent in 0.65-0.70 of cases at 3 points, \
-     where it can be 7x narrower than OLS; 0.88-0.93 from 4 to 13)";
+     (on synthetic data its 95 % interval held the true exponent in 0.63-0.70 of cases at 3 points, \
+     where it can be 7x narrower than OLS; 0.86-0.94 from 4 to 13)";
 
 impl Default for ScalingOptions {
     fn default() -> Self {
@@ -482,13 +484,15 @@ mod tests {
     /// - 3 realizations: 3 points 0.695 / 0.562 (1.44x); 5 points 0.905 /
     ///   0.705 (2.23x); 13 points 0.907 / 0.762 (1.63x);
     /// - 1 realization: 3 points 0.645 / 0.925 (0.14x: the bootstrap 7x
-    ///   narrower than OLS, as in the committed reports); 5 points 0.915 /
+    ///   narrower than OLS, as issue 30 saw in real fits); 5 points 0.915 /
     ///   0.955 (0.80x); 13 points 0.880 / 0.948 (0.86x).
     ///
     /// At 3 points the bootstrap fails in both regimes; from 4 to 13 it
-    /// holds 0.88-0.93 (4: 0.93 / 0.91, 7: 0.91 / 0.94, same runs). The
+    /// holds 0.86-0.94 (4: 0.935 / 0.930, 7: 0.907 / 0.895, same regimes; the
+    /// other two, per-realization sd 0.15 dominant: 3 points 0.63-0.70,
+    /// 4-13 points 0.86-0.94). The
     /// bounds are the measured values -/+ ~3 binomial standard errors
-    /// (0.023 at p = 0.9, n = 400).
+    /// (sd 0.015 at p = 0.9, 0.023 at p = 0.7, n = 400).
     #[test]
     fn coverage_by_cluster_count() {
         let bands = [
