@@ -485,7 +485,7 @@ mod tests {
     ///   0.705 (2.23x); 13 points 0.907 / 0.762 (1.63x);
     /// - 1 realization: 3 points 0.645 / 0.925 (0.14x: the bootstrap 7x
     ///   narrower than OLS, as issue 30 saw in real fits); 5 points 0.915 /
-    ///   0.955 (0.80x); 13 points 0.880 / 0.948 (0.86x).
+    ///   0.955 (0.81x); 13 points 0.880 / 0.948 (0.86x).
     ///
     /// At 3 points the bootstrap fails in both regimes; from 4 to 13 it
     /// holds 0.86-0.94 (4: 0.935 / 0.930, 7: 0.907 / 0.895, same regimes; the
