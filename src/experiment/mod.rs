@@ -8,6 +8,8 @@
 
 pub mod checkpoint;
 pub mod compression;
+pub mod counting;
+pub mod known_gap;
 pub mod laws;
 pub mod output;
 pub mod params;
