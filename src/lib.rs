@@ -41,3 +41,24 @@ pub mod sweep;
 pub mod validate;
 
 pub use error::{Error, Result};
+
+#[cfg(test)]
+mod project_files {
+    //! The licence and citation files agree with Cargo.toml (issue 30).
+
+    fn read(name: &str) -> String {
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    #[test]
+    fn licence_and_citation_match_the_package() {
+        assert_eq!(env!("CARGO_PKG_LICENSE"), "MIT");
+        assert!(read("LICENSE").starts_with("MIT License"));
+        let cff = read("CITATION.cff");
+        assert!(cff.contains(&format!("version: {}", env!("CARGO_PKG_VERSION"))));
+        assert!(cff.contains("license: MIT"));
+        assert!(cff.contains("10.1103/PhysRevE.96.032914"));
+        assert!(read("README.md").contains("## How to cite"));
+    }
+}
