@@ -130,6 +130,11 @@ impl Progress for Bar {
         let what = if waiting {
             "waiting for it to end"
         } else {
+            // not this process's to run: off the bar's count
+            self.running.lock().expect("bar").remove(&c.index);
+            *self.done_cost.lock().expect("bar") +=
+                self.cost.get(&c.index).copied().unwrap_or(0.0);
+            self.update();
             "left to it"
         };
         self.say(&format!(

@@ -145,8 +145,8 @@ impl Store {
 
     /// Remove staging and old directories of processes that are gone, or
     /// of processes on other hosts that hold no claim on their case and
-    /// have not written for [`STALE_AFTER`]; temporary packing files older
-    /// than that (a packing is written in seconds).
+    /// have not written for [`STALE_AFTER`]; temporary files (of packings
+    /// and checkpoints) older than that (they are written in seconds).
     fn clean_abandoned(&self) -> Result<()> {
         let cases = self.root.join("cases");
         let rd = std::fs::read_dir(&cases).map_err(|e| Error::io(&cases, e))?;
@@ -154,6 +154,11 @@ impl Store {
             let name = e.file_name().to_string_lossy().into_owned();
             let Some((dir, owner)) = owned_name(&name, STAGING).or_else(|| owned_name(&name, OLD))
             else {
+                // a checkpoint's temporary file, written in seconds
+                let old = ownership::age(&e.path()).is_some_and(|a| a > STALE_AFTER);
+                if name.starts_with('.') && name.contains(".tmp") && old {
+                    let _ = std::fs::remove_file(e.path());
+                }
                 continue;
             };
             let abandoned = owner.is_gone()
