@@ -280,6 +280,34 @@ fn pack_and_py_refuse_bad_values() {
             },
         ),
         case(
+            "out is a FIFO (was replaced by a regular file)",
+            1,
+            &["`--out`", "f.json", "FIFO", "refusing to replace"],
+            |dir: &Path| {
+                let ok = Command::new("mkfifo")
+                    .arg(dir.join("f.json"))
+                    .status()
+                    .unwrap();
+                assert!(ok.success());
+                args(&[
+                    "pack", "--n", "64", "--phi", "0.1", "--passes", "10", "--out", "f.json",
+                ])
+            },
+        ),
+        case(
+            "out is a link to a FIFO",
+            1,
+            &["`--out`", "FIFO", "the target of the link l.json"],
+            |dir: &Path| {
+                let ok = Command::new("mkfifo").arg(dir.join("f")).status().unwrap();
+                assert!(ok.success());
+                std::os::unix::fs::symlink("f", dir.join("l.json")).unwrap();
+                args(&[
+                    "pack", "--n", "64", "--phi", "0.1", "--passes", "10", "--out", "l.json",
+                ])
+            },
+        ),
+        case(
             "diagnostics path is a directory",
             1,
             &["diagnostics", "p.passes.csv"],
@@ -625,9 +653,18 @@ fn bad_packing_files_are_refused_before_any_output() {
             edited(|v| v["format"] = json!("scene")),
         ),
         packing_case(
-            "unknown version",
-            &["`version` 2", "reads 1"],
+            "unknown version (number)",
+            &["`version` 2", "reads version 1"],
             edited(|v| v["version"] = json!(2)),
+        ),
+        packing_case(
+            "version as a string (said `version \"1\" is not supported (reads 1)`)",
+            &[
+                "`version` must be a number",
+                "the string \"1\"",
+                "\"version\": 1",
+            ],
+            edited(|v| v["version"] = json!("1")),
         ),
         packing_case(
             "not JSON",
@@ -772,9 +809,51 @@ fn bad_parameters_are_refused_before_any_output() {
             "[materials]\nbond_modulus = 1e7\n",
         ),
         params_case(
-            "wrong type",
-            &["\"stiff\"", "`bond`"],
+            "wrong type (earlier layout) names the key",
+            &["\"stiff\"", "`bond.modulus`"],
             "[material]\nbond_modulus = \"stiff\"\n",
+        ),
+        params_case(
+            "type error in [bond] names the key (said only `bond`)",
+            &["`bond.modulus`", "\"stiff\"", "expected f64"],
+            "[bond]\nmodulus = \"stiff\"\n",
+        ),
+        params_case(
+            "type error in a bpm [bond] names the key",
+            &["`bond.tensile_strength`", "law` = \"bpm\""],
+            "[bond]\nlaw = \"bpm\"\ntensile_strength = [1]\n",
+        ),
+        params_case(
+            "type error in [contact] names the key (said only `contact`)",
+            &["`contact.friction`", "\"x\""],
+            "[contact]\nfriction = \"x\"\n",
+        ),
+        params_case(
+            "solver.threads beyond the bound (hung)",
+            &["`solver.threads` = 100000", "[0, 1024]"],
+            "[solver]\nthreads = 100000\n",
+        ),
+        case(
+            "--threads beyond the bound (hung, ignored SIGTERM)",
+            2,
+            &["--threads", "100000", "[0, 1024]"],
+            |dir: &Path| {
+                std::fs::write(dir.join("p.json"), edited(|_| {})).unwrap();
+                vec![
+                    "compress".into(),
+                    s(dir, "p.json"),
+                    "--out".into(),
+                    s(dir, "run"),
+                    "--threads".into(),
+                    "100000".into(),
+                ]
+            },
+        ),
+        case(
+            "report --replicates beyond the bound (ran forever)",
+            1,
+            &["`--replicates` = 18446744073709551615", "[1, 1000000]"],
+            |_: &Path| args(&["report", ".", "--replicates", "18446744073709551615"]),
         ),
         case(
             "absurd step count (ran forever)",
@@ -897,5 +976,97 @@ fn output_targets_that_are_not_writable_directories_are_refused() {
             std::fs::write(run.join("keep.txt"), "precious").unwrap();
             std::fs::set_permissions(run, std::fs::Permissions::from_mode(0o555)).unwrap();
         }),
+    ]);
+}
+
+// ------------------------------------------------ scenes, other outputs
+
+/// The example scene (two touching spheres, radius 0.01 m, one bond)
+/// changed by `edit`, run as `scene s.json --out sc`.
+fn scene_case(name: &'static str, mentions: &[&str], edit: fn(&mut Value)) -> Case {
+    case(name, 1, mentions, move |dir: &Path| {
+        let mut v: Value =
+            serde_json::from_str(include_str!("../examples/two_bonded_spheres.json")).unwrap();
+        edit(&mut v);
+        std::fs::write(dir.join("s.json"), v.to_string()).unwrap();
+        args(&["scene", "s.json", "--out", "sc"])
+    })
+}
+
+#[test]
+fn scene_files_and_output_names_are_refused_clearly() {
+    run_table(vec![
+        scene_case(
+            "wall normal of the wrong type (said \"expected a matrix array\")",
+            &["`walls[0].normal`", "\"up\"", "array of length 3"],
+            |v| v["walls"] = json!([{ "point": [0.0, 0.0, 0.3], "normal": "up" }]),
+        ),
+        scene_case(
+            "wall normal of two numbers",
+            &["`walls[0].normal`", "length 2"],
+            |v| v["walls"] = json!([{ "point": [0.0, 0.0, 0.3], "normal": [0.0, 1.0] }]),
+        ),
+        scene_case(
+            "a bond between spheres 20 R apart (created silently)",
+            &[
+                "`bonds` = (0, 1)",
+                "gap is 9.000 (R_i + R_j)",
+                "at most 1 (R_i + R_j)",
+            ],
+            |v| v["particles"][1]["position"] = json!([0.69, 0.5, 0.5]),
+        ),
+        scene_case(
+            "overlapping spheres name the pair (was blamed on the time step)",
+            &[
+                "particles 0 and 1 overlap by 1.500",
+                "`max_overlap_ratio` = 0.5",
+                "not the time step",
+            ],
+            |v| v["particles"][1]["position"] = json!([0.495, 0.5, 0.5]),
+        ),
+        case(
+            "modulus --seating touch without a load path says why (compress finds one)",
+            1,
+            &[
+                "--seating touch",
+                "highest or the lowest sphere",
+                "--seating grip",
+            ],
+            |dir: &Path| {
+                std::fs::write(dir.join("p.json"), edited(|_| {})).unwrap();
+                args(&["modulus", "p.json", "--seating", "touch", "--out", "m.json"])
+            },
+        ),
+        case(
+            "study --out an existing file (said \"File exists (os error 17)\")",
+            1,
+            &["`--out` = F", "is not a directory"],
+            |dir: &Path| {
+                std::fs::write(dir.join("F"), "precious").unwrap();
+                args(&["study", "accuracy", "--out", "F", "--quiet"])
+            },
+        ),
+        case(
+            "bench --out a directory (said \"X/: Not a directory\" after the benchmark)",
+            1,
+            &["`--out` = X/", "is a directory"],
+            |dir: &Path| {
+                std::fs::create_dir(dir.join("X")).unwrap();
+                args(&["bench", "dem", "--quick", "--out", "X/"])
+            },
+        ),
+        case(
+            "bench --out a FIFO",
+            1,
+            &["`--out`", "FIFO"],
+            |dir: &Path| {
+                let ok = Command::new("mkfifo")
+                    .arg(dir.join("b.csv"))
+                    .status()
+                    .unwrap();
+                assert!(ok.success());
+                args(&["bench", "dem", "--quick", "--out", "b.csv"])
+            },
+        ),
     ]);
 }

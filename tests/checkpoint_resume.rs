@@ -225,6 +225,74 @@ fn resume_refuses_parameter_flags_and_foreign_files() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("--strain-max") && e.contains("--resume"), "{e}");
+    // an edited checkpoint is refused: its parameters would be recorded in
+    // summary.json but not used (the solver state was computed from the
+    // old ones); the old program resumed it
+    let text = std::fs::read_to_string(&ckpt).unwrap();
+    let cp: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let refused = |edit: &dyn Fn(&mut serde_json::Value), name: &str, wants: &[&str]| {
+        let mut v = cp.clone();
+        edit(&mut v);
+        let file = tmp.path().join(format!("{name}.checkpoint.json"));
+        std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        let o = shsdem(&[
+            "compress",
+            "--resume",
+            file.to_str().unwrap(),
+            "--out",
+            tmp.path().join(name).to_str().unwrap(),
+            "--quiet",
+        ]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {e}");
+        for w in wants.iter().chain(&[file.to_str().unwrap()]) {
+            assert!(e.contains(w), "{name}: the message lacks {w:?}: {e}");
+        }
+        assert!(
+            !tmp.path().join(name).exists(),
+            "{name}: an output was made"
+        );
+    };
+    let edited = ["edited or damaged", "`checksum`"];
+    refused(
+        &|v| {
+            let f = v["params"]["solver"]["dt_factor"].as_f64().unwrap();
+            v["params"]["solver"]["dt_factor"] = serde_json::json!(f * 0.5);
+        },
+        "dt",
+        &edited,
+    );
+    refused(
+        &|v| {
+            let e = v["params"]["bond"]["modulus"].as_f64().unwrap();
+            v["params"]["bond"]["modulus"] = serde_json::json!(e * 2.0);
+        },
+        "modulus",
+        &edited,
+    );
+    refused(
+        &|v| v["packing"]["positions"][3][0] = serde_json::json!(0.5),
+        "moved",
+        &edited,
+    );
+    // the embedded packing is checked by the packing rules, even with a
+    // checksum made to match
+    refused(
+        &|v| {
+            v["packing"]["positions"][3] = v["packing"]["positions"][4].clone();
+            v["checksum"] = serde_json::json!(shsdem::experiment::checkpoint::content_checksum(v));
+        },
+        "overlap",
+        &["its `packing`", "overlap"],
+    );
+    refused(
+        &|v| {
+            v["format"] = serde_json::json!(1);
+            v.as_object_mut().unwrap().remove("checksum");
+        },
+        "old",
+        &["checkpoint format 1", "no checksum"],
+    );
     // a file that is not a checkpoint is refused by name
     let o = shsdem(&[
         "compress",

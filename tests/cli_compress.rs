@@ -111,6 +111,8 @@ fn compress_writes_every_output() {
     assert_eq!(summary["packing"]["seed"], 2);
     assert!(summary["E"].as_f64().unwrap() > 0.0);
     assert!(summary["program"].as_str().unwrap().starts_with("shsdem "));
+    // the layout's version, as the packing file has one
+    assert_eq!(summary["format"], 1, "summary.json's `format`");
     for f in ["stress_strain", "coordination"] {
         for ext in ["png", "svg"] {
             let path = out.join(format!("{f}.{ext}"));

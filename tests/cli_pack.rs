@@ -122,6 +122,37 @@ fn bad_input_names_the_parameter_and_keeps_existing_files() {
     );
 }
 
+/// `--out` through a symbolic link writes the link's target and keeps the
+/// link (the old temporary-file rename replaced the link by a file and left
+/// the target as it was); a relative link and a link to a link both resolve.
+#[test]
+fn out_through_a_symlink_writes_its_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let real = dir.path().join("data").join("real.json");
+    std::fs::create_dir(real.parent().unwrap()).unwrap();
+    std::fs::write(&real, "old").unwrap();
+    let link = dir.path().join("link.json");
+    std::os::unix::fs::symlink("data/real.json", &link).unwrap();
+    let link2 = dir.path().join("link2.json");
+    std::os::unix::fs::symlink(&link, &link2).unwrap();
+    let o = small_pack(&link2, "5");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for l in [&link, &link2] {
+        assert!(
+            std::fs::symlink_metadata(l)
+                .unwrap()
+                .file_type()
+                .is_symlink(),
+            "{} is no longer a link",
+            l.display()
+        );
+    }
+    let p = Packing::load(&real).expect("the target holds the packing");
+    assert_eq!(p.n, 256);
+    // the diagnostics file goes beside the name given, as before
+    assert!(dir.path().join("link2.passes.csv").is_file());
+}
+
 #[test]
 fn packing_load_refuses_other_files() {
     let dir = tempfile::tempdir().unwrap();

@@ -186,4 +186,105 @@ fn bad_peer_requests_are_refused_by_name() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("ranks = 2"));
     assert!(!out.exists(), "nothing written on refusal");
+    // a LAMMPS without bpm/sphere (Debian's 7Jan2022 on PATH) is named
+    // with its version before anything is written; it failed inside the run
+    use std::os::unix::fs::PermissionsExt;
+    let venv = dir.path().join("oldvenv");
+    std::fs::create_dir_all(venv.join("bin")).unwrap();
+    std::fs::write(
+        venv.join("bin/lmp"),
+        "#!/bin/sh\necho 'Large-scale Atomic/Molecular Massively Parallel Simulator - 7 Jan 2022'\n\
+         echo '* Atom styles:'\necho '  atomic bond hybrid sphere'\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(venv.join("bin/lmp"), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = shsdem_with_env(
+        &["validate", "--peer", "lammps", ps, "--out", os, "--quiet"],
+        &[("SHSDEM_PEERS_VENV", venv.to_str().unwrap())],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    for w in [
+        "7 Jan 2022",
+        "bpm/sphere",
+        "oldvenv/bin/lmp",
+        "validation/setup.sh",
+    ] {
+        assert!(err.contains(w), "lacks {w:?}: {err}");
+    }
+    assert!(!out.exists(), "nothing written on refusal");
+}
+
+/// `export --to lammps --bond-law pfc` runs bpm/rotational: it says so on
+/// the screen and at the top of the script and params.in (the summed
+/// criterion, sigma_c 24-34 % lower), not only as "bond law pfc" in a
+/// header; `--bond-law bpm` says nothing of it. Flags that do nothing for
+/// an export are refused by name; the "run it" hint names how to install
+/// the peer when none is found.
+#[test]
+fn export_says_what_it_runs_and_refuses_idle_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p.json");
+    packing().save(&p).unwrap();
+    let ps = p.to_str().unwrap();
+    let none = [("SHSDEM_PEERS_VENV", "/nonexistent/venv")];
+    for (law, swapped) in [("pfc", true), ("bpm", false)] {
+        let out = dir.path().join(law);
+        let o = shsdem_with_env(
+            &[
+                "export",
+                ps,
+                "--to",
+                "lammps",
+                "--bond-law",
+                law,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &none,
+        );
+        let (so, se) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert!(o.status.success(), "{se}");
+        let script = std::fs::read_to_string(out.join("in.compress")).unwrap();
+        let params = std::fs::read_to_string(out.join("params.in")).unwrap();
+        for (what, text) in [
+            ("screen", se.to_string()),
+            ("in.compress", script),
+            ("params.in", params),
+        ] {
+            let says = text.contains("summed criterion") && text.contains("24 % and 34 % lower");
+            assert_eq!(says, swapped, "{law}, {what}:\n{text}");
+        }
+        assert!(
+            so.contains("no lammps found on this machine") && so.contains("./validation/setup.sh"),
+            "{so}"
+        );
+    }
+    for flag in [
+        &["--threads", "2"][..],
+        &["--dump-every", "10"],
+        &["--quiet"],
+    ] {
+        let out = dir.path().join("idle");
+        let mut a = vec![
+            "export",
+            ps,
+            "--to",
+            "lammps",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(flag);
+        let o = shsdem_with_env(&a, &none);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{flag:?}: {err}");
+        assert!(
+            err.contains(flag[0]) && err.contains("nothing for `export`"),
+            "{flag:?}: {err}"
+        );
+        assert!(!out.exists(), "{flag:?}: an output was written");
+    }
 }

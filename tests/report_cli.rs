@@ -4,8 +4,15 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// The binary under test (`SHSDEM_BIN` runs the tests against another build).
+fn binary() -> std::path::PathBuf {
+    std::env::var_os("SHSDEM_BIN")
+        .map(Into::into)
+        .unwrap_or_else(|| env!("CARGO_BIN_EXE_shsdem").into())
+}
+
 fn shsdem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shsdem"))
+    Command::new(binary())
         .args(args)
         .output()
         .expect("run shsdem")
@@ -74,6 +81,41 @@ fn sweep_then_report() {
         runs_row.contains("shsdem ") && runs_row.contains(" (4)"),
         "{runs_row}"
     );
+    // every record.json carries its format
+    for case in std::fs::read_dir(out.join("cases")).unwrap() {
+        let r: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(case.unwrap().path().join("record.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(r["format"], 1, "record.json's `format`: {r}");
+    }
+    // the commit recorded is shsdem's own build's, not the HEAD of the
+    // repository the command runs in (it was)
+    let elsewhere = tempfile::tempdir().unwrap();
+    let git = |a: &[&str]| {
+        let ok = Command::new("git")
+            .args(["-c", "user.name=t", "-c", "user.email=t@t"])
+            .args(a)
+            .current_dir(elsewhere.path())
+            .output()
+            .unwrap();
+        assert!(ok.status.success(), "git {a:?}");
+    };
+    git(&["init", "-q"]);
+    git(&["commit", "-q", "--allow-empty", "-m", "another project"]);
+    let o = Command::new(binary())
+        .args(["report", out.to_str().unwrap(), "--replicates", "10"])
+        .current_dir(elsewhere.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| git commit |"))
+        .unwrap_or_else(|| panic!("no 'git commit' row\n{md}"));
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    assert_eq!(cells[2], shsdem::io::git_commit(), "{row}");
     // two state points: a fit, but no bootstrap (fewer than 3 clusters)
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

@@ -31,6 +31,9 @@ pub struct BenchArgs {
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    // before the benchmark, not after it (a directory was refused as "X/:
+    // Not a directory" once the minutes of timing were done)
+    shsdem::io::check_output_file("out", &a.out, "bench.csv")?;
     match a.target {
         Target::Shs => shsdem::bench::shs::run(&a.out, a.quick)?,
         Target::Dem => shsdem::bench::dem::run(&a.out, a.quick, a.packing.as_deref())?,

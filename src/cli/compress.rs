@@ -125,8 +125,8 @@ pub struct RunOptions {
     /// Start from rest: the platen accelerates at a constant rate and reaches the wall speed after this axial strain (in (0, --strain-max)); without it the platen starts at full speed (the paper's).
     #[arg(long, value_name = "STRAIN", allow_negative_numbers = true)]
     pub start_ramp: Option<f64>,
-    /// Rayon threads (0 = all cores). Results do not depend on it.
-    #[arg(long)]
+    /// Rayon threads (0 = all cores, at most 1024). Results do not depend on it.
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// Strain between rows of curve.csv.
     #[arg(long)]
@@ -172,6 +172,17 @@ pub struct CompressArgs {
     pub resume: Option<PathBuf>,
     #[command(flatten)]
     pub run: RunOptions,
+}
+
+/// `--threads N`: a count in [0, `shsdem::dem::params::MAX_THREADS`] (0 = all cores).
+fn parse_threads(text: &str) -> Result<usize, String> {
+    use shsdem::dem::params::MAX_THREADS;
+    match text.parse::<usize>() {
+        Ok(n) if n <= MAX_THREADS => Ok(n),
+        _ => Err(format!(
+            "must be a count in [0, {MAX_THREADS}] (0 = all cores; results do not depend on it)"
+        )),
+    }
 }
 
 /// Where `--checkpoint-every` writes: `OUT.checkpoint.json` beside the

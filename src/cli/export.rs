@@ -49,8 +49,33 @@ pub struct ExportArgs {
     pub run: RunOptions,
 }
 
+/// The shared run flags that change nothing in an exported scene (the peer
+/// run is not this program's: no dump, threads, bond-stress tables or
+/// progress bar), refused rather than ignored.
+fn idle_flags(o: &RunOptions) -> Vec<&'static str> {
+    [
+        ("--dump-every", o.dump_every.is_some()),
+        ("--threads", o.threads.is_some()),
+        ("--bond-stress-at", o.bond_stress_at.is_some()),
+        ("--quiet", o.quiet),
+    ]
+    .into_iter()
+    .filter_map(|(name, given)| given.then_some(name))
+    .collect()
+}
+
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     let peer = Peer::from(a.to);
+    let idle = idle_flags(&a.run);
+    if !idle.is_empty() {
+        bail!(
+            "{} {} nothing for `export` (the scene is run by {}, not by shsdem): leave {} out",
+            idle.join(", "),
+            if idle.len() == 1 { "does" } else { "do" },
+            peer.name(),
+            if idle.len() == 1 { "it" } else { "them" }
+        );
+    }
     let (scene, files) = match &a.checkpoint {
         Some(file) => {
             let flags = parameter_flags(&a.run);
@@ -104,12 +129,28 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
             println!("  - {l}");
         }
     }
-    println!(
-        "run it: cd {} && {} -in in.compress",
-        a.out.display(),
-        peers::find_executable(peer)
-            .map(|p| p.display().to_string())
-            .unwrap_or_else(|_| "lmp".into())
-    );
+    // the binary found on this machine, or how to install one (not a bare
+    // `lmp` that may be another LAMMPS, or none)
+    match peers::find_executable(peer) {
+        Ok(bin) => println!(
+            "run it: cd {} && {} -in in.compress",
+            a.out.display(),
+            bin.display()
+        ),
+        Err(_) => println!(
+            "run it: no {} found on this machine: install it with ./validation/setup.sh \
+             (in shsdem's source), then: cd {} && {} -in in.compress",
+            peer.name(),
+            a.out.display(),
+            if peer == Peer::Liggghts {
+                "liggghts"
+            } else {
+                "lmp"
+            }
+        ),
+    }
+    if let Some(note) = peers::export::law_substitution(peer, scene.bond_law) {
+        eprintln!("warning: {note}");
+    }
     Ok(())
 }

@@ -4,6 +4,7 @@ use super::compress::{BondLawArg, RunOptions, SeatingArg, params_from};
 use anyhow::{Context, bail};
 use clap::Args;
 use serde::Serialize;
+use shsdem::experiment::params::Seating;
 use shsdem::experiment::{BondLawKind, ExperimentParams, SpecimenInfo, prepare};
 use shsdem::io::{program_version, write_json};
 use shsdem::shs::Packing;
@@ -109,8 +110,23 @@ pub fn run(a: ModulusArgs) -> anyhow::Result<()> {
         path: !a.tangent_only,
         ..Default::default()
     };
-    let m = specimen_modulus(&spec, &sopts)
-        .with_context(|| format!("static modulus of {}", a.packing.display()))?;
+    let m = match specimen_modulus(&spec, &sopts) {
+        Err(shsdem::statics::StaticsError::NoLoadPath)
+            if matches!(params.compression.seating, Seating::Touch) =>
+        {
+            // said as "no bonded cluster joins the platens" where `compress
+            // --seating touch` of the same packing finds one
+            bail!(
+                "static modulus of {}: with --seating touch each platen touches only the \
+                 highest or the lowest sphere at the start, and no bonded cluster joins those \
+                 two, so the static solve (at zero strain) has no load path; `compress \
+                 --seating touch` finds one because its platen closes the gaps as it moves \
+                 (the convex toe). Use --seating grip (the default, the paper's) for a static E",
+                a.packing.display()
+            )
+        }
+        m => m.with_context(|| format!("static modulus of {}", a.packing.display()))?,
+    };
     let fp = if a.peak {
         let popts = FailurePathOptions {
             statics: sopts.clone(),

@@ -43,32 +43,10 @@ pub struct PackArgs {
     pub json: bool,
 }
 
-/// Refuse an output path that cannot become a file (a directory, a name
-/// under a file) before any work starts; `flag` names the option.
+/// Refuse an output path that cannot become a file before any work
+/// starts ([`shsdem::io::check_output_file`]); `flag` names the option.
 fn check_output_file(flag: &str, path: &Path) -> anyhow::Result<()> {
-    let text = path.as_os_str().to_string_lossy();
-    if text.ends_with('/') || path.is_dir() || path.file_name().is_none() {
-        anyhow::bail!(
-            "`--{flag}` = {}: is a directory, not a file name (give a file, e.g. {})",
-            path.display(),
-            Path::new(text.trim_end_matches('/'))
-                .join("packing.json")
-                .display()
-        );
-    }
-    // the nearest existing folder above it must be a folder
-    let existing = path
-        .ancestors()
-        .skip(1)
-        .find(|d| !d.as_os_str().is_empty() && d.exists());
-    if let Some(dir) = existing.filter(|d| !d.is_dir()) {
-        anyhow::bail!(
-            "`--{flag}` = {}: {} is not a directory",
-            path.display(),
-            dir.display()
-        );
-    }
-    Ok(())
+    Ok(shsdem::io::check_output_file(flag, path, "packing.json")?)
 }
 
 /// `packing.json` -> `packing.passes.csv`.
@@ -145,7 +123,11 @@ pub fn run(a: PackArgs) -> anyhow::Result<()> {
         println!("SHS packing ({})", shsdem::io::program_version());
         println!(
             "  n = {}  phi = {}  tau = {}  seed = {}  passes = {}",
-            packing.n, packing.phi, packing.tau, packing.seed, cfg.passes
+            packing.n,
+            shsdem::validate::number(packing.phi),
+            shsdem::validate::number(packing.tau),
+            packing.seed,
+            cfg.passes
         );
         println!(
             "  box = {} m  diameter d = {:.6} m  contacts = {}",

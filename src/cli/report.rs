@@ -34,27 +34,26 @@ pub fn command_line() -> String {
         .join(" ")
 }
 
-/// The commit of the working directory's git checkout, or "unknown".
-fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| String::from_utf8(o.stdout).ok())
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "unknown".into())
-}
+/// The most bootstrap replicates `--replicates` takes: the Monte-Carlo
+/// error of an interval end falls as 1/sqrt(B), so 1e6 gives it to about
+/// 0.1 % of the interval's width, past any digit the report prints; each
+/// replicate refits every scaling (and more ran for hours, its memory
+/// growing).
+const MAX_REPLICATES: usize = 1_000_000;
 
 pub fn run(a: ReportArgs) -> anyhow::Result<()> {
-    if a.replicates == 0 {
-        anyhow::bail!("--replicates 0: at least 1 bootstrap replicate");
+    if !(1..=MAX_REPLICATES).contains(&a.replicates) {
+        anyhow::bail!(
+            "`--replicates` = {}: must be in [1, {MAX_REPLICATES}] bootstrap replicates (default 4000)",
+            a.replicates
+        );
     }
     let opts = ReportOptions {
         out: a.out.clone(),
         command: command_line(),
-        commit: git_commit(),
+        // the commit shsdem was built from, not the HEAD of whatever
+        // repository the command runs in
+        commit: shsdem::io::git_commit().to_string(),
         scaling: ScalingOptions {
             replicates: a.replicates,
             ..Default::default()

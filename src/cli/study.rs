@@ -5,6 +5,7 @@
 
 use super::report::ReportArgs;
 use super::sweep::SweepArgs;
+use anyhow::Context;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -113,7 +114,17 @@ fn run_study_sweep(
         Some(p) => p.clone(),
         None => {
             let p = out.join(builtin.0);
-            std::fs::create_dir_all(out)?;
+            // a name that is not a folder, said with its path (it was
+            // "File exists (os error 17)" alone)
+            if out.exists() && !out.is_dir() {
+                anyhow::bail!(
+                    "`--out` = {}: is not a directory (the study's output folder)",
+                    out.display()
+                );
+            }
+            std::fs::create_dir_all(out)
+                .map_err(|e| shsdem::error::Error::io(out, e))
+                .context("`--out`")?;
             shsdem::io::write_atomic(&p, builtin.1.as_bytes())?;
             p
         }

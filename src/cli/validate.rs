@@ -87,10 +87,18 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         Some(&mut PeerLines),
     )?;
     report(&v.native, &a.out.join("native"))?;
-    let c = v
-        .comparison
-        .as_ref()
-        .context("the native run stopped early: nothing compared")?;
+    let Some(c) = v.comparison.as_ref() else {
+        let why = match v.native.status() {
+            experiment::RunStatus::Interrupted { .. } => {
+                "interrupted: the native run was stopped by a signal"
+            }
+            _ => "the native run stopped early",
+        };
+        anyhow::bail!(
+            "{why} (its outputs are in {}): nothing compared",
+            a.out.join("native").display()
+        );
+    };
     let m = &c.report.metrics;
     println!(
         "metric                      native        {:<13} rel diff",

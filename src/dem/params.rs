@@ -1,7 +1,7 @@
 //! Material and solver parameters: plain data with serde, defaults equal to
 //! the paper's Table I (Gaume et al. 2017), validated before use.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::validate::{Range, check, check_opt};
 use serde::{Deserialize, Serialize};
 
@@ -220,6 +220,14 @@ impl Default for SolverParams {
     }
 }
 
+/// The most threads a system may ask for (`solver.threads`, `--threads`).
+/// Results do not depend on the count, threads beyond the cores only slow
+/// a run down, and each one is an OS thread with its own stack: 100000
+/// hung the start (and SIGTERM with it). 1024 is above the cores of any
+/// one machine this runs on, and fixed, so a parameter file that works on
+/// one machine is accepted on another.
+pub const MAX_THREADS: usize = 1024;
+
 impl SolverParams {
     /// Check every field (finite and in range, [`crate::validate`]); the
     /// error names the first one out of range.
@@ -242,6 +250,13 @@ impl SolverParams {
             self.energy_growth_factor,
             Range::at_least(1.0),
         )?;
+        if self.threads > MAX_THREADS {
+            return Err(Error::invalid(
+                "solver.threads",
+                self.threads,
+                format!("[0, {MAX_THREADS}] (0 = all cores)"),
+            ));
+        }
         Ok(())
     }
 }

@@ -142,9 +142,15 @@ pub struct Scene {
 impl Scene {
     /// Parse a scene from JSON text; `path` names the file in errors.
     pub fn from_json(text: &str, path: &Path) -> Result<Self> {
-        let s: Scene = serde_json::from_str(text).map_err(|e| Error::Format {
+        // the path of the key at fault (`walls[0].normal`), then serde's
+        // message with line and column
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let s: Scene = serde_path_to_error::deserialize(de).map_err(|e| Error::Format {
             path: path.to_path_buf(),
-            reason: format!("invalid scene: {e}"),
+            reason: match e.path().to_string().as_str() {
+                "." => format!("invalid scene: {}", e.inner()),
+                at => format!("invalid scene at `{at}`: {}", e.inner()),
+            },
         })?;
         if s.output_interval == 0 {
             return Err(Error::invalid("output_interval", 0, "[1, inf)"));

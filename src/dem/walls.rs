@@ -112,12 +112,14 @@ struct WallSpec {
     normal_z: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     velocity_z: Option<f64>,
+    // as arrays, not nalgebra vectors: a wrong type or length is then
+    // "expected an array of length 3", not "expected a matrix array"
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    point: Option<Vector3<f64>>,
+    point: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    normal: Option<Vector3<f64>>,
+    normal: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    velocity: Option<Vector3<f64>>,
+    velocity: Option<[f64; 3]>,
 }
 
 impl TryFrom<WallSpec> for Wall {
@@ -137,8 +139,8 @@ impl TryFrom<WallSpec> for Wall {
                 s.velocity_z.unwrap_or(0.0),
             )),
             (false, _) => {
-                let point = s.point.ok_or("missing field `point` (or `z`) of a wall")?;
-                let normal = s.normal.ok_or("missing field `normal` of a wall")?;
+                let point = Vector3::from(s.point.ok_or("missing field `point` (or `z`) of a wall")?);
+                let normal = Vector3::from(s.normal.ok_or("missing field `normal` of a wall")?);
                 if !(normal.norm_squared() > 0.0 && normal.iter().all(|c| c.is_finite())) {
                     return Err(format!(
                         "wall.normal = {} must be a non-zero finite vector",
@@ -148,7 +150,7 @@ impl TryFrom<WallSpec> for Wall {
                 Ok(Self::new(
                     point,
                     normal,
-                    s.velocity.unwrap_or_else(Vector3::zeros),
+                    s.velocity.map_or_else(Vector3::zeros, Vector3::from),
                 ))
             }
         }
@@ -178,9 +180,9 @@ impl From<Wall> for WallSpec {
                 z: None,
                 normal_z: None,
                 velocity_z: None,
-                point: Some(w.point),
-                normal: Some(w.normal),
-                velocity: Some(w.velocity),
+                point: Some(w.point.into()),
+                normal: Some(w.normal.into()),
+                velocity: Some(w.velocity.into()),
             }
         }
     }

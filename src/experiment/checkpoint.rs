@@ -12,6 +12,16 @@
 //!
 //! The file is written atomically (temporary name, then rename) and
 //! replaced at each checkpoint; a kill leaves the previous one whole.
+//!
+//! `checksum` (format 2) is the FNV-1a 64 of the file's content without
+//! it ([`content_checksum`]). Resume takes the packing and parameters from
+//! the checkpoint, and the solver state carries values derived from them
+//! (bond stiffnesses, the time step), so an edited parameter would be
+//! recorded in summary.json without being used: an edited or damaged file
+//! is refused instead. A format-1 file (no checksum) is refused too, since
+//! it cannot be told from an edited one; a checkpoint is a file to continue
+//! one interrupted run, and the run that wrote it can be repeated. The
+//! embedded packing is checked by every rule of the packing format.
 
 use super::compression::LoopState;
 use super::params::ExperimentParams;
@@ -22,8 +32,8 @@ use std::path::Path;
 
 /// What the file says it is.
 pub const CHECKPOINT_KIND: &str = "shsdem compression checkpoint";
-/// Format version; a file of another version is refused.
-pub const CHECKPOINT_FORMAT: u32 = 1;
+/// Format version; a file of another version is refused (2: `checksum`).
+pub const CHECKPOINT_FORMAT: u32 = 2;
 
 /// `<out>.checkpoint.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -31,6 +41,9 @@ pub const CHECKPOINT_FORMAT: u32 = 1;
 pub struct CompressionCheckpoint {
     pub kind: String,
     pub format: u32,
+    /// [`content_checksum`] of the file; filled in by [`Self::save`].
+    #[serde(default)]
+    pub checksum: String,
     /// Program and version that wrote it.
     pub program: String,
     /// Where the packing was read from (as the summary records it).
@@ -64,10 +77,29 @@ impl CompressionCheckpoint {
         }
         let format = v.get("format").and_then(|f| f.as_u64()).unwrap_or(0);
         if format != u64::from(CHECKPOINT_FORMAT) {
+            let why = if format == 1 {
+                " (format 1 carries no checksum, so an edited file cannot be told from the \
+                 one the run wrote); run the compression again to continue it"
+            } else {
+                ""
+            };
             return Err(Error::Format {
                 path: path.to_path_buf(),
                 reason: format!(
-                    "checkpoint format {format}; this program reads format {CHECKPOINT_FORMAT}"
+                    "checkpoint format {format}; this program reads format {CHECKPOINT_FORMAT}{why}"
+                ),
+            });
+        }
+        let stated = v.get("checksum").and_then(|c| c.as_str()).unwrap_or("");
+        let actual = content_checksum(&v);
+        if stated != actual {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "the checkpoint was edited or damaged: its `checksum` is {stated:?}, its \
+                     content's is {actual:?}. Resume takes the packing and the parameters from \
+                     the checkpoint, and its solver state was computed from them, so a changed \
+                     value cannot be applied; start a new run with the new parameters instead"
                 ),
             });
         }
@@ -75,12 +107,40 @@ impl CompressionCheckpoint {
             path: path.to_path_buf(),
             reason: format!("at {}: {}", e.path(), e.inner()),
         })?;
+        cp.packing
+            .validate()
+            .map_err(|defect| Error::InvalidPacking {
+                origin: format!("{} (its `packing`)", path.display()),
+                defect,
+            })?;
         cp.params.validate()?;
         Ok(cp)
     }
 
-    /// Write atomically.
+    /// Write atomically, with the [`content_checksum`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        crate::io::write_json(path, self)
+        let mut v = serde_json::to_value(self).map_err(|e| Error::Other(e.to_string()))?;
+        let sum = content_checksum(&v);
+        v["checksum"] = serde_json::Value::String(sum);
+        crate::io::write_json(path, &v)
     }
+}
+
+/// The checksum of a checkpoint's content: FNV-1a 64 (as hex, prefixed
+/// `fnv1a64:`) of the compact JSON of `v` without its `checksum` key.
+/// Floats are written in their shortest round-trip form and read back
+/// exactly, so the value read from the file gives the value written.
+pub fn content_checksum(v: &serde_json::Value) -> String {
+    let text = match v {
+        serde_json::Value::Object(map) => {
+            let mut rest = map.clone();
+            rest.remove("checksum");
+            serde_json::Value::Object(rest).to_string()
+        }
+        other => other.to_string(),
+    };
+    format!(
+        "fnv1a64:{:016x}",
+        crate::sweep::config::fnv1a(text.as_bytes())
+    )
 }

@@ -696,6 +696,38 @@ pub fn canonical_path(path: &str) -> String {
 /// outside bpm): an old key the chosen law does not take, and `smooth =
 /// false`, are dropped as they were ignored; written in the new layout
 /// they are refused by name.
+/// The error of `[bond]` or `[contact]` (tagged by `law`) with the key it
+/// is at: such a section is read through serde's buffered content, whose
+/// errors name only the section; reading it as its law's own parameters
+/// names the key (`bond.modulus`). `None` when both read.
+fn law_section_error(table: &toml::Table) -> Option<String> {
+    fn probe<T: serde::de::DeserializeOwned>(t: toml::Table) -> std::result::Result<(), String> {
+        serde_path_to_error::deserialize::<_, T>(toml::Value::Table(t))
+            .map(|_| ())
+            .map_err(|e| format!("{}: {}", e.path(), e.inner().message()))
+    }
+    for sec in ["bond", "contact"] {
+        let Some(toml::Value::Table(t)) = table.get(sec) else {
+            continue;
+        };
+        let mut t = t.clone();
+        let law = t.remove("law");
+        let law = law.as_ref().and_then(|l| l.as_str()).unwrap_or("");
+        let read = match (sec, law) {
+            ("bond", "pfc") => probe::<ParallelBondParams>(t),
+            ("bond", "bpm") => probe::<BpmParams>(t),
+            ("bond", "central") => probe::<CentralSpringParams>(t),
+            ("contact", "linear") => probe::<LinearContactParams>(t),
+            _ => continue,
+        };
+        if let Err(e) = read {
+            let (key, why) = e.split_once(": ").unwrap_or(("?", e.as_str()));
+            return Some(format!("`{sec}.{key}` (of `{sec}.law` = {law:?}): {why}"));
+        }
+    }
+    None
+}
+
 fn translate_legacy(obj: &mut toml::Table) -> std::result::Result<(), String> {
     let mut moved: Vec<(&str, &str, &str, toml::Value)> = Vec::new();
     if let Some(toml::Value::Table(m)) = obj.get_mut("material") {
@@ -771,9 +803,14 @@ impl ExperimentParams {
     /// From a parsed table, in either layout ([`LEGACY_MATERIAL_KEYS`]).
     fn from_table(mut table: toml::Table) -> std::result::Result<Self, String> {
         translate_legacy(&mut table)?;
-        let w: Written = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| e.to_string())?;
+        let w: Written =
+            toml::Value::Table(table.clone())
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    // a tagged section's error names the section only ("in
+                    // `bond`"): read it again as its law's keys to name the key
+                    law_section_error(&table).unwrap_or_else(|| e.to_string())
+                })?;
         Ok(w.into())
     }
 

@@ -332,6 +332,7 @@ impl<B: BondLaw, C: ContactLaw> Observer<B, C> for Recorder<'_> {
                 CompressionCheckpoint {
                     kind: CHECKPOINT_KIND.into(),
                     format: CHECKPOINT_FORMAT,
+                    checksum: String::new(),
                     program: crate::io::program_version(),
                     packing_source: f.source.clone(),
                     packing: f.packing.clone(),

@@ -276,9 +276,16 @@ pub struct PaperPrediction {
     pub lambda: f64,
 }
 
+/// The version of summary.json's layout ([`Summary::format`]): 1 is the
+/// layout of this file; a file without `format` was written before it was
+/// recorded and has the same layout.
+pub const SUMMARY_FORMAT: u32 = 1;
+
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// [`SUMMARY_FORMAT`].
+    pub format: u32,
     pub program: String,
     /// completed | interrupted | unstable, with the reason.
     #[serde(flatten)]
@@ -337,6 +344,7 @@ pub fn summarize(
     let strength = analysis.strength.as_ref();
     let phi_c = strength.map(|s| run.rows[s.index].phi);
     Summary {
+        format: SUMMARY_FORMAT,
         program: program_version(),
         status: run.status.clone(),
         e,

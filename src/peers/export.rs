@@ -9,6 +9,7 @@ use super::Peer;
 use super::datafile::{DataLayout, data_file};
 use super::scene::PeerScene;
 use crate::error::{Error, Result};
+use crate::experiment::params::BondLawKind;
 use crate::experiment::{AnySpecimen, ExperimentParams};
 use crate::io::{program_version, write_atomic};
 use crate::shs::Packing;
@@ -243,8 +244,21 @@ pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result
         DATA,
         &data_file(scene, layout, types, &format!("LAMMPS data file: {header}")),
     )?;
-    put(PARAMS, &params_in(scene, peer, header))?;
-    put(SCRIPT, template)?;
+    let swapped = law_substitution(peer, scene.bond_law);
+    let params = params_in(scene, peer, header);
+    match swapped {
+        // said in the script and in params.in, not only as "bond law pfc"
+        // in a header line (the console says it too)
+        Some(note) => {
+            let comment = comment_block(note);
+            put(PARAMS, &format!("{comment}{params}"))?;
+            put(SCRIPT, &format!("{comment}{template}"))?;
+        }
+        None => {
+            put(PARAMS, &params)?;
+            put(SCRIPT, template)?;
+        }
+    }
     if let (Peer::Lammps, Some(c)) = (peer, continued) {
         put(STATE, &super::continuation::state_in(c, header))?;
     }
@@ -257,6 +271,38 @@ pub fn export(scene: &PeerScene, peer: Peer, dir: &Path, header: &str) -> Result
     let json = serde_json::to_string_pretty(scene).map_err(|e| Error::Other(e.to_string()))?;
     put("scene.json", &json)?;
     Ok(files)
+}
+
+/// What LAMMPS runs for `--bond-law pfc`: it has no PFC parallel bond.
+pub const PFC_AS_BPM: &str = "--bond-law pfc: LAMMPS has no PFC parallel bond. This scene runs \
+    bond_style bpm/rotational with the pfc law's stiffnesses and strengths, so its bonds fail by \
+    the summed criterion B = Fr/Fcr + |Fs|/Fcs + |Tb|/Tcb + |Tt|/Tct >= 1, not by the pfc law's \
+    separate tension and shear criteria (Eqs. 4-5): sigma_c came out 24 % and 34 % lower than \
+    the native pfc run's at (0.3, 0.13) and (0.4, 0.13) (validation/cross_code.md). The runs \
+    are compared, not matched; --bond-law bpm gives the matched pair.";
+
+/// The law the peer runs in place of the one asked for, said (`None` when
+/// it runs the law asked for).
+pub fn law_substitution(peer: Peer, law: BondLawKind) -> Option<&'static str> {
+    (peer == Peer::Lammps && law == BondLawKind::Pfc).then_some(PFC_AS_BPM)
+}
+
+/// `text` as `#` comment lines of at most about 78 characters.
+fn comment_block(text: &str) -> String {
+    let mut out = String::from("#\n");
+    let mut line = String::from("# NOTE:");
+    for w in text.split_whitespace() {
+        if line.len() + 1 + w.len() > 78 {
+            out.push_str(&line);
+            out.push('\n');
+            line = String::from("#");
+        }
+        line.push(' ');
+        line.push_str(w);
+    }
+    out.push_str(&line);
+    out.push_str("\n#\n");
+    out
 }
 
 /// The compression `params` would run on `packing` (read from `source`),

@@ -86,6 +86,35 @@ pub fn find_executable(peer: Peer) -> Result<PathBuf> {
     )))
 }
 
+/// Check that LAMMPS at `exe` has `atom_style bpm/sphere` (the BPM
+/// package the `lammps` peer's scripts use), from its `-h` listing; the
+/// error names the binary and the version it reports. An older LAMMPS
+/// (Debian's 7Jan2022 on `PATH`) failed only inside the run, at
+/// `atom_style bpm/sphere`.
+pub fn check_lammps_bpm(exe: &Path) -> Result<()> {
+    let out = Command::new(exe)
+        .arg("-h")
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| Error::Other(format!("could not start {} -h: {e}", exe.display())))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    if text.split_whitespace().any(|w| w == "bpm/sphere") {
+        return Ok(());
+    }
+    let version = text
+        .lines()
+        .find_map(|l| l.split_once("Massively Parallel Simulator - "))
+        .map(|(_, v)| v.trim().to_string())
+        .unwrap_or_else(|| "of an unknown version".into());
+    Err(Error::Other(format!(
+        "{} is LAMMPS {version}, which has no atom_style bpm/sphere (the BPM package; the \
+         lammps peer's scripts need LAMMPS 22Jul2025 or newer): run ./validation/setup.sh \
+         (it installs that LAMMPS in target/peers/venv) or point {VENV_VAR} at a venv with it; \
+         Debian's LAMMPS is --peer lammps-debian",
+        exe.display()
+    )))
+}
+
 /// A finished peer run.
 #[derive(Debug, Clone)]
 pub struct PeerRun {
@@ -146,6 +175,24 @@ pub fn read_curve(path: &Path, scene: &PeerScene) -> Result<Curve> {
 /// `mpirun -np ranks`, LAMMPS BPM only); the peer's screen output goes to
 /// `dir/log.txt`.
 pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Result<PeerRun> {
+    run_peer_until(peer, dir, scene, ranks, None)
+}
+
+/// What [`run_peer_until`] returns when `stop` was raised: the peer was
+/// stopped (SIGTERM to its process group, SIGKILL 2 s later).
+pub const PEER_INTERRUPTED: &str = "interrupted: the peer run was stopped by a signal";
+
+/// [`run_peer`] that stops the peer when `stop` is raised (SIGINT or
+/// SIGTERM to this process): the peer runs in a process group of its own
+/// (with MPI ranks under mpirun), which is sent SIGTERM at once and SIGKILL
+/// after 2 s; the error is then [`PEER_INTERRUPTED`].
+pub fn run_peer_until(
+    peer: Peer,
+    dir: &Path,
+    scene: &PeerScene,
+    ranks: usize,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<PeerRun> {
     let exe = find_executable(peer)?;
     let log = dir.join("log.txt");
     let mut cmd = if ranks > 1 {
@@ -176,11 +223,44 @@ pub fn run_peer(peer: Peer, dir: &Path, scene: &PeerScene, ranks: usize) -> Resu
     let err_file = out_file.try_clone().map_err(|e| Error::io(&log, e))?;
     let _ = std::fs::remove_file(dir.join(CURVE));
     let t0 = Instant::now();
-    let status = cmd
+    use std::os::unix::process::CommandExt;
+    let mut child = cmd
         .stdout(out_file)
         .stderr(err_file)
-        .status()
+        .stdin(std::process::Stdio::null())
+        // its own group: a signal to this process is forwarded, not lost
+        // (the peer ran on for seconds after SIGTERM) or doubled
+        .process_group(0)
+        .spawn()
         .map_err(|e| Error::Other(format!("could not start {}: {e}", exe.display())))?;
+    let stopped = || stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
+    let status = loop {
+        if let Some(st) = child.try_wait().map_err(|e| Error::io(&exe, e))? {
+            break st;
+        }
+        if stopped() {
+            let group = -(child.id() as i32);
+            // SAFETY: kill(2) with a process-group id; no memory is touched
+            unsafe { libc::kill(group, libc::SIGTERM) };
+            let t = Instant::now();
+            while child.try_wait().ok().flatten().is_none() {
+                if t.elapsed() > std::time::Duration::from_secs(2) {
+                    // SAFETY: as above
+                    unsafe { libc::kill(group, libc::SIGKILL) };
+                    let _ = child.wait();
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            return Err(Error::Other(format!(
+                "{PEER_INTERRUPTED} ({} after {:.1} s; its log: {})",
+                peer.name(),
+                t0.elapsed().as_secs_f64(),
+                log.display()
+            )));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
     let wall_seconds = t0.elapsed().as_secs_f64();
     if !status.success() {
         let text = std::fs::read_to_string(&log).unwrap_or_default();

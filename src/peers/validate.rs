@@ -8,7 +8,7 @@
 use super::Peer;
 use super::compare::{Check, Curve, Metrics, checks, compare};
 use super::export::{export, header};
-use super::run::{PeerRun, find_executable, run_peer};
+use super::run::{PeerRun, find_executable};
 use super::scene::PeerScene;
 use crate::dem::CoulombNormal;
 use crate::error::{Error, Result};
@@ -73,7 +73,10 @@ pub fn preflight(peer: Peer, ranks: usize) -> Result<()> {
             "ranks = {ranks}: valid values are 1, or >= 2 with --peer lammps (MPI runs use LAMMPS BPM)"
         )));
     }
-    find_executable(peer)?;
+    let exe = find_executable(peer)?;
+    if peer == Peer::Lammps {
+        super::run::check_lammps_bpm(&exe)?;
+    }
     Ok(())
 }
 
@@ -210,9 +213,20 @@ pub fn validate(
     if let Some(p) = peer_progress.as_mut() {
         p.peer_started(peer, &scene);
     }
-    let peer_run = run_peer(peer, &peer_dir, &scene, ranks)?;
+    // a signal stops the peer at once (it ran to its end, then a 0-step
+    // native run was reported)
+    let peer_run = super::run::run_peer_until(peer, &peer_dir, &scene, ranks, options.stop)?;
     if let Some(p) = peer_progress.as_mut() {
         p.peer_finished(peer, &peer_run);
+    }
+    if options
+        .stop
+        .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    {
+        return Err(Error::Other(format!(
+            "interrupted: stopped by a signal after the {} run, before the native one",
+            peer.name()
+        )));
     }
     let native = run_specimen(
         specimen,

@@ -142,12 +142,24 @@ impl Packing {
                 )));
             }
         }
-        match value.get("version").and_then(|v| v.as_u64()) {
-            Some(v) if v == u64::from(VERSION) => {}
-            _ => {
+        match value.get("version") {
+            Some(v) if v.as_u64() == Some(u64::from(VERSION)) => {}
+            Some(v @ serde_json::Value::Number(_)) => {
                 return Err(fmt(format!(
-                    "packing `version` {} is not supported (this program reads {VERSION})",
-                    value.get("version").unwrap_or(&serde_json::Value::Null)
+                    "packing `version` {v} is not supported (this program reads version {VERSION})"
+                )));
+            }
+            // `"1"`: said as "version "1" is not supported (this program reads 1)"
+            Some(v) => {
+                return Err(fmt(format!(
+                    "packing `version` must be a number (this program reads `\"version\": \
+                     {VERSION}`), not {}",
+                    describe_json(v)
+                )));
+            }
+            None => {
+                return Err(fmt(format!(
+                    "packing has no `version` (this program reads `\"version\": {VERSION}`)"
                 )));
             }
         }
@@ -168,5 +180,17 @@ impl Packing {
             defect,
         })?;
         Ok(p)
+    }
+}
+
+/// A JSON value named for a message: `the string "1"`, `null`, ...
+fn describe_json(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(t) => format!("the string {t:?}"),
+        serde_json::Value::Null => "null".into(),
+        serde_json::Value::Bool(b) => format!("the boolean {b}"),
+        serde_json::Value::Array(_) => "an array".into(),
+        serde_json::Value::Object(_) => "an object".into(),
+        serde_json::Value::Number(n) => format!("the number {n}"),
     }
 }

@@ -110,32 +110,34 @@ pub fn check_state_point(phi: f64, tau: f64) -> Result<StatePoint> {
     let tau_perc = tau_percolation(phi)?;
     let tau_sp = tau_spinodal(phi)?;
     let mut warnings = Vec::new();
+    // as a person writes them (1e300 printed 301 digits)
+    let (t, p) = (crate::validate::number(tau), crate::validate::number(phi));
     if phi > MAX_PHI {
         warnings.push(format!(
-            "phi = {phi} is above {MAX_PHI}, the densest fluid the sampler reaches (it refuses \
+            "phi = {p} is above {MAX_PHI}, the densest fluid the sampler reaches (it refuses \
              such points), and towards close packing ({PHI_CLOSE_PACKED:.4}) PY is not reliable: \
              it knows neither freezing (hard spheres freeze at phi = 0.494) nor jamming"
         ));
     }
     if z_py.is_none() {
         warnings.push(format!(
-            "PY has no solution at tau = {tau} < {:.4} (phi = {phi}): no z_PY",
+            "PY has no solution at tau = {t} < {:.4} (phi = {p}): no z_PY",
             tau_no_solution(phi)?
         ));
     }
     if tau > tau_perc {
         warnings.push(format!(
-            "tau = {tau} is above the PY percolation line tau_perc({phi}) = {tau_perc:.4}: no spanning bonded network is expected"
+            "tau = {t} is above the PY percolation line tau_perc({p}) = {tau_perc:.4}: no spanning bonded network is expected"
         ));
     }
     if tau < tau_sp {
         warnings.push(format!(
-            "tau = {tau} is below the PY spinodal tau_sp({phi}) = {tau_sp:.4}: the PY fluid is unstable to phase separation"
+            "tau = {t} is below the PY spinodal tau_sp({p}) = {tau_sp:.4}: the PY fluid is unstable to phase separation"
         ));
     }
     if tau < TAU_CRITICAL_TRUE {
         warnings.push(format!(
-            "tau = {tau} is below the true SHS critical stickiness {TAU_CRITICAL_TRUE} (Miller & Frenkel 2003): \
+            "tau = {t} is below the true SHS critical stickiness {TAU_CRITICAL_TRUE} (Miller & Frenkel 2003): \
              the point may lie in the two-phase region, where the sampler gives an arrested, protocol-dependent gel"
         ));
     }
@@ -151,6 +153,24 @@ pub fn check_state_point(phi: f64, tau: f64) -> Result<StatePoint> {
 
 #[cfg(test)]
 mod tests {
+    /// A huge tau is written as a person writes it (1e300 printed 301
+    /// digits in every warning).
+    #[test]
+    fn warnings_write_numbers_short() {
+        let sp = check_state_point(0.3, 1e300).unwrap();
+        assert!(!sp.warnings.is_empty());
+        for w in &sp.warnings {
+            assert!(w.len() < 200, "{w}");
+        }
+        assert!(
+            sp.warnings
+                .iter()
+                .any(|w| w.contains("tau = 1e300 is above"))
+        );
+        // an ordinary value is unchanged
+        let sp = check_state_point(0.3, 0.5).unwrap();
+        assert!(sp.warnings.iter().any(|w| w.contains("tau = 0.5 is above")));
+    }
     use super::*;
 
     #[test]

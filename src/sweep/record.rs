@@ -156,8 +156,60 @@ impl Measured {
     }
 }
 
-/// `record.json`.
+/// The version of record.json's layout, written as its `format` (first
+/// key): 1 is the layout of this file. A file without `format` was written
+/// before it was recorded, has the same layout and is read as 1; a file of
+/// another format is refused by name.
+pub const RECORD_FORMAT: u32 = 1;
+
+/// `record.json` as written: [`CaseRecord`] with its `format` first.
+#[derive(Serialize, Deserialize)]
+struct RecordFile {
+    #[serde(default = "record_format_before_it_was_recorded")]
+    format: u32,
+    program: String,
+    case: CaseId,
+    measured: Option<Measured>,
+    error: Option<String>,
+}
+
+fn record_format_before_it_was_recorded() -> u32 {
+    1
+}
+
+impl From<CaseRecord> for RecordFile {
+    fn from(r: CaseRecord) -> Self {
+        RecordFile {
+            format: RECORD_FORMAT,
+            program: r.program,
+            case: r.case,
+            measured: r.measured,
+            error: r.error,
+        }
+    }
+}
+
+impl TryFrom<RecordFile> for CaseRecord {
+    type Error = String;
+    fn try_from(f: RecordFile) -> Result<Self, String> {
+        if f.format != RECORD_FORMAT {
+            return Err(format!(
+                "record.json `format` {} is not supported (this program reads format {RECORD_FORMAT})",
+                f.format
+            ));
+        }
+        Ok(CaseRecord {
+            program: f.program,
+            case: f.case,
+            measured: f.measured,
+            error: f.error,
+        })
+    }
+}
+
+/// `record.json` (written with `format` = [`RECORD_FORMAT`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(into = "RecordFile", try_from = "RecordFile")]
 pub struct CaseRecord {
     /// Program and version that made it.
     pub program: String,
@@ -166,4 +218,54 @@ pub struct CaseRecord {
     pub measured: Option<Measured>,
     /// Why the case failed (it is tried again by the next run).
     pub error: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn failed() -> CaseRecord {
+        CaseRecord {
+            program: "shsdem test".into(),
+            case: CaseId {
+                index: 3,
+                group: "g".into(),
+                variant: "v".into(),
+                phi: 0.3,
+                tau: 0.13,
+                seed: 1,
+                n: 256,
+                passes: 200,
+                seating: "touch".into(),
+                hash: "abc".into(),
+                dir: "d".into(),
+            },
+            measured: None,
+            error: Some("unstable".into()),
+        }
+    }
+
+    /// record.json carries its format first; a file written before it was
+    /// recorded still loads (as format 1); another format is refused.
+    #[test]
+    fn record_json_carries_its_format() {
+        let r = failed();
+        let text = serde_json::to_string(&r).unwrap();
+        assert!(text.starts_with("{\"format\":1,\"program\""), "{text}");
+        assert_eq!(serde_json::from_str::<CaseRecord>(&text).unwrap(), r);
+        let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+        old.as_object_mut().unwrap().remove("format");
+        assert_eq!(
+            serde_json::from_value::<CaseRecord>(old.clone()).unwrap(),
+            r
+        );
+        old["format"] = serde_json::json!(2);
+        let e = serde_json::from_value::<CaseRecord>(old)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`format` 2") && e.contains("reads format 1"),
+            "{e}"
+        );
+    }
 }

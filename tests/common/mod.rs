@@ -35,9 +35,17 @@ pub fn shsdem(args: &[&str]) -> Output {
     shsdem_with_env(args, &[])
 }
 
+/// The binary under test: `SHSDEM_BIN` when set (to check that a test
+/// fails on an older build), else this build's.
+pub fn shsdem_bin() -> std::path::PathBuf {
+    std::env::var_os("SHSDEM_BIN")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| env!("CARGO_BIN_EXE_shsdem").into())
+}
+
 /// [`shsdem`] with extra environment variables.
 pub fn shsdem_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_shsdem"));
+    let mut c = Command::new(shsdem_bin());
     c.args(args);
     for (k, v) in env {
         c.env(k, v);
@@ -194,7 +202,7 @@ pub fn compress_command(
     out: &std::path::Path,
     args: &[&str],
 ) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_shsdem"));
+    let mut c = Command::new(shsdem_bin());
     c.arg("compress")
         .arg(packing)
         .arg("--out")

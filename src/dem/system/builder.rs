@@ -12,6 +12,11 @@ use crate::dem::params::{MaterialParams, SolverParams};
 use crate::dem::state::{ParticleSpec, ParticleState};
 use crate::dem::walls::Wall;
 use crate::error::{Error, Result};
+
+/// The widest gap of an explicitly bonded pair, over the sum of the radii:
+/// the gap rule bonds at 0.015 of it; a pair whose centres are farther
+/// apart than the sum of its diameters is refused as a mistake.
+pub const MAX_BOND_GAP_RATIO: f64 = 1.0;
 use crate::space::PeriodicBox;
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -181,10 +186,50 @@ impl SystemBuilder {
                     format!("two different particle indices in [0, {n})"),
                 ));
             }
+            // a bond is a short beam between neighbours: one across a gap
+            // wider than the two radii (20 R apart was bonded silently) is
+            // a wrong index, not a bond
+            let sum = state.radius[i] + state.radius[j];
+            let d = bx.delta(&state.position[i], &state.position[j]).norm();
+            if d - sum > MAX_BOND_GAP_RATIO * sum {
+                return Err(Error::invalid(
+                    "bonds",
+                    format!(
+                        "({i}, {j}), whose gap is {:.3} (R_i + R_j) (centres {d:.6e} m apart)",
+                        (d - sum) / sum
+                    ),
+                    format!("pairs with a gap of at most {MAX_BOND_GAP_RATIO} (R_i + R_j)"),
+                ));
+            }
             pairs.push((i.min(j) as u32, i.max(j) as u32));
         }
         let lo = [0.0, 0.0, zlo - cutoff];
         let hi = [bx.lengths[0], bx.lengths[1], zhi + cutoff];
+        // spheres that start overlapping past the stability limit are an
+        // input error, named by pair (the overlap check at step 1 blamed
+        // the time step)
+        let mut nl = NeighborList::new(&bx, r_max, 1e-12 * r_max, lo, hi);
+        nl.rebuild(&bx, &state.position, &state.radius);
+        let limit = self.solver.max_overlap_ratio;
+        let worst = nl
+            .pairs()
+            .iter()
+            .map(|&(i, j)| {
+                let (iu, ju) = (i as usize, j as usize);
+                let sum = state.radius[iu] + state.radius[ju];
+                let d = bx.delta(&state.position[iu], &state.position[ju]).norm();
+                let ratio = (sum - d) / state.radius[iu].min(state.radius[ju]);
+                (ratio, iu.min(ju), iu.max(ju))
+            })
+            .filter(|&(ratio, _, _)| ratio > limit)
+            .min_by_key(|&(_, i, j)| (i, j));
+        if let Some((ratio, i, j)) = worst {
+            return Err(Error::Other(format!(
+                "particles {i} and {j} overlap by {ratio:.3} of the smaller radius at the \
+                 start, more than `max_overlap_ratio` = {limit}: move them apart (this is the \
+                 input, not the time step)"
+            )));
+        }
         if let Some(g) = self.gap_ratio {
             if !(0.0..1.0).contains(&g) {
                 return Err(Error::invalid("bond_gap_ratio", g, "[0, 1)"));
