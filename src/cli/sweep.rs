@@ -132,8 +132,7 @@ impl Progress for Bar {
         } else {
             // not this process's to run: off the bar's count
             self.running.lock().expect("bar").remove(&c.index);
-            *self.done_cost.lock().expect("bar") +=
-                self.cost.get(&c.index).copied().unwrap_or(0.0);
+            *self.done_cost.lock().expect("bar") += self.cost.get(&c.index).copied().unwrap_or(0.0);
             self.update();
             "left to it"
         };
