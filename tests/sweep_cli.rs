@@ -829,6 +829,10 @@ fn an_interrupted_case_continues_from_its_checkpoint() {
             "--out",
             a.to_str().unwrap(),
             "--quiet",
+            // a checkpoint every 0.05 strain whatever the wall time (the
+            // default waits 2 min, longer than this case)
+            "--checkpoint-minutes",
+            "0",
         ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -514,6 +514,7 @@ pub fn run(a: CompressArgs) -> anyhow::Result<()> {
         Some(e) if e.is_finite() && e > 0.0 => Some(experiment::CheckpointPlan {
             path: checkpoint_path(&a.out),
             every_strain: e,
+            min_wall_interval: None,
         }),
         Some(e) => bail!("--checkpoint-every {e}: must be a strain > 0 (e.g. 0.05)"),
     };

@@ -137,6 +137,7 @@ fn run_study_sweep(
         emit: None,
         sbatch: Vec::new(),
         then_report: false,
+        checkpoint_minutes: shsdem::sweep::CHECKPOINT_WALL.as_secs_f64() / 60.0,
         dry_run: false,
         quiet,
         reuse: reuse.to_vec(),

@@ -45,6 +45,9 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Least wall time (minutes) between a running case's checkpoints, and before its first: what an interruption may cost (0: every 0.05 strain).
+    #[arg(long, value_name = "MINUTES", default_value_t = 2.0)]
+    pub checkpoint_minutes: f64,
     /// Another sweep's output directory whose complete cases with the same
     /// hash (same inputs) are copied instead of rerun (repeatable).
     #[arg(long, value_name = "DIR")]
@@ -159,6 +162,12 @@ impl Progress for Bar {
 }
 
 pub fn run(a: SweepArgs) -> anyhow::Result<()> {
+    if !(a.checkpoint_minutes.is_finite() && (0.0..=1e6).contains(&a.checkpoint_minutes)) {
+        bail!(
+            "--checkpoint-minutes {}: must be in [0, 1e6] minutes (0: a checkpoint every 0.05 strain)",
+            a.checkpoint_minutes
+        );
+    }
     let (cfg, text) = SweepConfig::load(&a.config)?;
     let all = cfg.cases()?;
     let cases: Vec<Case> = match a.case {
@@ -304,7 +313,11 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     } else {
         Busy::Skip
     };
-    let out = sweep::run_among(&store, &all, &cases, jobs, busy, &stop, &progress)?;
+    let settings = sweep::RunSettings {
+        busy,
+        checkpoint_wall: std::time::Duration::from_secs_f64(a.checkpoint_minutes * 60.0),
+    };
+    let out = sweep::run_among(&store, &all, &cases, jobs, settings, &stop, &progress)?;
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
     }

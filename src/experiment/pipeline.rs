@@ -67,6 +67,11 @@ pub struct CheckpointPlan {
     pub path: PathBuf,
     /// Strain between checkpoints, > 0.
     pub every_strain: f64,
+    /// And at least this much wall time since the run started or last
+    /// wrote one (a sweep's cases: a checkpoint costs about 1 s per 14 MB
+    /// at N = 2048, so a short case writes none); `None`: every
+    /// `every_strain`, whatever the time.
+    pub min_wall_interval: Option<Duration>,
 }
 
 impl Default for RunOptions<'_> {
@@ -174,6 +179,7 @@ pub fn run_specimen(
         dump,
         full: checkpoint_file.map(|plan| FullCheckpoints {
             next: next_checkpoint.unwrap_or(plan.every_strain),
+            last: Instant::now(),
             plan,
             packing: packing.clone(),
             source: source.to_string(),
@@ -293,6 +299,8 @@ struct FullCheckpoints {
     plan: CheckpointPlan,
     /// Strain of the next one.
     next: f64,
+    /// When the run started or last wrote one.
+    last: Instant,
     packing: Packing,
     source: String,
     params: ExperimentParams,
@@ -316,9 +324,12 @@ impl<B: BondLaw, C: ContactLaw> Observer<B, C> for Recorder<'_> {
     }
 
     fn checkpoint_due(&mut self, row: &CurveRow) -> bool {
-        self.full
-            .as_ref()
-            .is_some_and(|f| row.strain >= f.next - CHECKPOINT_STRAIN_TOLERANCE)
+        self.full.as_ref().is_some_and(|f| {
+            row.strain >= f.next - CHECKPOINT_STRAIN_TOLERANCE
+                && f.plan
+                    .min_wall_interval
+                    .is_none_or(|min| f.last.elapsed() >= min)
+        })
     }
 
     fn checkpoint(&mut self, state: &LoopState, sim: &System<C, B>) {
@@ -326,6 +337,7 @@ impl<B: BondLaw, C: ContactLaw> Observer<B, C> for Recorder<'_> {
         let last = state.rows.last();
         let strain = last.map_or(0.0, |r| r.strain);
         f.next = next_checkpoint_after(strain, f.plan.every_strain);
+        f.last = Instant::now();
         let written = serde_json::to_value(sim.save_state())
             .map_err(|e| Error::Other(e.to_string()))
             .and_then(|system| {

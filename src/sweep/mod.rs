@@ -19,7 +19,10 @@ pub mod store;
 
 pub use config::{Case, SweepConfig};
 pub use record::{CaseRecord, Measured};
-pub use runner::{Busy, Progress, Quiet, RESUME_EVERY_STRAIN, SweepOutcome, cost, run, run_among};
+pub use runner::{
+    Busy, CHECKPOINT_WALL, Progress, Quiet, RESUME_EVERY_STRAIN, RunSettings, SweepOutcome, cost,
+    run, run_among,
+};
 pub use store::{CaseState, Store};
 
 use crate::error::Result;

@@ -69,6 +69,32 @@ pub struct SweepOutcome {
 /// Axial strain between the checkpoints of a running case.
 pub const RESUME_EVERY_STRAIN: f64 = 0.05;
 
+/// How a sweep runs its cases besides how many at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSettings {
+    /// What a worker does with a case another process claims.
+    pub busy: Busy,
+    /// The least wall time between a running case's checkpoints (and
+    /// before its first): what an interruption may cost. A checkpoint at
+    /// N = 2048 is ~14 MB and written in about a second; every 0.05 strain
+    /// it cost 8-16 % of a 17 s two-speed case, so by default a case
+    /// shorter than this writes none (measured: 16.4/17.1 s without, 17.8/19.9
+    /// s with, alternated).
+    pub checkpoint_wall: std::time::Duration,
+}
+
+/// The default least wall time between checkpoints.
+pub const CHECKPOINT_WALL: std::time::Duration = std::time::Duration::from_secs(120);
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        Self {
+            busy: Busy::Skip,
+            checkpoint_wall: CHECKPOINT_WALL,
+        }
+    }
+}
+
 /// How a worker treats a case another live process claims.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Busy {
@@ -202,6 +228,7 @@ fn run_compression(
     packing: &Packing,
     dir: &Path,
     stop: &AtomicBool,
+    checkpoint_wall: std::time::Duration,
     progress: &dyn Progress,
 ) -> Result<(Measured, CompressionRun)> {
     let params = c.experiment_params()?;
@@ -233,6 +260,7 @@ fn run_compression(
             checkpoint_file: Some(experiment::CheckpointPlan {
                 path: resume_path,
                 every_strain: RESUME_EVERY_STRAIN,
+                min_wall_interval: Some(checkpoint_wall),
             }),
             resume: resume.and_then(|r| r.ok()),
         },
@@ -358,9 +386,10 @@ fn run_case(
     packings: &Packings,
     c: &Case,
     stop: &AtomicBool,
-    busy: Busy,
+    settings: RunSettings,
     progress: &dyn Progress,
 ) -> Result<CaseEnd> {
+    let busy = settings.busy;
     let claim = loop {
         match store.claim(c)? {
             Ok(claim) => break claim,
@@ -386,7 +415,15 @@ fn run_case(
     let staging = store.staging(c)?;
     crate::io::write_json(&staging.join("case.json"), c)?;
     let result = packings.get(store, c).and_then(|(p, secs)| {
-        let (mut m, _run) = run_compression(store, c, &p, &staging, stop, progress)?;
+        let (mut m, _run) = run_compression(
+            store,
+            c,
+            &p,
+            &staging,
+            stop,
+            settings.checkpoint_wall,
+            progress,
+        )?;
         m.sampling_seconds = secs;
         Ok(m)
     });
@@ -438,7 +475,15 @@ pub fn run(
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome> {
-    run_among(store, cases, cases, jobs, Busy::Skip, stop, progress)
+    run_among(
+        store,
+        cases,
+        cases,
+        jobs,
+        RunSettings::default(),
+        stop,
+        progress,
+    )
 }
 
 /// [`run`] for `cases` selected from the sweep's `all` (`--case k`, a Slurm
@@ -449,7 +494,7 @@ pub fn run_among(
     all: &[Case],
     cases: &[Case],
     jobs: usize,
-    busy: Busy,
+    settings: RunSettings,
     stop: &AtomicBool,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome> {
@@ -518,7 +563,7 @@ pub fn run_among(
                     };
                     let c = todo[k];
                     progress.started(c);
-                    match run_case(store, &packings, c, stop, busy, progress) {
+                    match run_case(store, &packings, c, stop, settings, progress) {
                         Ok(CaseEnd::Completed) => {
                             done.fetch_add(1, Ordering::Relaxed);
                             progress.finished(c, true, "");
