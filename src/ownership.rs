@@ -15,6 +15,12 @@
 //! try at once, one gets it. A stale claim is broken by renaming it to a
 //! name of the breaker's own and checking that what it moved is the stale
 //! claim it read (not a fresh one of a third process), then taking it anew.
+//! One race remains: if a third process takes the claim between the
+//! breaker's rename and its check, the breaker puts it back with a hard
+//! link, which fails if a fourth has meanwhile created one; then two
+//! processes may run one case. It needs three processes at one stale
+//! claim within microseconds, and both would write the same bytes (the
+//! result depends only on the case), the later commit refused.
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
