@@ -20,7 +20,8 @@
 //! link, which fails if a fourth has meanwhile created one; then two
 //! processes may run one case. It needs three processes at one stale
 //! claim within microseconds, and both would write the same bytes (the
-//! result depends only on the case), the later commit refused.
+//! result depends only on the case); the one whose claim file is gone
+//! finds so before its commit and discards its copy.
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
