@@ -197,6 +197,21 @@ fn held() -> &'static Mutex<Vec<PathBuf>> {
     })
 }
 
+impl ClaimText {
+    fn owner(&self) -> Owner {
+        Owner {
+            host: self.host.clone(),
+            pid: self.pid,
+        }
+    }
+}
+
+/// The owner a claim file names, whether or not it still runs (`None`:
+/// no claim, or one being written).
+pub fn claim_owner(path: &Path) -> Option<Owner> {
+    read_claim(path).ok().flatten().map(|t| t.owner())
+}
+
 fn read_claim(path: &Path) -> std::io::Result<Option<ClaimText>> {
     let text = std::fs::read_to_string(path)?;
     Ok(serde_json::from_str(&text).ok())
@@ -205,13 +220,7 @@ fn read_claim(path: &Path) -> std::io::Result<Option<ClaimText>> {
 /// Whether a claim whose file holds `text` (None: unreadable) and was last
 /// touched `age` ago is abandoned.
 fn abandoned(text: &Option<ClaimText>, age: Option<Duration>) -> bool {
-    let gone = text.as_ref().is_some_and(|t| {
-        Owner {
-            host: t.host.clone(),
-            pid: t.pid,
-        }
-        .is_gone()
-    });
+    let gone = text.as_ref().is_some_and(|t| t.owner().is_gone());
     gone || age.is_some_and(|a| a > STALE_AFTER)
 }
 
@@ -260,10 +269,7 @@ impl Claim {
                 Err(e) => return Err(Error::io(path, e)),
             };
             let holder = Holder {
-                owner: theirs.as_ref().map(|t| Owner {
-                    host: t.host.clone(),
-                    pid: t.pid,
-                }),
+                owner: theirs.as_ref().map(ClaimText::owner),
             };
             if !abandoned(&theirs, age(path)) {
                 return Ok(Err(holder));
@@ -285,10 +291,7 @@ impl Claim {
                 let _ = std::fs::hard_link(&moved, path);
                 let _ = std::fs::remove_file(&moved);
                 return Ok(Err(Holder {
-                    owner: was.map(|t| Owner {
-                        host: t.host,
-                        pid: t.pid,
-                    }),
+                    owner: was.as_ref().map(ClaimText::owner),
                 }));
             }
             let _ = std::fs::remove_file(&moved);
@@ -304,10 +307,7 @@ impl Claim {
             return None;
         }
         Some(Holder {
-            owner: text.map(|t| Owner {
-                host: t.host,
-                pid: t.pid,
-            }),
+            owner: text.as_ref().map(ClaimText::owner),
         })
     }
 

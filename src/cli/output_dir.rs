@@ -158,9 +158,9 @@ fn program_files(dir: &Path) -> anyhow::Result<Vec<String>> {
                 .collect()
         })
         .unwrap_or_default();
-    names.extend(["summary.json".to_string(), "packing.json".to_string()]);
-    if v["packing"]["source"].as_str() != Some("built-in (demo)") {
-        names.pop();
+    names.push("summary.json".into());
+    if v["packing"]["source"].as_str() == Some("built-in (demo)") {
+        names.push("packing.json".into());
     }
     Ok(names)
 }

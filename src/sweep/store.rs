@@ -184,13 +184,7 @@ impl Store {
     /// Whether the claim of case directory `dir` names `owner`.
     fn claimed_by(&self, dir: &str, owner: &Owner) -> bool {
         let p = self.root.join("cases").join(format!("{CLAIM}{dir}"));
-        std::fs::read_to_string(p)
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .is_some_and(|v| {
-                v["host"].as_str() == Some(owner.host.as_str())
-                    && v["pid"].as_u64() == Some(u64::from(owner.pid))
-            })
+        ownership::claim_owner(&p).as_ref() == Some(owner)
     }
 
     /// A directory of case `c` under the name earlier versions gave it
