@@ -460,6 +460,7 @@ fn bpm_rotational_runs_in_the_solver() {
         SystemBuilder::new(PeriodicBox {
             lengths: [0.01; 3],
             periodic: [true, true, false],
+            tilt: [0.0; 3],
         })
         .material(mat.clone())
         .solver(SolverParams::default())

@@ -204,7 +204,7 @@ fn a_checkpoint_in_the_ramp_resumes_to_the_same_curve() {
     assert_eq!(first.rows, straight.rows);
     let (state, system) = saver.saved.expect("a checkpoint inside the ramp");
     let state: LoopState = serde_json::from_str(&state).unwrap();
-    assert_eq!(state.consolidation_from, Some(switch));
+    assert_eq!(state.loading.consolidation_from, Some(switch));
     let mut fresh = prepare(&p, &pr).unwrap();
     let resumed = compress_from(
         &mut fresh,

@@ -183,6 +183,7 @@ fn impact_on_plane(e: f64, n: Vector3<f64>) -> (f64, f64, f64, f64, f64) {
     let bx = shsdem::space::PeriodicBox {
         lengths: [1.0; 3],
         periodic: [n.x == 0.0, n.y == 0.0, n.z == 0.0],
+        tilt: [0.0; 3],
     };
     let c = Vector3::new(0.5, 0.5, 0.5);
     let wall = Wall::new(c, n, Vector3::zeros());

@@ -309,6 +309,7 @@ fn periodic_images<B: BondLaw>(law: impl Fn(&MaterialParams) -> B + Copy) {
     let bx = PeriodicBox {
         lengths: [0.2, 0.2, 1.0],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let run = |centre: Vector3<f64>| {
         let mut rng = ChaCha8Rng::seed_from_u64(11);

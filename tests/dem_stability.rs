@@ -15,6 +15,7 @@ fn scene(n: usize, seed: u64, solver: SolverParams, mat: MaterialParams) -> Simu
     let bx = PeriodicBox {
         lengths: [1.0; 3],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let r = radius_for(n, 0.3, 1.0);
     let pos = random_aggregate(n, r, &bx, 0.0, 1.0, seed);
@@ -206,6 +207,7 @@ fn bad_parameters_are_named() {
             SystemBuilder::new(PeriodicBox {
                 lengths: [0.04, 1.0, 1.0],
                 periodic: [true, true, false],
+                tilt: [0.0; 3],
             })
             .particle(ParticleSpec::new(Vector3::new(0.01, 0.5, 0.5), R)),
         ),

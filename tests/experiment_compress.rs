@@ -2,6 +2,10 @@
 //! report, interruption, the seating rule, reproducibility.
 
 mod common;
+use shsdem::dem::System;
+use shsdem::dem::laws::{LinearContact, ParallelBond};
+use shsdem::experiment::probes::VirialStress;
+use shsdem::experiment::{CurveRow, Observer};
 use shsdem::experiment::{
     ExperimentParams, RunStatus, Seating, Silent, analyse, compress, prepare,
 };
@@ -203,4 +207,76 @@ fn same_inputs_same_curve() {
     let sb: Vec<f64> = rb.rows.iter().map(|r| r.stress).collect();
     assert_eq!(sa, sb);
     assert!(sa.last().unwrap() > &0.0);
+}
+
+/// Two stress measures agree (issue 27): in a touch-seated compression,
+/// at every row past the toe (platen stress above 0.3 of its largest), the
+/// virial stress of the spheres ([`VirialStress`], bonds and contacts with
+/// their branch vectors) over the volume between the planes through the
+/// centres of the spheres touching the walls, A (H - 2R), equals the
+/// platens' stress (mean of top and bottom) within 1 %. The identity is
+/// exact in static equilibrium (each wall contact's branch vector is R);
+/// what is left is inertia, so halving the wall speed shrinks it (measured:
+/// largest 0.93 % at 0.01 m/s, 0.57 % at 0.005, 0.22 % at 0.0025). A dense,
+/// sticky state point (0.35, 0.10), N = 256, where touch seating loads the
+/// network within 1.5 % strain; at (0.3, 0.13) this small specimen stays
+/// in its toe to 3 %.
+#[test]
+fn virial_stress_of_the_bulk_equals_the_platen_stress() {
+    struct Virial {
+        area: f64,
+        height: f64,
+        radius: f64,
+        /// (strain, platen stress, virial sigma_zz, kinetic part)
+        seen: Vec<(f64, f64, f64, f64)>,
+    }
+    impl Observer for Virial {
+        fn row(&mut self, rows: &[CurveRow], sim: &System<LinearContact, ParallelBond>) {
+            let r = rows.last().unwrap();
+            let h = self.height * (1.0 - r.strain);
+            let v = VirialStress::measure(sim, self.area * (h - 2.0 * self.radius));
+            let platen = 0.5 * (r.stress + r.stress_bottom);
+            self.seen
+                .push((r.strain, platen, v.tensor[(2, 2)], v.kinetic[(2, 2)]));
+        }
+    }
+    let p = packing(256, 0.35, 0.1, 3, 600);
+    // the largest relative difference past the toe at a wall speed
+    let largest = |speed: f64| {
+        let mut pr = params(speed, 0.03);
+        pr.compression.seating = Seating::Touch;
+        let mut spec = prepare(&p, &pr).unwrap();
+        let mut obs = Virial {
+            area: spec.info.area,
+            height: spec.info.height,
+            radius: spec.info.radius,
+            seen: Vec::new(),
+        };
+        let run = compress(&mut spec, &pr, &AtomicBool::new(false), &mut obs);
+        assert_eq!(run.status, RunStatus::Completed);
+        let peak = obs.seen.iter().map(|s| s.1).fold(0.0, f64::max);
+        assert!(peak > 2e3, "loaded: largest platen stress {peak} Pa");
+        let mut worst: f64 = 0.0;
+        let mut compared = 0;
+        for &(strain, platen, zz, kinetic) in &obs.seen {
+            if platen < 0.3 * peak {
+                continue; // the toe: contacts still closing
+            }
+            compared += 1;
+            let rel = (zz / platen - 1.0).abs();
+            assert!(
+                rel < 0.01,
+                "{speed} m/s, strain {strain}: virial sigma_zz {zz} Pa vs platens {platen} Pa"
+            );
+            assert!(kinetic.abs() < 1e-3 * zz, "kinetic part {kinetic} Pa");
+            worst = worst.max(rel);
+        }
+        assert!(compared >= 20, "only {compared} rows compared");
+        worst
+    };
+    let (fast, slow) = (largest(0.005), largest(0.0025));
+    assert!(
+        slow < 0.6 * fast,
+        "the difference is inertia: {slow} at 0.0025 m/s vs {fast} at 0.005"
+    );
 }

@@ -182,6 +182,7 @@ fn keeps_the_rules(p: &Packing) -> Result<(), TestCaseError> {
     let bx = shsdem::space::PeriodicBox {
         lengths: p.box_lengths,
         periodic: [true; 3],
+        tilt: [0.0; 3],
     };
     let c = p.centres();
     prop_assert!(p.n >= 2 && p.n == c.len());

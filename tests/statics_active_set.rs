@@ -36,6 +36,7 @@ fn tension_contact_opens_compression_contact_closes() {
     let bx = PeriodicBox {
         lengths: [1.0; 3],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let sim = SystemBuilder::new(bx)
         .material(m)

@@ -32,6 +32,7 @@ fn lattice(nz: usize, gap: f64) -> (Simulation, Vec<Member>, f64, f64, f64) {
     let bx = PeriodicBox {
         lengths: [l, l, 1.0],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let id = |i: usize, j: usize, k: usize| (k * nxy + j) * nxy + i;
     let mut specs = Vec::new();
@@ -145,6 +146,7 @@ fn bonded_cantilever_tip_deflection() {
     let bx = PeriodicBox {
         lengths: [1.0; 3],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let sim = SystemBuilder::new(bx)
         .material(mat)

@@ -56,6 +56,7 @@ pub fn bench_system_in_box(
     let bx = PeriodicBox {
         lengths,
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     let zmin = positions.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - radius;
     let zmax = positions

@@ -17,7 +17,7 @@
 //! let r = 0.05;
 //! let positions: Vec<Vector3<f64>> =
 //!     (0..4).map(|k| Vector3::new(0.5, 0.5, r + 2.0 * r * k as f64)).collect();
-//! let bx = PeriodicBox { lengths: [1.0; 3], periodic: [true, true, false] };
+//! let bx = PeriodicBox::orthorhombic([1.0; 3], [true, true, false]);
 //! let mut sim = SystemBuilder::new(bx)
 //!     .spheres(&positions, r)
 //!     .bonds_by_gap(DEFAULT_BOND_GAP_RATIO)

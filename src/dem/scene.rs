@@ -89,6 +89,7 @@ fn default_box() -> PeriodicBox {
     PeriodicBox {
         lengths: [1.0; 3],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     }
 }
 
@@ -165,6 +166,7 @@ impl Scene {
             .map(|b| PeriodicBox {
                 lengths: b.lengths,
                 periodic: b.periodic,
+                tilt: [0.0; 3],
             })
             .unwrap_or_else(default_box)
     }

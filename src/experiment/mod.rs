@@ -2,13 +2,14 @@
 //!
 //! [`run`] is the whole experiment in one call ([`pipeline`]): packing ->
 //! [`AnySpecimen::prepare`] (seating, bonds, platens, [`setup`]; the bond
-//! law, [`laws`]) -> [`compress`] (the loading loop; its rows made of
-//! [`probes`]) -> tables ([`output`]) -> [`analyse`] (E, sigma_c, lambda by
+//! law, [`laws`]) -> [`compress`] (the platen loading on the shared run
+//! loop, [`driver`]; its rows made of [`probes`]) -> tables ([`output`]) -> [`analyse`] (E, sigma_c, lambda by
 //! [`crate::analysis`]) -> figures -> `summary.json` ([`summary`]).
 
 pub mod checkpoint;
 pub mod compression;
 pub mod counting;
+pub mod driver;
 pub mod known_gap;
 pub mod laws;
 pub mod output;

@@ -2,12 +2,13 @@
 //! the compression loop composes into its curve rows and that any other
 //! loading can reuse (the platen reactions, the axial gauge, the bonded
 //! coordination, the mechanical energy, the bond stresses, the failure
-//! count).
+//! count, the virial stress).
 
 use super::setup::{Member, SpecimenInfo};
 use crate::dem::laws::{BondLaw, ContactLaw, FailureMode};
 use crate::dem::{FailureEvent, System};
 use crate::experiment::params::BondParams;
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 /// The reactions of the two platens along z, N, compression positive: the
@@ -93,6 +94,52 @@ pub fn travel_at(step: u64, start: (u64, f64), end: (u64, f64)) -> f64 {
     }
     let before_end = (end.0 - step) as f64 / (end.0 - start.0) as f64;
     end.1 - (end.1 - start.1) * before_end
+}
+
+/// The virial (Love-Weber) stress of the spheres over a volume, Pa,
+/// compression positive: sigma = (sum over bonds and touching contacts of
+/// f_j (x) d_ij + sum over spheres of m v (x) v) / V, with f_j the pair's
+/// force on its second sphere and d_ij = x_j - x_i its minimum-image branch
+/// vector; the symmetric part (the bonds' couples only make it asymmetric).
+/// In static equilibrium inside rigid walls it equals the walls' traction
+/// over the volume they enclose; in a periodic cell it is the cell's
+/// stress.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VirialStress {
+    /// The stress tensor, Pa.
+    pub tensor: Matrix3<f64>,
+    /// Its kinetic part alone, Pa.
+    pub kinetic: Matrix3<f64>,
+}
+
+impl VirialStress {
+    /// Measure on `sim` over `volume` (m^3).
+    pub fn measure<C: ContactLaw, B: BondLaw>(sim: &System<C, B>, volume: f64) -> Self {
+        let st = sim.state();
+        let bx = sim.periodic_box();
+        let mut pairs = Matrix3::zeros();
+        let mut add = |i: usize, j: usize, f: &Vector3<f64>| {
+            let d = bx.delta(&st.position[i], &st.position[j]);
+            pairs += f * d.transpose();
+        };
+        for (k, b) in sim.bonds().enumerate() {
+            if b.intact {
+                add(b.i as usize, b.j as usize, &sim.bond_force(k).force);
+            }
+        }
+        for ((i, j), f) in sim.contact_forces() {
+            add(i, j, &f.force);
+        }
+        let mut kinetic = Matrix3::zeros();
+        for (v, m) in st.velocity.iter().zip(&st.mass) {
+            kinetic += *m * v * v.transpose();
+        }
+        let sym = |m: Matrix3<f64>| 0.5 * (m + m.transpose()) / volume;
+        Self {
+            tensor: sym(pairs + kinetic),
+            kinetic: sym(kinetic),
+        }
+    }
 }
 
 /// The bonded network's coordination and the touching contacts.

@@ -164,6 +164,7 @@ pub fn prepare_with_laws<B: BondLaw, C: ContactLaw>(
     let bx = PeriodicBox {
         lengths: [lx, ly, lz],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     };
     // wrap into [0, L) on every axis: the cut is at z = 0 = Lz
     let pos: Vec<Vector3<f64>> = packing

@@ -235,6 +235,7 @@ pub(super) fn check(p: &Packing) -> Result<(), PackingDefect> {
     let bx = PeriodicBox {
         lengths: p.box_lengths,
         periodic: [true; 3],
+        tilt: [0.0; 3],
     };
     let centres = p.centres();
     let distance = |i: usize, j: usize| bx.delta(&centres[i], &centres[j]).norm() / d;

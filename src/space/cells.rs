@@ -11,8 +11,15 @@ use nalgebra::Vector3;
 /// Cell list over a [`PeriodicBox`]. Along open axes the grid spans
 /// `[lo, hi]` given at construction and points outside are clamped into the
 /// edge cells, which keeps neighbour search correct (clamping is monotone).
+/// A triclinic box is cut along its fractional coordinates, each axis into
+/// slabs no thinner than the cutoff between their faces, so that points
+/// closer than the cutoff again lie in the same or adjacent cells (their
+/// fractional coordinates differ by at most cutoff / face distance).
 #[derive(Debug, Clone)]
 pub struct CellList {
+    /// The triclinic box whose fractional coordinates are binned; `None`
+    /// for an orthorhombic one (binned by position).
+    tilted: Option<PeriodicBox>,
     n: [usize; 3],
     cell_len: [f64; 3],
     lo: [f64; 3],
@@ -29,6 +36,9 @@ impl CellList {
     /// the open axes (ignored on periodic ones, which span `[0, L)`).
     pub fn new(bx: &PeriodicBox, cutoff: f64, lo: [f64; 3], hi: [f64; 3]) -> Self {
         assert!(cutoff > 0.0, "cell cutoff must be positive");
+        if bx.is_tilted() {
+            return Self::fractional(bx, cutoff);
+        }
         let mut n = [1usize; 3];
         let mut cell_len = [0.0; 3];
         let mut lo_used = [0.0; 3];
@@ -51,6 +61,7 @@ impl CellList {
         }
         let total = n[0] * n[1] * n[2];
         Self {
+            tilted: None,
             n,
             cell_len,
             lo: lo_used,
@@ -62,8 +73,45 @@ impl CellList {
         }
     }
 
+    /// The grid of a triclinic box (periodic on every axis): cells in
+    /// fractional coordinates, `n` per axis from the face distances.
+    fn fractional(bx: &PeriodicBox, cutoff: f64) -> Self {
+        assert!(
+            bx.periodic == [true; 3],
+            "a triclinic box is periodic on every axis"
+        );
+        let widths = bx.face_distances();
+        let mut n = [1usize; 3];
+        let mut offsets: [Vec<isize>; 3] = Default::default();
+        for a in 0..3 {
+            n[a] = ((widths[a] / cutoff).floor() as usize).clamp(1, 1 << 10);
+            offsets[a] = if n[a] < 3 {
+                (0..n[a] as isize).collect()
+            } else {
+                vec![-1, 0, 1]
+            };
+        }
+        Self {
+            tilted: Some(*bx),
+            n,
+            cell_len: n.map(|k| 1.0 / k as f64),
+            lo: [0.0; 3],
+            periodic: [true; 3],
+            members: vec![Vec::new(); n[0] * n[1] * n[2]],
+            cell_of: Vec::new(),
+            slot_of: Vec::new(),
+            offsets,
+        }
+    }
+
     #[inline]
     fn coord(&self, p: &Vector3<f64>) -> [isize; 3] {
+        if let Some(bx) = &self.tilted {
+            let s = bx.fractional(p);
+            return [0, 1, 2].map(|a| {
+                ((s[a] * self.n[a] as f64).floor() as isize).rem_euclid(self.n[a] as isize)
+            });
+        }
         let mut c = [0isize; 3];
         for a in 0..3 {
             let mut i = ((p[a] - self.lo[a]) / self.cell_len[a]).floor() as isize;
@@ -193,6 +241,7 @@ mod tests {
             let bx = PeriodicBox {
                 lengths: [l; 3],
                 periodic,
+                tilt: [0.0; 3],
             };
             let rc = 0.1;
             let mut pos: Vec<Vector3<f64>> = (0..300)
@@ -225,6 +274,54 @@ mod tests {
                         .filter(|&j| bx.delta(p, &pos[j]).norm() < rc)
                         .collect();
                     assert_eq!(near, brute(&bx, &pos, p, rc));
+                }
+            }
+        }
+    }
+
+    /// A sheared cell (tilts up to the limit) binned by fractional
+    /// coordinates: every pair within the cutoff is found, none twice,
+    /// before and after the spheres move; also with fewer than three cells
+    /// along an axis.
+    #[test]
+    fn finds_every_neighbour_in_a_triclinic_cell() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for (lengths, tilt, rc) in [
+            ([1.0, 1.1, 0.9], [0.5, -0.3, 0.55], 0.1),
+            ([1.0, 1.0, 1.0], [-0.2, 0.45, -0.1], 0.3),
+            ([0.5, 1.0, 1.0], [0.1, 0.2, 0.3], 0.12),
+        ] {
+            let bx = PeriodicBox::triclinic(lengths, tilt).unwrap();
+            assert!(rc < 0.5 * bx.min_periodic_side());
+            let mut pos: Vec<Vector3<f64>> = (0..400)
+                .map(|_| {
+                    let s = Vector3::new(rng.random(), rng.random(), rng.random());
+                    bx.cartesian(&s)
+                })
+                .collect();
+            let mut cl = CellList::new(&bx, rc, [0.0; 3], [0.0; 3]);
+            cl.rebuild(&pos);
+            for step in 0..2 {
+                if step == 1 {
+                    for (i, p) in pos.iter_mut().enumerate() {
+                        *p = bx.wrap(*p + Vector3::new(0.07, -0.05, 0.11));
+                        cl.move_particle(i, p);
+                    }
+                }
+                for p in pos.iter().take(80) {
+                    let mut got = Vec::new();
+                    cl.for_each_near(p, |j| got.push(j));
+                    let n_all = got.len();
+                    got.sort();
+                    got.dedup();
+                    assert_eq!(got.len(), n_all, "a particle was visited twice");
+                    let near: Vec<usize> = got
+                        .into_iter()
+                        .filter(|&j| bx.delta(p, &pos[j]).norm() < rc)
+                        .collect();
+                    let want = brute(&bx, &pos, p, rc);
+                    assert!(!want.is_empty());
+                    assert_eq!(near, want, "tilt {tilt:?}");
                 }
             }
         }

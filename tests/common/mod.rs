@@ -85,6 +85,7 @@ pub fn unit_box() -> PeriodicBox {
     PeriodicBox {
         lengths: [1.0; 3],
         periodic: [true, true, false],
+        tilt: [0.0; 3],
     }
 }
 

@@ -112,6 +112,15 @@ impl SystemBuilder {
                 return Err(Error::invalid("box.lengths", bx.lengths[a], "(0, inf)"));
             }
         }
+        if bx.is_tilted() {
+            // the drift, the pair kinematics and the walls assume an
+            // orthorhombic box; the deforming cell of issue 27 brings the rest
+            return Err(Error::invalid(
+                "box.tilt",
+                format!("{:?}", bx.tilt),
+                "[0, 0, 0]: the solver does not step a triclinic box yet",
+            ));
+        }
         if self.particles.is_empty() {
             return Err(Error::invalid("particles", 0, "at least one particle"));
         }

@@ -392,6 +392,7 @@ mod tests {
         let bx = PeriodicBox {
             lengths: [1.0, 0.8, 1.2],
             periodic: [true, true, false],
+            tilt: [0.0; 3],
         };
         let v3 = |r: &mut dyn FnMut() -> f64, s: f64| Vector3::new(r() * s, r() * s, r() * s);
         let mut x: Vec<_> = (0..n)
