@@ -172,7 +172,7 @@ impl MaterialParams {
 /// to f < 0.81 *if every counted spring acts*. The estimate counts, for each
 /// bond, the bond and the parallel contact (4x stiffer at Table I), most of
 /// which are open at the start, so the measured limit of a loose bonded
-/// packing (`tests/dem_stability.rs`, 300 spheres, Table I, walls) lies
+/// packing (`tests/suite/dem_stability.rs`, 300 spheres, Table I, walls) lies
 /// between 1.7 and 2.0. Under compression new contacts (each 4 kn_b A) can
 /// raise sum k about 2.6-fold above the estimate made at build, lowering the
 /// limit to ~1.1 (and to ~0.6 with the dashpot bound). 0.3 keeps a factor 2

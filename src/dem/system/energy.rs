@@ -27,7 +27,7 @@ pub struct Energies {
     /// Energy dissipated by dashpots, friction slip, contact opening (shear
     /// spring energy) and local damping, as booked by the laws (see
     /// [`crate::dem::laws::linear_contact`]); the account closes to the
-    /// O(dt^2) energy error of Verlet (`tests/dem_invariants.rs`).
+    /// O(dt^2) energy error of Verlet (`tests/suite/dem_invariants.rs`).
     pub dissipated: f64,
     /// Elastic energy lost when bonds failed.
     pub released_by_failures: f64,
