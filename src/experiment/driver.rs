@@ -415,3 +415,36 @@ where
         loading: ls.loading,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::compression::{CurveRow, PlatenState};
+
+    /// The loading's state sits beside the loop's fields, as the
+    /// consolidation switch did before the driver: checkpoints written
+    /// before it read, and new ones are written the same way.
+    #[test]
+    fn the_loading_state_is_saved_in_the_earlier_layout() {
+        let state = |from| LoopState::<CurveRow, PlatenState> {
+            rows: Vec::new(),
+            events: Vec::new(),
+            snapshots: Vec::new(),
+            broken: FailureCount::default(),
+            next_target: 2,
+            wall_seconds: 1.5,
+            loading: PlatenState {
+                consolidation_from: from,
+            },
+        };
+        let before = r#"{"rows":[],"events":[],"snapshots":[],"broken":{"tension":0,"shear":0},"next_target":2,"wall_seconds":1.5"#;
+        let switched = serde_json::to_string(&state(Some(0.25))).unwrap();
+        assert_eq!(switched, format!("{before},\"consolidation_from\":0.25}}"));
+        let one_speed = serde_json::to_string(&state(None)).unwrap();
+        assert_eq!(one_speed, format!("{before}}}"));
+        for text in [switched, one_speed] {
+            let back: LoopState = serde_json::from_str(&text).unwrap();
+            assert_eq!(serde_json::to_string(&back).unwrap(), text);
+        }
+    }
+}
