@@ -210,3 +210,83 @@ pub(super) fn sphere_wall(
         dt,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::laws::PairKinematics4;
+
+    /// Every field of four pair kinematics as IEEE bits, lane by lane.
+    fn bits(k: &PairKinematics4) -> Vec<u64> {
+        let f = |x: &F4| x.0.map(f64::to_bits).to_vec();
+        let v = |x: &V4| [f(&x.x), f(&x.y), f(&x.z)].concat();
+        [
+            v(&k.normal),
+            f(&k.distance),
+            f(&k.gap),
+            f(&k.r1),
+            f(&k.r2),
+            f(&k.lever1),
+            f(&k.lever2),
+            v(&k.rel_velocity),
+            v(&k.w1),
+            v(&k.w2),
+            f(&k.m_eff),
+            f(&k.dt),
+        ]
+        .concat()
+    }
+
+    /// The four SIMD lanes of `sphere_pair4_d` give the bits of four
+    /// scalar `sphere_pair_d` calls: overlapping, touching and separated
+    /// pairs, unequal radii and masses, spinning spheres, a pair across a
+    /// periodic face.
+    #[test]
+    fn four_lanes_are_four_scalar_pairs_bit_for_bit() {
+        let bx = PeriodicBox::orthorhombic([1.0, 1.0, 1.0], [true, true, false]);
+        let mut x = 0.37_f64;
+        let mut next = move || {
+            x = (x * 7919.0 + 0.1234).fract();
+            x
+        };
+        let n = 8;
+        let mut st = ParticleState::default();
+        for k in 0..n {
+            let r = 0.02 + 0.01 * next();
+            st.position.push(Vector3::new(next(), next(), next()) * 0.1);
+            st.velocity
+                .push(Vector3::new(next() - 0.5, next() - 0.5, next() - 0.5));
+            st.angular_velocity
+                .push(Vector3::new(next(), -next(), next()) * 20.0);
+            st.orientation.push(UnitQuaternion::from_euler_angles(
+                next(),
+                next(),
+                k as f64 * 0.1,
+            ));
+            st.radius.push(r);
+            st.mass.push(2.0e3 * r * r * r * (1.0 + next()));
+        }
+        // one pair across the x face
+        st.position[7].x = 0.99;
+        let pairs = [(0, 1), (2, 5), (3, 4), (6, 7)];
+        let ds: Vec<Vector3<f64>> = pairs
+            .iter()
+            .map(|&(i, j)| bx.delta_wrapped(&st.position[i], &st.position[j]))
+            .collect();
+        let dt = 1e-4;
+        let four = sphere_pair4_d(&st, pairs, [&ds[0], &ds[1], &ds[2], &ds[3]], dt)
+            .expect("no coincident centres");
+        let scalar: Vec<PairKinematics> = pairs
+            .iter()
+            .zip(&ds)
+            .map(|(&(i, j), d)| sphere_pair_d(&st, i, j, st.position[i], *d, dt))
+            .collect();
+        assert!(scalar.iter().any(|k| k.gap < 0.0) && scalar.iter().any(|k| k.gap > 0.0));
+        assert!(ds[3].norm() < 0.2, "pair (6, 7) is near through the x face");
+        let lanes = PairKinematics4::from_lanes(&[scalar[0], scalar[1], scalar[2], scalar[3]]);
+        assert_eq!(bits(&four), bits(&lanes));
+        // and a pair with coincident centres is refused, not divided by 0
+        let zero = Vector3::zeros();
+        assert!(sphere_pair4_d(&st, pairs, [&ds[0], &zero, &ds[2], &ds[3]], dt).is_none());
+    }
+}
