@@ -17,11 +17,13 @@ pub enum Error {
     #[error("{path}: {reason}")]
     Format { path: PathBuf, reason: String },
     /// A packing that breaks a rule of the format; `origin` is its file (or
-    /// "the sampled packing").
+    /// "the sampled packing"). `defect` is the rule's own error (a
+    /// `shs::PackingDefect`, reachable by downcasting): boxed, so this
+    /// module names no module above it.
     #[error("{origin}: invalid packing: {defect}")]
     InvalidPacking {
         origin: String,
-        defect: crate::shs::PackingDefect,
+        defect: Box<dyn std::error::Error + Send + Sync>,
     },
     /// I/O with the path it concerned. The OS error is part of the message,
     /// not a separate `source`, so a report that prints the whole chain

@@ -111,7 +111,7 @@ impl CompressionCheckpoint {
             .validate()
             .map_err(|defect| Error::InvalidPacking {
                 origin: format!("{} (its `packing`)", path.display()),
-                defect,
+                defect: Box::new(defect),
             })?;
         cp.params.validate()?;
         Ok(cp)

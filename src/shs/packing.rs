@@ -89,7 +89,7 @@ impl Packing {
         };
         p.validate().map_err(|defect| Error::InvalidPacking {
             origin: "the sampled packing".into(),
-            defect,
+            defect: Box::new(defect),
         })?;
         Ok(p)
     }
@@ -177,7 +177,7 @@ impl Packing {
         })?;
         p.validate().map_err(|defect| Error::InvalidPacking {
             origin: path.display().to_string(),
-            defect,
+            defect: Box::new(defect),
         })?;
         Ok(p)
     }
