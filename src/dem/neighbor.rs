@@ -13,6 +13,9 @@ use nalgebra::Vector3;
 pub struct NeighborList {
     skin: f64,
     cells: CellList,
+    /// The box the cells were laid out for, with the grid's inputs: a
+    /// rebuild in another box (a deforming cell) lays them out again.
+    grid: (PeriodicBox, f64, [f64; 3], [f64; 3]),
     reference: Vec<Vector3<f64>>,
     pairs: Vec<(u32, u32)>,
     builds: u64,
@@ -23,9 +26,11 @@ impl NeighborList {
     /// (m); `z_lo`/`z_hi` bound the open axes of the grid (points outside are
     /// clamped into the edge cells, still correct).
     pub fn new(bx: &PeriodicBox, r_max: f64, skin: f64, lo: [f64; 3], hi: [f64; 3]) -> Self {
+        let cutoff = 2.0 * r_max + skin;
         Self {
             skin,
-            cells: CellList::new(bx, 2.0 * r_max + skin, lo, hi),
+            cells: CellList::new(bx, cutoff, lo, hi),
+            grid: (*bx, cutoff, lo, hi),
             reference: Vec::new(),
             pairs: Vec::new(),
             builds: 0,
@@ -61,8 +66,14 @@ impl NeighborList {
         max_disp2 > 0.25 * self.skin * self.skin
     }
 
-    /// Rebuild from positions and radii (reuses allocations once warm).
+    /// Rebuild from positions and radii (reuses allocations once warm; the
+    /// cells are laid out again when `bx` is not the box of the last build).
     pub fn rebuild(&mut self, bx: &PeriodicBox, pos: &[Vector3<f64>], radius: &[f64]) {
+        if *bx != self.grid.0 {
+            let (_, cutoff, lo, hi) = self.grid;
+            self.cells = CellList::new(bx, cutoff, lo, hi);
+            self.grid.0 = *bx;
+        }
         self.cells.rebuild(pos);
         self.pairs.clear();
         for i in 0..pos.len() {
@@ -143,5 +154,50 @@ impl Csr {
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
         &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A list built in one box and rebuilt in a sheared one (the
+    /// positions mapped with the cell) finds exactly the pairs within
+    /// R_i + R_j + skin of the new box.
+    #[test]
+    fn a_rebuild_in_a_deformed_box_lays_the_cells_out_again() {
+        let flat = PeriodicBox::cube(1.0);
+        let sheared = PeriodicBox::triclinic([1.0, 0.95, 1.05], [0.3, -0.2, 0.25]).unwrap();
+        let mut x = 0.61_f64;
+        let mut next = move || {
+            x = (x * 3571.0 + 0.377).fract();
+            x
+        };
+        let frac: Vec<Vector3<f64>> = (0..400)
+            .map(|_| Vector3::new(next(), next(), next()))
+            .collect();
+        let radius = vec![0.03; frac.len()];
+        let skin = 0.01;
+        let mut list = NeighborList::new(&flat, 0.03, skin, [0.0; 3], [1.0; 3]);
+        let brute = |bx: &PeriodicBox, pos: &[Vector3<f64>]| {
+            let mut pairs = Vec::new();
+            for i in 0..pos.len() {
+                for j in i + 1..pos.len() {
+                    if bx.delta(&pos[i], &pos[j]).norm() < 0.06 + skin {
+                        pairs.push((i as u32, j as u32));
+                    }
+                }
+            }
+            pairs
+        };
+        for bx in [flat, sheared, flat] {
+            let pos: Vec<_> = frac.iter().map(|s| bx.cartesian(s)).collect();
+            list.rebuild(&bx, &pos, &radius);
+            let mut got = list.pairs().to_vec();
+            got.sort_unstable();
+            let want = brute(&bx, &pos);
+            assert!(want.len() > 50, "{} pairs", want.len());
+            assert_eq!(got, want, "box {bx:?}");
+        }
     }
 }
