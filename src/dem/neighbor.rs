@@ -168,11 +168,9 @@ mod tests {
     fn a_rebuild_in_a_deformed_box_lays_the_cells_out_again() {
         let flat = PeriodicBox::cube(1.0);
         let sheared = PeriodicBox::triclinic([1.0, 0.95, 1.05], [0.3, -0.2, 0.25]).unwrap();
-        let mut x = 0.61_f64;
-        let mut next = move || {
-            x = (x * 3571.0 + 0.377).fract();
-            x
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut next = move || rng.random::<f64>();
         let frac: Vec<Vector3<f64>> = (0..400)
             .map(|_| Vector3::new(next(), next(), next()))
             .collect();

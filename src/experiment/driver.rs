@@ -281,7 +281,6 @@ fn event_row(e: &FailureEvent, packing_index: &[usize], strain: f64, criterion: 
 /// check fires or the until-rule ends it), from `resume` when given (the
 /// system must already be in the state it was saved with). The
 /// measurements so far are returned however it ended.
-#[allow(clippy::too_many_arguments)]
 pub fn drive<B, C, L>(
     sim: &mut System<C, B>,
     loading: &L,

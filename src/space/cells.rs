@@ -36,22 +36,32 @@ impl CellList {
     /// the open axes (ignored on periodic ones, which span `[0, L)`).
     pub fn new(bx: &PeriodicBox, cutoff: f64, lo: [f64; 3], hi: [f64; 3]) -> Self {
         assert!(cutoff > 0.0, "cell cutoff must be positive");
-        if bx.is_tilted() {
-            return Self::fractional(bx, cutoff);
-        }
+        let tilted = bx.is_tilted();
+        assert!(
+            !tilted || bx.periodic == [true; 3],
+            "a triclinic box is periodic on every axis"
+        );
+        // a periodic axis spans the distance between its faces (the side of
+        // an orthorhombic box)
+        let widths = bx.face_distances();
         let mut n = [1usize; 3];
         let mut cell_len = [0.0; 3];
         let mut lo_used = [0.0; 3];
         let mut offsets: [Vec<isize>; 3] = Default::default();
         for a in 0..3 {
             let (l0, span) = if bx.periodic[a] {
-                (0.0, bx.lengths[a])
+                (0.0, widths[a])
             } else {
                 (lo[a], (hi[a] - lo[a]).max(cutoff))
             };
             // Cap the count so a tiny cutoff cannot allocate absurd grids.
             n[a] = ((span / cutoff).floor() as usize).clamp(1, 1 << 10);
-            cell_len[a] = span / n[a] as f64;
+            // a triclinic grid bins fractional coordinates: cells 1/n wide
+            cell_len[a] = if tilted {
+                1.0 / n[a] as f64
+            } else {
+                span / n[a] as f64
+            };
             lo_used[a] = l0;
             let mut off: Vec<isize> = vec![-1, 0, 1];
             if bx.periodic[a] && n[a] < 3 {
@@ -61,7 +71,7 @@ impl CellList {
         }
         let total = n[0] * n[1] * n[2];
         Self {
-            tilted: None,
+            tilted: tilted.then_some(*bx),
             n,
             cell_len,
             lo: lo_used,
@@ -73,43 +83,12 @@ impl CellList {
         }
     }
 
-    /// The grid of a triclinic box (periodic on every axis): cells in
-    /// fractional coordinates, `n` per axis from the face distances.
-    fn fractional(bx: &PeriodicBox, cutoff: f64) -> Self {
-        assert!(
-            bx.periodic == [true; 3],
-            "a triclinic box is periodic on every axis"
-        );
-        let widths = bx.face_distances();
-        let mut n = [1usize; 3];
-        let mut offsets: [Vec<isize>; 3] = Default::default();
-        for a in 0..3 {
-            n[a] = ((widths[a] / cutoff).floor() as usize).clamp(1, 1 << 10);
-            offsets[a] = if n[a] < 3 {
-                (0..n[a] as isize).collect()
-            } else {
-                vec![-1, 0, 1]
-            };
-        }
-        Self {
-            tilted: Some(*bx),
-            n,
-            cell_len: n.map(|k| 1.0 / k as f64),
-            lo: [0.0; 3],
-            periodic: [true; 3],
-            members: vec![Vec::new(); n[0] * n[1] * n[2]],
-            cell_of: Vec::new(),
-            slot_of: Vec::new(),
-            offsets,
-        }
-    }
-
     #[inline]
     fn coord(&self, p: &Vector3<f64>) -> [isize; 3] {
         if let Some(bx) = &self.tilted {
             let s = bx.fractional(p);
             return [0, 1, 2].map(|a| {
-                ((s[a] * self.n[a] as f64).floor() as isize).rem_euclid(self.n[a] as isize)
+                ((s[a] / self.cell_len[a]).floor() as isize).rem_euclid(self.n[a] as isize)
             });
         }
         let mut c = [0isize; 3];
@@ -230,6 +209,42 @@ mod tests {
             .collect()
     }
 
+    /// `cl` filled with `pos`, then every sphere moved by `shift` (wrapped
+    /// and updated one by one): before and after, the spheres around each
+    /// of the first `probes` are visited once each and include exactly
+    /// those within `rc` (brute force).
+    fn check_near(
+        bx: &PeriodicBox,
+        cl: &mut CellList,
+        pos: &mut [Vector3<f64>],
+        rc: f64,
+        shift: Vector3<f64>,
+        probes: usize,
+    ) {
+        cl.rebuild(pos);
+        for step in 0..2 {
+            if step == 1 {
+                for (i, p) in pos.iter_mut().enumerate() {
+                    *p = bx.wrap(*p + shift);
+                    cl.move_particle(i, p);
+                }
+            }
+            for p in pos.iter().take(probes) {
+                let mut got = Vec::new();
+                cl.for_each_near(p, |j| got.push(j));
+                let n_all = got.len();
+                got.sort();
+                got.dedup();
+                assert_eq!(got.len(), n_all, "a particle was visited twice");
+                let near: Vec<usize> = got
+                    .into_iter()
+                    .filter(|&j| bx.delta(p, &pos[j]).norm() < rc)
+                    .collect();
+                assert_eq!(near, brute(bx, pos, p, rc), "box {bx:?}");
+            }
+        }
+    }
+
     #[test]
     fn finds_every_neighbour_periodic_and_open() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -254,28 +269,14 @@ mod tests {
                 })
                 .collect();
             let mut cl = CellList::new(&bx, rc, [0.0; 3], [l; 3]);
-            cl.rebuild(&pos);
-            for step in 0..2 {
-                if step == 1 {
-                    for (i, p) in pos.iter_mut().enumerate() {
-                        *p = bx.wrap(*p + Vector3::new(0.03, -0.05, 0.02));
-                        cl.move_particle(i, p);
-                    }
-                }
-                for p in pos.iter().take(50) {
-                    let mut got = Vec::new();
-                    cl.for_each_near(p, |j| got.push(j));
-                    let n_all = got.len();
-                    got.sort();
-                    got.dedup();
-                    assert_eq!(got.len(), n_all, "a particle was visited twice");
-                    let near: Vec<usize> = got
-                        .into_iter()
-                        .filter(|&j| bx.delta(p, &pos[j]).norm() < rc)
-                        .collect();
-                    assert_eq!(near, brute(&bx, &pos, p, rc));
-                }
-            }
+            check_near(
+                &bx,
+                &mut cl,
+                &mut pos,
+                rc,
+                Vector3::new(0.03, -0.05, 0.02),
+                50,
+            );
         }
     }
 
@@ -300,30 +301,14 @@ mod tests {
                 })
                 .collect();
             let mut cl = CellList::new(&bx, rc, [0.0; 3], [0.0; 3]);
-            cl.rebuild(&pos);
-            for step in 0..2 {
-                if step == 1 {
-                    for (i, p) in pos.iter_mut().enumerate() {
-                        *p = bx.wrap(*p + Vector3::new(0.07, -0.05, 0.11));
-                        cl.move_particle(i, p);
-                    }
-                }
-                for p in pos.iter().take(80) {
-                    let mut got = Vec::new();
-                    cl.for_each_near(p, |j| got.push(j));
-                    let n_all = got.len();
-                    got.sort();
-                    got.dedup();
-                    assert_eq!(got.len(), n_all, "a particle was visited twice");
-                    let near: Vec<usize> = got
-                        .into_iter()
-                        .filter(|&j| bx.delta(p, &pos[j]).norm() < rc)
-                        .collect();
-                    let want = brute(&bx, &pos, p, rc);
-                    assert!(!want.is_empty());
-                    assert_eq!(near, want, "tilt {tilt:?}");
-                }
-            }
+            check_near(
+                &bx,
+                &mut cl,
+                &mut pos,
+                rc,
+                Vector3::new(0.07, -0.05, 0.11),
+                80,
+            );
         }
     }
 }

@@ -313,13 +313,11 @@ mod tests {
         PeriodicBox::triclinic([1.0, 1.2, 0.9], [0.3, -0.4, 0.45]).unwrap()
     }
 
-    /// Deterministic points spread over a few cells (no rand dependency).
+    /// Seeded points spread over a few cells, coordinates in [-2, 2).
     fn points(n: usize) -> Vec<Vector3<f64>> {
-        let mut x = 0.123_f64;
-        let mut next = move || {
-            x = (x * 9301.0 + 0.4927).fract();
-            4.0 * x - 2.0
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut next = move || 4.0 * rng.random::<f64>() - 2.0;
         (0..n)
             .map(|_| Vector3::new(next(), next(), next()))
             .collect()

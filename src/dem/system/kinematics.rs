@@ -244,11 +244,9 @@ mod tests {
     #[test]
     fn four_lanes_are_four_scalar_pairs_bit_for_bit() {
         let bx = PeriodicBox::orthorhombic([1.0, 1.0, 1.0], [true, true, false]);
-        let mut x = 0.37_f64;
-        let mut next = move || {
-            x = (x * 7919.0 + 0.1234).fract();
-            x
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut next = move || rng.random::<f64>();
         let n = 8;
         let mut st = ParticleState::default();
         for k in 0..n {
