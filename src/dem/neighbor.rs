@@ -66,6 +66,46 @@ impl NeighborList {
         max_disp2 > 0.25 * self.skin * self.skin
     }
 
+    /// [`NeighborList::exceeded_max`] in a cell that deformed since the
+    /// last build to `bx`, with `max_disp2` the largest squared
+    /// displacement from the reference positions carried affinely with the
+    /// cell (x - A x_ref, A = h h_ref^-1). A pair listed out at distance
+    /// r >= cut = R_i + R_j + skin is now at least (1 - |A - I|) cut - 2 delta
+    /// apart (|.| the Frobenius norm, above the spectral one), so the list
+    /// holds while 2 delta + |A - I| cut_max < skin.
+    pub fn exceeded_in(&self, bx: &PeriodicBox, max_disp2: f64) -> bool {
+        if *bx == self.grid.0 {
+            return self.exceeded_max(max_disp2);
+        }
+        let h_ref = self.grid.0.matrix();
+        let Some(inv) = h_ref.try_inverse() else {
+            return true;
+        };
+        let stretch = (bx.matrix() * inv - nalgebra::Matrix3::identity()).norm();
+        let room = self.skin - stretch * self.grid.1;
+        room <= 0.0 || 4.0 * max_disp2 > room * room
+    }
+
+    /// The largest pair distance listed, 2 r_max + skin (m).
+    pub fn cutoff(&self) -> f64 {
+        self.grid.1
+    }
+
+    /// The box of the last build (a deforming cell's reference shape).
+    pub fn reference_box(&self) -> &PeriodicBox {
+        &self.grid.0
+    }
+
+    /// Put back the box of the last build saved with a checkpoint of a
+    /// deforming cell (the cells laid out for it).
+    pub fn restore_box(&mut self, bx: &PeriodicBox) {
+        if *bx != self.grid.0 {
+            let (_, cutoff, lo, hi) = self.grid;
+            self.cells = CellList::new(bx, cutoff, lo, hi);
+            self.grid.0 = *bx;
+        }
+    }
+
     /// Rebuild from positions and radii (reuses allocations once warm; the
     /// cells are laid out again when `bx` is not the box of the last build).
     pub fn rebuild(&mut self, bx: &PeriodicBox, pos: &[Vector3<f64>], radius: &[f64]) {

@@ -132,6 +132,14 @@ impl PeriodicBox {
         )
     }
 
+    /// The cell matrix h = [a b c] (upper triangular; diagonal for an
+    /// orthorhombic box), m: x = h s.
+    pub fn matrix(&self) -> nalgebra::Matrix3<f64> {
+        let [lx, ly, lz] = self.lengths;
+        let [xy, xz, yz] = self.tilt;
+        nalgebra::Matrix3::new(lx, xy, xz, 0.0, ly, yz, 0.0, 0.0, lz)
+    }
+
     /// The distances between opposite faces, m (the sides of an
     /// orthorhombic box): cutoffs below half the smallest have one
     /// minimum image.

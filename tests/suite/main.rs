@@ -12,6 +12,7 @@ mod bad_inputs;
 mod bench_peers;
 mod bench_scaling;
 mod bpm_rotational_vs_lammps;
+mod cell_deformation;
 mod checkpoint_resume;
 mod cli_compress;
 mod cli_pack;

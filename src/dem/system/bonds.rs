@@ -5,7 +5,7 @@
 //! serially.
 
 use super::chunks::MIN_LEN;
-use super::kinematics::{sphere_pair, sphere_pair4_d};
+use super::kinematics::{Flow, sphere_pair, sphere_pair4_d};
 use super::{Bond, FailureEvent, System};
 use crate::dem::laws::{BondLaw, ContactLaw, PairForce, PairKinematics, PairKinematics4};
 use crate::dem::state::ParticleState;
@@ -41,7 +41,7 @@ fn bond_pass<B: BondLaw>(
                 // SAFETY: the CPU has AVX (checked just above).
                 return unsafe { eval_bonds_avx(bl, st, bx, dt, bonds) };
             }
-            eval_bonds(bl, st, bx, dt, bonds, &mut ())
+            eval_bonds(bl, st, bx, None, dt, bonds, &mut ())
         })
         .reduce(|| false, |a, b| a || b)
 }
@@ -56,7 +56,7 @@ unsafe fn eval_bonds_avx<B: BondLaw>(
     dt: f64,
     bonds: BondSlices<'_, B::State>,
 ) -> bool {
-    eval_bonds(bl, st, bx, dt, bonds, &mut ())
+    eval_bonds(bl, st, bx, None, dt, bonds, &mut ())
 }
 
 /// What the bond pass does with the kinematics of each intact bond besides
@@ -107,6 +107,7 @@ pub(super) fn eval_bonds<B: BondLaw, K: BondSink>(
     bl: &B,
     st: &ParticleState,
     bx: &PeriodicBox,
+    flow: Flow<'_>,
     dt: f64,
     bonds: BondSlices<'_, B::State>,
     sink: &mut K,
@@ -157,13 +158,13 @@ pub(super) fn eval_bonds<B: BondLaw, K: BondSink>(
                 bx.delta_wrapped(&x[ij[3].0], &x[ij[3].1]),
             ];
             let dr = [&dl[0], &dl[1], &dl[2], &dl[3]];
-            k4 = sphere_pair4_d(st, ij, dr, dt);
+            k4 = sphere_pair4_d(st, flow, ij, dr, dt);
             if let Some(k4) = &k4 {
                 sink.quad(k4, ij, dr, pair);
             }
         }
         if let Some(k4) = k4 {
-            let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
+            let kin = |l: usize| sphere_pair(st, bx, flow, ij[l].0, ij[l].1, dt);
             let f = bl.evaluate4(
                 [&mut b0.state, &mut b1.state, &mut b2.state, &mut b3.state],
                 &k4,
@@ -198,7 +199,7 @@ pub(super) fn eval_bonds<B: BondLaw, K: BondSink>(
             {
                 if b.intact {
                     let (i, j) = (b.i as usize, b.j as usize);
-                    let k = sphere_pair(st, bx, i, j, dt);
+                    let k = sphere_pair(st, bx, flow, i, j, dt);
                     sink.one(&k, i, j, pair[l]);
                     let o = bl.evaluate(&mut b.state, &k);
                     failed |= record(b, out, point, &k, o);
@@ -216,7 +217,7 @@ pub(super) fn eval_bonds<B: BondLaw, K: BondSink>(
     {
         if b.intact {
             let (i, j) = (b.i as usize, b.j as usize);
-            let k = sphere_pair(st, bx, i, j, dt);
+            let k = sphere_pair(st, bx, flow, i, j, dt);
             sink.one(&k, i, j, q);
             let o = bl.evaluate(&mut b.state, &k);
             failed |= record(b, out, point, &k, o);

@@ -259,7 +259,7 @@ impl SystemBuilder {
         pairs.dedup();
         let mut bonds = Vec::with_capacity(pairs.len());
         for &(i, j) in &pairs {
-            let k = sphere_pair(&state, &bx, i as usize, j as usize, 0.0);
+            let k = sphere_pair(&state, &bx, None, i as usize, j as usize, 0.0);
             bonds.push(Bond {
                 i,
                 j,
@@ -310,6 +310,7 @@ impl SystemBuilder {
             wall_states: vec![C::State::default(); wall_slots],
             wall_live: vec![false; wall_slots],
             wall_forces: vec![Vector3::zeros(); nw],
+            cell: None,
             dt: 0.0,
             step: 0,
             time: 0.0,
@@ -338,6 +339,7 @@ impl SystemBuilder {
                 work_buf: vec![0.0; n],
                 partials: Vec::new(),
                 energy_buf: Vec::new(),
+                virial_buf: Vec::new(),
                 bond_scratch: Reserved(Vec::with_capacity(nb)),
                 force_scratch: Reserved(Vec::with_capacity(nb)),
                 id_scratch: Reserved(Vec::with_capacity(nb)),

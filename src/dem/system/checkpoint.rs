@@ -52,6 +52,10 @@ pub struct SystemState<CS, BS> {
     pub energy_budget: f64,
     pub energy_floor: f64,
     pub state_touched: bool,
+    /// A deforming cell's box and motion (left out for a fixed box, whose
+    /// saved form stays as before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell: Option<super::CellState>,
 }
 
 impl<C: ContactLaw, B: BondLaw> System<C, B> {
@@ -79,6 +83,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             energy_budget: self.energy_budget,
             energy_floor: self.energy_floor,
             state_touched: self.state_touched,
+            cell: self.cell_state(),
         }
     }
 
@@ -138,6 +143,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
                 s.dt
             )));
         }
+        self.restore_cell(s.cell)?;
         self.state = s.particles;
         self.bonds = s.bonds;
         self.bond_id = s.bond_id;

@@ -55,7 +55,7 @@ impl<C: ContactLaw, B> BondedContacts<'_, '_, '_, C, B> {
         far: [bool; 4],
     ) {
         let (st, bx, dt) = (ctx.st, ctx.bx, ctx.dt);
-        let kin = |l: usize| sphere_pair(st, bx, ij[l].0, ij[l].1, dt);
+        let kin = |l: usize| sphere_pair(st, bx, ctx.flow, ij[l].0, ij[l].1, dt);
         let [s0, s1, s2, s3] = four_mut(c.states, q);
         let o4 = ctx.cl.evaluate4([s0, s1, s2, s3], k4, kin);
         store4(c.out, c.live, acc, q, ij, far, k4, &o4);
@@ -127,7 +127,7 @@ impl<C: ContactLaw, B> BondSink for BondedContacts<'_, '_, '_, C, B> {
         let (st, bx, dt) = (self.ctx.st, self.ctx.bx, self.ctx.dt);
         for l in 0..self.n {
             let (i, j) = self.pend_ij[l];
-            let k = sphere_pair(st, bx, i, j, dt);
+            let k = sphere_pair(st, bx, self.ctx.flow, i, j, dt);
             let (p, far) = (self.pend_p[l], self.pend_far[l]);
             contact_one_k(self.ctx.cl, self.c, self.acc, p, (i, j), &k, far);
         }
@@ -227,6 +227,7 @@ pub(super) fn eval_contacts<C: ContactLaw, B: BondLaw>(
             let far = [fr(q[0]), fr(q[1]), fr(q[2]), fr(q[3])];
             let k4 = sphere_pair4_d(
                 st,
+                ctx.flow,
                 ij,
                 [&seps[q[0]], &seps[q[1]], &seps[q[2]], &seps[q[3]]],
                 dt,
@@ -238,7 +239,15 @@ pub(super) fn eval_contacts<C: ContactLaw, B: BondLaw>(
                 continue;
             };
             let kin = |l: usize| {
-                sphere_pair_d(st, ij[l].0, ij[l].1, st.position[ij[l].0], seps[q[l]], dt)
+                sphere_pair_d(
+                    st,
+                    ctx.flow,
+                    ij[l].0,
+                    ij[l].1,
+                    st.position[ij[l].0],
+                    seps[q[l]],
+                    dt,
+                )
             };
             let [s0, s1, s2, s3] = four_mut(contacts.states, ps);
             let o4 = cl.evaluate4([s0, s1, s2, s3], &k4, kin);
@@ -277,7 +286,7 @@ fn contact_one<C: ContactLaw, B: BondLaw>(
     let st = ctx.st;
     let (i, j) = contacts.pairs[p];
     let (i, j) = (i as usize, j as usize);
-    let k = sphere_pair_d(st, i, j, st.position[i], d, ctx.dt);
+    let k = sphere_pair_d(st, ctx.flow, i, j, st.position[i], d, ctx.dt);
     contact_one_k(ctx.cl, contacts, acc, p, (i, j), &k, far);
 }
 

@@ -24,6 +24,10 @@ pub struct Energies {
     pub work_walls: f64,
     /// Work done by external forces/torques and by prescribed motion since the start.
     pub work_external: f64,
+    /// Work done on the particles by a deforming cell since the start
+    /// (left out of the saved form while zero).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub work_cell: f64,
     /// Energy dissipated by dashpots, friction slip, contact opening (shear
     /// spring energy) and local damping, as booked by the laws (see
     /// [`crate::dem::laws::linear_contact`]); the account closes to the
@@ -31,6 +35,10 @@ pub struct Energies {
     pub dissipated: f64,
     /// Elastic energy lost when bonds failed.
     pub released_by_failures: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Energies {
@@ -46,7 +54,7 @@ impl Energies {
 impl<C: ContactLaw, B: BondLaw> System<C, B> {
     /// Book the work of the walls (trapezoidal in the wall loads before,
     /// `wall_f_old`, and after the step), of external loads and prescribed
-    /// motion, and the dissipation of this step.
+    /// motion, of a deforming cell, and the dissipation of this step.
     pub(super) fn book_energy(&mut self, wall_f_old: &[Vector3<f64>; MAX_WALLS]) {
         let dt = self.dt;
         let tp = self.scratch.forces_totals;
@@ -58,11 +66,16 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             w_walls += ((wall_f_old[k] + wall_f_new[k]) * 0.5).dot(&w.velocity) * dt;
         }
         let w_ext = tp.work;
+        let w_cell = self.book_cell_work();
         let diss = self.scratch.forces_totals.dissipated;
         self.energy.work_walls += w_walls;
         self.energy.work_external += w_ext;
         self.energy.dissipated += diss;
         self.energy_budget += w_walls.max(0.0) + w_ext.max(0.0);
+        if self.cell.is_some() {
+            self.energy.work_cell += w_cell;
+            self.energy_budget += w_cell.max(0.0);
+        }
     }
 
     /// The forces of the walls on the particles at the last evaluation, N.

@@ -7,12 +7,13 @@
 
 use super::System;
 use super::chunks::{CHUNK, Partial, fold_partials};
+use super::kinematics::affine_velocity;
 use crate::dem::laws::{
     BondLaw, ContactLaw,
     simd::{F4, V4},
 };
 use crate::space::PeriodicBox;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 /// q <- exp(dth) q: the rotation by the vector `dth` (rad) applied after `q`,
@@ -58,6 +59,10 @@ struct DriftCtx<'a> {
     reference: &'a [Vector3<f64>],
     bx: PeriodicBox,
     dt: f64,
+    /// A deforming cell's velocity gradient, and the box of the last
+    /// neighbour build (the reference positions are carried from it to `bx`
+    /// by their fractional coordinates).
+    cell: Option<(Matrix3<f64>, PeriodicBox)>,
 }
 
 /// First half kick and drift of particle `i`; its work of external loads and
@@ -80,10 +85,18 @@ fn drift_one(
     if !c.fr[i] {
         *w += c.torque[i] * c.hi[i];
     }
-    let dx = *v * dt;
+    let mut dx = *v * dt;
     let dth = *w * dt;
-    *x = bx.wrap_near(*x + dx);
-    let disp2 = bx.delta_wrapped(&c.reference[i], x).norm_squared();
+    let disp2 = if let Some((l, ref_box)) = &c.cell {
+        // the cell carries the particle and its reference position
+        dx += affine_velocity(l, x) * dt;
+        *x = bx.wrap_near(*x + dx);
+        let r = bx.cartesian(&ref_box.fractional(&c.reference[i]));
+        bx.delta_wrapped(&r, x).norm_squared()
+    } else {
+        *x = bx.wrap_near(*x + dx);
+        bx.delta_wrapped(&c.reference[i], x).norm_squared()
+    };
     *q = rotate_by(q, &dth);
     // work of external loads; prescribed motion: the constraint
     // balances the other forces (half now, half after the new forces)
@@ -104,9 +117,10 @@ fn drift_one(
 
 /// [`drift_one`] of particles `i..i + 4` in SIMD lanes (the same operations
 /// lane by lane, so the same bits), squared displacements max-ed into `m`.
-/// Only for the common case (no external load, no prescribed motion, a
-/// wrap by at most one box length, a rotation inside the series of
-/// [`rotate_by`]); returns false, having written nothing, otherwise.
+/// Only for the common case (a fixed orthorhombic box, no external load,
+/// no prescribed motion, a wrap by at most one box length, a rotation
+/// inside the series of [`rotate_by`]); returns false, having written
+/// nothing, otherwise.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn drift4(
@@ -120,7 +134,7 @@ fn drift4(
     m: &mut F4,
 ) -> bool {
     let r = i..i + 4;
-    if c.external || c.ft[r.clone()].iter().chain(&c.fr[r]).any(|&b| b) {
+    if c.cell.is_some() || c.external || c.ft[r.clone()].iter().chain(&c.fr[r]).any(|&b| b) {
         return false;
     }
     let g = |s: &[Vector3<f64>]| V4::gather([&s[0], &s[1], &s[2], &s[3]]);
@@ -344,6 +358,9 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
             reference: self.neighbors.reference(),
             bx: self.bx,
             dt: self.dt,
+            cell: self
+                .cell
+                .map(|m| (m.velocity_gradient, *self.neighbors.reference_box())),
         };
         st.position
             .par_chunks_mut(CHUNK)
@@ -439,6 +456,7 @@ mod tests {
             reference: &reference,
             bx,
             dt: 1e-4,
+            cell: None,
         };
         let (mut x1, mut v1, mut w1, mut q1) = (x.clone(), v.clone(), w.clone(), q.clone());
         let mut work1 = vec![1.0; n];

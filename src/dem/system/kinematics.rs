@@ -9,26 +9,42 @@ use crate::dem::laws::{
 use crate::dem::state::ParticleState;
 use crate::dem::walls::Wall;
 use crate::space::PeriodicBox;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// The velocity gradient L of a deforming periodic cell (None: the box is
+/// fixed). A pair's relative velocity then has the affine part L d of its
+/// branch vector d on top of the peculiar velocities the particles carry,
+/// which is also what makes images across a face move with the cell.
+pub(super) type Flow<'a> = Option<&'a Matrix3<f64>>;
+
+/// L d, written out in a fixed order ((l0 dx + l1 dy) + l2 dz per row) so
+/// that the SIMD lanes of [`sphere_pair4_d`] give the same bits.
+#[inline(always)]
+pub(super) fn affine_velocity(l: &Matrix3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
+    let row = |r: usize| l[(r, 0)] * d.x + l[(r, 1)] * d.y + l[(r, 2)] * d.z;
+    Vector3::new(row(0), row(1), row(2))
+}
 
 /// Kinematics of the sphere pair (i, j) with the minimum image.
 #[inline(always)]
 pub(super) fn sphere_pair(
     st: &ParticleState,
     bx: &PeriodicBox,
+    flow: Flow<'_>,
     i: usize,
     j: usize,
     dt: f64,
 ) -> PairKinematics {
     let x1 = st.position[i];
     let d = bx.delta_wrapped(&x1, &st.position[j]);
-    sphere_pair_d(st, i, j, x1, d, dt)
+    sphere_pair_d(st, flow, i, j, x1, d, dt)
 }
 
 /// [`sphere_pair`] with the minimum-image separation `d` = x2 - x1 given.
 #[inline(always)]
 pub(super) fn sphere_pair_d(
     st: &ParticleState,
+    flow: Flow<'_>,
     i: usize,
     j: usize,
     x1: Vector3<f64>,
@@ -53,7 +69,10 @@ pub(super) fn sphere_pair_d(
     // O(w dt) over a large rotation and spoils objectivity).
     // With b1 = l1 n_mid, b2 = -l2 n_mid:
     // (v2 + w2 x b2) - (v1 + w1 x b1) = (v2 - v1) - (l1 w1 + l2 w2) x n_mid.
-    let dv = v2 - v1;
+    let mut dv = v2 - v1;
+    if let Some(l) = flow {
+        dv += affine_velocity(l, &d);
+    }
     let d_mid = d - dv * (0.5 * dt);
     let n_mid = d_mid * (1.0 / d_mid.norm().max(f64::MIN_POSITIVE));
     let rel_velocity = dv - (w1 * l1 + w2 * l2).cross(&n_mid);
@@ -85,6 +104,7 @@ pub(super) fn sphere_pair_d(
 #[inline(always)]
 pub(super) fn sphere_pair4_d(
     st: &ParticleState,
+    flow: Flow<'_>,
     ij: [(usize, usize); 4],
     dl: [&Vector3<f64>; 4],
     dt: f64,
@@ -108,7 +128,18 @@ pub(super) fn sphere_pair4_d(
     let w1 = V4::gather([&w[i0], &w[i1], &w[i2], &w[i3]]);
     let w2 = V4::gather([&w[j0], &w[j1], &w[j2], &w[j3]]);
     // as in `sphere_pair_d`
-    let dv = v2 - v1;
+    let mut dv = v2 - v1;
+    if let Some(l) = flow {
+        let row = |r: usize| {
+            F4::splat(l[(r, 0)]) * d.x + F4::splat(l[(r, 1)]) * d.y + F4::splat(l[(r, 2)]) * d.z
+        };
+        dv = dv
+            + V4 {
+                x: row(0),
+                y: row(1),
+                z: row(2),
+            };
+    }
     let d_mid = d - dv.scale(F4::splat(0.5 * dt));
     let n_mid = d_mid.scale(one / d_mid.dot(&d_mid).sqrt().max_f64(f64::MIN_POSITIVE));
     let rel_velocity = dv - (w1.scale(l1) + w2.scale(l2)).cross(&n_mid);
@@ -272,12 +303,12 @@ mod tests {
             .map(|&(i, j)| bx.delta_wrapped(&st.position[i], &st.position[j]))
             .collect();
         let dt = 1e-4;
-        let four = sphere_pair4_d(&st, pairs, [&ds[0], &ds[1], &ds[2], &ds[3]], dt)
+        let four = sphere_pair4_d(&st, None, pairs, [&ds[0], &ds[1], &ds[2], &ds[3]], dt)
             .expect("no coincident centres");
         let scalar: Vec<PairKinematics> = pairs
             .iter()
             .zip(&ds)
-            .map(|(&(i, j), d)| sphere_pair_d(&st, i, j, st.position[i], *d, dt))
+            .map(|(&(i, j), d)| sphere_pair_d(&st, None, i, j, st.position[i], *d, dt))
             .collect();
         assert!(scalar.iter().any(|k| k.gap < 0.0) && scalar.iter().any(|k| k.gap > 0.0));
         assert!(ds[3].norm() < 0.2, "pair (6, 7) is near through the x face");
@@ -285,6 +316,6 @@ mod tests {
         assert_eq!(bits(&four), bits(&lanes));
         // and a pair with coincident centres is refused, not divided by 0
         let zero = Vector3::zeros();
-        assert!(sphere_pair4_d(&st, pairs, [&ds[0], &zero, &ds[2], &ds[3]], dt).is_none());
+        assert!(sphere_pair4_d(&st, None, pairs, [&ds[0], &zero, &ds[2], &ds[3]], dt).is_none());
     }
 }

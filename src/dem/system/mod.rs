@@ -3,7 +3,8 @@
 //! One step (velocity Verlet, translation and rotation), [`System::step`]:
 //! 1. half kick v += F/m dt/2, w += T/I dt/2 (skipped for prescribed motion),
 //!    drift x += v dt, q <- exp(w dt) q, wrap x into the box; walls move
-//!    (`integrate`);
+//!    (`integrate`); a deforming cell moves first and carries the particles
+//!    affinely, x += (v + L x) dt (`cell`);
 //! 2. rebuild the contact neighbour list if some particle moved > skin/2
 //!    (`topology`);
 //! 3. forces: every bond, listed contact pair and sphere-wall pair evaluated
@@ -68,6 +69,7 @@
 
 mod bonds;
 mod builder;
+mod cell;
 mod checkpoint;
 mod chunks;
 mod contacts;
@@ -81,6 +83,7 @@ mod timestep;
 mod topology;
 
 pub use builder::SystemBuilder;
+pub use cell::CellState;
 pub use checkpoint::SystemState;
 pub use chunks::MAX_WALLS;
 pub use energy::Energies;
@@ -168,6 +171,7 @@ struct Slot {
 #[derive(Clone)]
 pub struct System<C: ContactLaw, B: BondLaw> {
     // -- configuration
+    /// The box (state while it is a deforming cell: `cell`).
     bx: PeriodicBox,
     material: MaterialParams,
     solver: SolverParams,
@@ -206,6 +210,8 @@ pub struct System<C: ContactLaw, B: BondLaw> {
     /// Force of the particles on each wall at the last evaluation (the wall
     /// work of the next step is trapezoidal in it), N.
     wall_forces: Vec<Vector3<f64>>,
+    // -- the deforming cell (None: the box is fixed)
+    cell: Option<cell::CellMotion>,
     // -- clock
     dt: f64,
     step: u64,
@@ -274,9 +280,15 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         // wall forces on the particles before the step (for the work)
         let wall_f_old = self.wall_loads_on_particles();
         self.take_outside_changes();
+        self.advance_cell()?;
         let max_disp2 = self.drift();
         self.advance_walls_and_clock();
-        if self.neighbors.exceeded_max(max_disp2) {
+        let rebuild = if self.cell.is_some() {
+            self.neighbors.exceeded_in(&self.bx, max_disp2)
+        } else {
+            self.neighbors.exceeded_max(max_disp2)
+        };
+        if rebuild {
             self.rebuild_contacts();
         }
         // forces, and the second half kick in the same pass

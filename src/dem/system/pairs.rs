@@ -9,7 +9,7 @@
 use super::bonds::{BondSlices, eval_bonds};
 use super::chunks::CHUNK;
 use super::contacts::{BondedContacts, eval_contacts};
-use super::kinematics::zero_kinematics4;
+use super::kinematics::{Flow, zero_kinematics4};
 use super::{Slot, System};
 use crate::dem::laws::{BondLaw, ContactLaw, PairForce};
 use crate::dem::state::ParticleState;
@@ -20,6 +20,8 @@ use nalgebra::Vector3;
 pub(super) struct PairCtx<'a, C, B> {
     pub(super) st: &'a ParticleState,
     pub(super) bx: &'a PeriodicBox,
+    /// The cell's velocity gradient while it deforms.
+    pub(super) flow: Flow<'a>,
     pub(super) bl: &'a B,
     pub(super) cl: &'a C,
     pub(super) dt: f64,
@@ -217,7 +219,7 @@ fn pair_leaf<C: ContactLaw, B: BondLaw>(
         pend_far: [false; 4],
         n: 0,
     };
-    let failed = eval_bonds(ctx.bl, st, bx, dt, bonds, &mut sink);
+    let failed = eval_bonds(ctx.bl, st, bx, ctx.flow, dt, bonds, &mut sink);
     eval_contacts(ctx, contacts, &mut acc);
     PairTotals {
         failed,
@@ -242,6 +244,7 @@ impl<C: ContactLaw, B: BondLaw> System<C, B> {
         let ctx = PairCtx {
             st,
             bx: &self.bx,
+            flow: self.cell.as_ref().map(|c| &c.velocity_gradient),
             bl: &self.bond_law,
             cl: &self.contact_law,
             dt: self.dt,

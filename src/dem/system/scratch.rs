@@ -96,6 +96,8 @@ pub(super) struct Scratch<CS, BS> {
     pub(super) partials: Vec<Partial>,
     /// Per chunk energies of the energy check.
     pub(super) energy_buf: Vec<f64>,
+    /// Per chunk of bonds or contacts: a deforming cell's pair virial.
+    pub(super) virial_buf: Vec<nalgebra::Matrix3<f64>>,
     /// Room for reordering the bonds without allocating inside a step.
     pub(super) bond_scratch: Reserved<Bond<BS>>,
     pub(super) force_scratch: Reserved<PairForce>,
