@@ -272,7 +272,7 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for PlatenCompression<'_> {
         self.gauge.strain(gauge)
     }
 
-    fn measure(&self, sim: &System<C, B>, broken: FailureCount) -> CurveRow {
+    fn measure(&self, sim: &System<C, B>, broken: FailureCount, _: &PlatenState) -> CurveRow {
         measure(sim, self.member, self.area, &self.gauge, broken)
     }
 

@@ -62,11 +62,21 @@ pub trait Loading<B: BondLaw, C: ContactLaw> {
     fn gauge(&self, sim: &System<C, B>) -> f64;
     /// The strain at a gauge reading.
     fn strain_at(&self, gauge: f64) -> f64;
-    /// A row of the curve on `sim`, with the failures counted so far.
-    fn measure(&self, sim: &System<C, B>, broken: FailureCount) -> Self::Row;
+    /// A row of the curve on `sim`, with the failures counted so far and
+    /// the loading's state.
+    fn measure(&self, sim: &System<C, B>, broken: FailureCount, state: &Self::State) -> Self::Row;
     /// After each row (once the until-rule has not ended the run): update
     /// the loading's state.
     fn after_row(&self, _rows: &[Self::Row], _state: &mut Self::State) {}
+    /// Steps between two control updates inside a row interval, at steps
+    /// that are multiples of it (None: the boundary is set per row only).
+    fn control_steps(&self) -> Option<u64> {
+        None
+    }
+    /// A control update: read the state reached and reset the boundary's
+    /// rates (a stress-controlled cell); called at every multiple of
+    /// [`Loading::control_steps`].
+    fn control(&self, _sim: &mut System<C, B>, _state: &mut Self::State) {}
 }
 
 /// What the driver does besides the loading, from the parameters.
@@ -304,11 +314,12 @@ where
     targets.sort_by(f64::total_cmp);
     targets.dedup();
     let dump_interval = settings.dump_interval;
+    let control = loading.control_steps().filter(|&k| k > 0);
     let resumed = resume.is_some();
     let mut ls = match resume {
         Some(state) => state,
         None => LoopState {
-            rows: vec![loading.measure(sim, FailureCount::default())],
+            rows: vec![loading.measure(sim, FailureCount::default(), &L::State::default())],
             events: Vec::new(),
             snapshots: Vec::new(),
             broken: FailureCount::default(),
@@ -346,8 +357,17 @@ where
                 stopped = true;
                 break;
             }
-            let piece = (until - sim.step_count()).min(STOP_CHECK_STEPS);
+            let mut piece = (until - sim.step_count()).min(STOP_CHECK_STEPS);
+            if let Some(k) = control {
+                piece = piece.min(k - sim.step_count() % k);
+            }
             result = sim.run(piece);
+            if let Some(k) = control
+                && result.is_ok()
+                && sim.step_count() % k == 0
+            {
+                loading.control(sim, &mut ls.loading);
+            }
         }
         ls.wall_seconds += t1.elapsed().as_secs_f64();
         let end = (sim.step_count(), loading.gauge(sim));
@@ -370,7 +390,7 @@ where
             // the state moved past the last row: one more row, off the
             // schedule, so the curve ends where the events end
             if sim.step_count() > now {
-                ls.rows.push(loading.measure(sim, ls.broken));
+                ls.rows.push(loading.measure(sim, ls.broken, &ls.loading));
                 observer.row(&ls.rows, sim);
             }
             status = interrupted();
@@ -383,7 +403,7 @@ where
         if now != row_end {
             continue;
         }
-        let row = loading.measure(sim, ls.broken);
+        let row = loading.measure(sim, ls.broken, &ls.loading);
         while ls.next_target < targets.len() && row.strain() >= targets[ls.next_target] - 1e-12 {
             ls.snapshots.push(BondStressSnapshot {
                 target_strain: targets[ls.next_target],

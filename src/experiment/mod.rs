@@ -6,6 +6,8 @@
 //! loop, [`driver`]; its rows made of [`probes`]) -> tables ([`output`]) -> [`analyse`] (E, sigma_c, lambda by
 //! [`crate::analysis`]) -> figures -> `summary.json` ([`summary`]).
 
+pub mod cell_loading;
+pub mod cell_setup;
 pub mod checkpoint;
 pub mod compression;
 pub mod counting;

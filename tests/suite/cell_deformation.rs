@@ -12,11 +12,11 @@ use shsdem::experiment::probes::VirialStress;
 use shsdem::space::PeriodicBox;
 use std::f64::consts::PI;
 
-const R: f64 = 0.01;
+pub const R: f64 = 0.01;
 
 /// A periodic simple cubic lattice of n^3 touching spheres (spacing 2R),
 /// every neighbour pair bonded, in a cube of side 2Rn.
-fn lattice(n: usize, threads: usize) -> (Simulation, f64) {
+pub fn lattice(n: usize, threads: usize) -> (Simulation, f64) {
     let a = 2.0 * R;
     let bx = PeriodicBox::cube(a * n as f64);
     let id = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
@@ -50,7 +50,7 @@ fn lattice(n: usize, threads: usize) -> (Simulation, f64) {
 }
 
 /// kn of the contact and kn_b A of the bond between two spheres of radius R.
-fn stiffnesses(m: &MaterialParams) -> (f64, f64) {
+pub fn stiffnesses(m: &MaterialParams) -> (f64, f64) {
     let rb = m.bond_radius_ratio * R;
     let kb = m.bond_modulus / (2.0 * R) * PI * rb * rb;
     let kn = PI * R * m.contact_modulus / 2.0;

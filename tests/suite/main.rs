@@ -13,6 +13,7 @@ mod bench_peers;
 mod bench_scaling;
 mod bpm_rotational_vs_lammps;
 mod cell_deformation;
+mod cell_loadings;
 mod checkpoint_resume;
 mod cli_compress;
 mod cli_pack;
