@@ -24,6 +24,8 @@ enum Command {
     Py(cli::pack::PyArgs),
     /// Uniaxial compression of a packing (the paper's experiment): curve, E, sigma_c, lambda, plots.
     Compress(cli::compress::CompressArgs),
+    /// A named test of the periodic cell (oedometric, isotropic, triaxial, unconfined, tension, shear) by mixed stress/strain control.
+    Load(cli::load::LoadArgs),
     /// E and the first bond failure from static solves of the bonded network (no time stepping).
     Modulus(cli::modulus::ModulusArgs),
     /// The main job on a built-in default: sample a small SHS packing, compress it, print E, sigma_c, lambda.
@@ -61,6 +63,7 @@ fn main() {
         Command::Py(a) => cli::pack::run_py(a),
         Command::Compress(a) => cli::compress::run(a),
         Command::Modulus(a) => cli::modulus::run(a),
+        Command::Load(a) => cli::load::run(a),
         Command::Demo(a) => cli::compress::run_demo(a),
         Command::Scene(a) => cli::scene::run(a),
         Command::Export(a) => cli::export::run(a),

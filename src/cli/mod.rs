@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod compress;
 pub mod export;
+pub mod load;
 pub mod modulus;
 pub mod output_dir;
 pub mod pack;

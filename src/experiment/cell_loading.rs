@@ -155,7 +155,9 @@ pub struct CellProtocol {
     pub test: CellTest,
     /// Engineering strain rate of the driven component, 1/s.
     pub strain_rate: f64,
-    /// The driven component's final strain (from the initial shape).
+    /// The driven component's strain to go in the main phase (after a
+    /// consolidation: from its end; the rows' strains always count from
+    /// the initial shape).
     pub strain_max: f64,
     /// Strain between rows.
     pub output_strain_interval: f64,
@@ -167,7 +169,8 @@ pub struct CellProtocol {
     /// 1/s.
     pub rate_cap: f64,
     /// A stress component holds its target while |error| <= this fraction
-    /// of the scale (the largest of |target|, the driven stress and 1 Pa).
+    /// of the scale: its target during a consolidation (at least 1 Pa); in
+    /// the main phase the largest of the targets and of the test's stress.
     pub tolerance: f64,
     /// Stop at `strain_max` or once the failure is established.
     pub until: Until,
@@ -184,7 +187,7 @@ impl CellProtocol {
             strain_max,
             output_strain_interval: 1e-4,
             control_steps: 10,
-            control_time_factor: 4.0,
+            control_time_factor: 1.0,
             rate_cap: 10.0 * strain_rate,
             tolerance: 0.01,
             until: Until::StrainMax,
@@ -268,8 +271,8 @@ pub struct CellRow {
     pub kinetic_energy: f64,
     /// Elastic energy in bonds and contacts, J.
     pub elastic_energy: f64,
-    /// The largest |error| of a stress-controlled component over its scale
-    /// at this row (0 without one).
+    /// The largest |error| of a stress-controlled component at the last
+    /// control update, Pa (0 without one).
     pub control_error: f64,
     /// Whether a stress-controlled component ran at the rate cap since the
     /// last row.
@@ -322,14 +325,27 @@ pub struct ControlState {
     pub stiffness: Option<[f64; 6]>,
     /// The controller's time constant, s.
     pub time_constant: f64,
+    /// The time a wave at the stiffest affine stiffness crosses the cell, s.
+    pub crossing: f64,
+    /// How much softer than affine the network is along the reference
+    /// component (its secant since the phase began over its affine
+    /// stiffness, in [1e-4, 1]): the gains scale by it.
+    pub softening: f64,
+    /// Stress and strain of the reference component when the phase began.
+    pub reference_from: (f64, f64),
     /// The integral of each stress error, Pa s.
     pub integral: [f64; 6],
     /// The main phase started at this step, at this test strain (None:
     /// still consolidating).
     pub main_from: Option<(u64, f64)>,
-    /// Consecutive updates with every stress error within tolerance.
+    /// Updates of the consolidation so far.
     pub settled: u64,
-    /// The last update's largest relative error.
+    /// Running mean of each stress component's signed error over its
+    /// target during the consolidation (exponential, over a time
+    /// constant's worth of updates): the kinetic noise averages out of it.
+    #[serde(default)]
+    pub mean_error: [f64; 6],
+    /// The last update's largest |stress error|, Pa.
     pub error: f64,
     /// A stress component hit the cap since the last row.
     pub at_cap: bool,
@@ -472,7 +488,10 @@ impl CellLoading {
         } else {
             sim.dt()
         };
+        state.crossing = crossing;
+        state.softening = 1.0;
         state.time_constant = self.protocol.control_time_factor * crossing;
+        state.reference_from = (0.0, 0.0);
         // a component without stiffness (no bond along it) takes the
         // stiffest one's, so its rate stays bounded
         state.stiffness = Some(m.map(|x| if x > 0.0 { x } else { stiffest.max(1.0) }));
@@ -481,44 +500,75 @@ impl CellLoading {
         }
     }
 
+    /// The component whose secant measures the network's softening: the
+    /// driven one in the main phase, the first stress-controlled one in a
+    /// consolidation.
+    fn reference(&self, state: &ControlState) -> usize {
+        let controls = self.controls(state);
+        match state.main_from {
+            None => (0..6)
+                .find(|&c| matches!(controls[c], Control::Stress(_)))
+                .unwrap_or(2),
+            Some(_) => self.protocol.test.gauge().0,
+        }
+    }
+
+    /// Update the softening from the reference component's secant and the
+    /// time constant from it (a softer network: slower waves, smaller gains).
+    fn soften<B: BondLaw, C: ContactLaw>(
+        &self,
+        sim: &System<C, B>,
+        state: &mut ControlState,
+        stress: &[f64; 6],
+    ) {
+        let r = self.reference(state);
+        let strain = cell_strain(&self.h0, &sim.periodic_box().matrix())[r];
+        let (s0, e0) = state.reference_from;
+        let de = strain - e0;
+        let stiffness = state.stiffness.expect("controller started")[r];
+        if de.abs() > 1e-6 {
+            let secant = (stress[r] - s0) / de;
+            state.softening = (secant / stiffness).clamp(1e-4, 1.0);
+        }
+        state.time_constant =
+            self.protocol.control_time_factor * state.crossing / state.softening.sqrt();
+    }
+
     /// The test's strain on `sim`.
     fn test_strain<B: BondLaw, C: ContactLaw>(&self, sim: &System<C, B>) -> f64 {
         let (g, sign) = self.protocol.test.gauge();
         sign * cell_strain(&self.h0, &sim.periodic_box().matrix())[g]
     }
 
-    /// The stress scale of the tolerance: the largest of |target|, the
-    /// driven stress and 1 Pa.
-    fn scale(&self, target: f64, stress: &[f64; 6]) -> f64 {
-        let (g, _) = self.protocol.test.gauge();
-        target.abs().max(stress[g].abs()).max(1.0)
-    }
-
     /// Set the velocity gradient for `controls` from the stress `stress`
     /// (updating the integrals by `dt_control`, s); returns the largest
-    /// relative error and whether a component hit the cap.
+    /// |error| (Pa), the largest relative to its target (at least 1 Pa) and
+    /// whether a component hit the cap.
     fn update<B: BondLaw, C: ContactLaw>(
         &self,
         sim: &mut System<C, B>,
         state: &mut ControlState,
         stress: &[f64; 6],
         dt_control: f64,
-    ) -> (f64, bool) {
+    ) -> (f64, f64, bool) {
         let controls = self.controls(state);
         let stiffness = state.stiffness.expect("controller started");
         let tau = state.time_constant;
         let h = sim.periodic_box().matrix();
         let mut l = Matrix3::zeros();
         let mut worst = 0.0f64;
+        let mut worst_rel = 0.0f64;
         let mut capped = false;
         for c in 0..6 {
             let rate = match controls[c] {
                 Control::StrainRate(r) => r,
                 Control::Stress(target) => {
                     let e = target - stress[c];
-                    worst = worst.max(e.abs() / self.scale(target, stress));
+                    worst = worst.max(e.abs());
+                    worst_rel = worst_rel.max(e.abs() / target.abs().max(1.0));
                     state.integral[c] += e * dt_control;
-                    let raw = (e + state.integral[c] / (4.0 * tau)) / (stiffness[c] * tau);
+                    let m = stiffness[c] * state.softening;
+                    let raw = (e + state.integral[c] / (2.0 * tau)) / (m * tau);
                     let cap = self.protocol.rate_cap;
                     if raw.abs() >= cap {
                         capped = true;
@@ -538,7 +588,7 @@ impl CellLoading {
         }
         sim.set_velocity_gradient(l)
             .expect("a cell specimen takes any upper triangular gradient");
-        (worst, capped)
+        (worst, worst_rel, capped)
     }
 }
 
@@ -564,8 +614,15 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for CellLoading {
                 row_end: next_row,
                 last: u64::MAX,
             }),
-            Some((from, strain)) => {
-                let left = (self.protocol.strain_max - strain).max(0.0);
+            Some((from, start)) => {
+                // a consolidation's strain is not the test's: the strain
+                // to go counts from the main phase (from the initial shape
+                // when there is none: start = 0)
+                let left = if self.protocol.test.consolidation().is_some() {
+                    self.protocol.strain_max
+                } else {
+                    (self.protocol.strain_max - start).max(0.0)
+                };
                 let dt = sim.dt();
                 let end = from + ((left / (self.protocol.strain_rate * dt)).ceil() as u64).max(1);
                 if now >= end {
@@ -639,20 +696,30 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for CellLoading {
             self.start(sim, state);
         }
         let stress = cell_stress_components(&sim.cell_stress());
+        self.soften(sim, state, &stress);
         let dt_control = self.protocol.control_steps as f64 * sim.dt();
-        let (error, capped) = self.update(sim, state, &stress, dt_control);
+        let controls = self.controls(state);
+        let (error, _, capped) = self.update(sim, state, &stress, dt_control);
         state.error = error;
         state.at_cap |= capped;
         if state.main_from.is_none() {
-            state.settled = if error <= self.protocol.tolerance && !capped {
-                state.settled + 1
-            } else {
-                0
-            };
-            // settled for a time constant's worth of updates: the main phase
+            // settled: a time constant's worth of updates done, the mean
+            // error within tolerance and no component at the cap
             let needed = ((state.time_constant / dt_control).ceil() as u64).max(10);
-            if state.settled >= needed {
+            let mut worst = 0.0f64;
+            for c in 0..6 {
+                if let Control::Stress(t) = controls[c] {
+                    let e = (t - stress[c]) / t.abs().max(1.0);
+                    state.mean_error[c] += (e - state.mean_error[c]) / needed as f64;
+                    worst = worst.max(state.mean_error[c].abs());
+                }
+            }
+            state.settled += 1;
+            if state.settled >= 2 * needed && worst <= self.protocol.tolerance && !capped {
                 state.main_from = Some((sim.step_count(), self.test_strain(sim)));
+                let g = self.protocol.test.gauge().0;
+                let strain = cell_strain(&self.h0, &sim.periodic_box().matrix());
+                state.reference_from = (stress[g], strain[g]);
                 // a component that stays stress controlled keeps its integral
                 let main = self.protocol.test.controls(self.protocol.strain_rate);
                 for (i, c) in state.integral.iter_mut().zip(main) {

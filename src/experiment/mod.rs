@@ -8,6 +8,7 @@
 
 pub mod cell_loading;
 pub mod cell_setup;
+pub mod cell_summary;
 pub mod checkpoint;
 pub mod compression;
 pub mod counting;

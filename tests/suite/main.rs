@@ -16,6 +16,7 @@ mod cell_deformation;
 mod cell_loadings;
 mod checkpoint_resume;
 mod cli_compress;
+mod cli_load;
 mod cli_pack;
 mod cli_pipe;
 mod consolidation;
