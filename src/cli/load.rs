@@ -12,7 +12,7 @@ use shsdem::experiment::cell_summary::cell_readings;
 use shsdem::experiment::summary::PackingInfo;
 use shsdem::experiment::{ExperimentParams, Observer};
 use shsdem::io::program_version;
-use shsdem::report::chart::{Axis, Chart, Layer, Mark, Panel, save_chart};
+use shsdem::report::chart::{Axis, Chart, Layer, Legend, Mark, Panel, save_chart};
 use shsdem::shs::Packing;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -214,7 +214,15 @@ pub fn run(a: LoadArgs) -> anyhow::Result<()> {
         w.serialize(e)?;
     }
     w.flush()?;
-    let figures = curve_figure(&run.rows, &test, dir)?;
+    let title = format!(
+        "shsdem load --test {}: N = {}, φ = {}, τ = {}, seed {}",
+        test.name(),
+        packing.n,
+        packing.phi,
+        packing.tau,
+        packing.seed
+    );
+    let figures = curve_figure(&run.rows, &test, &title, dir)?;
     let n = spec.info.n as f64;
     let summary = serde_json::json!({
         "program": program_version(),
@@ -222,14 +230,14 @@ pub fn run(a: LoadArgs) -> anyhow::Result<()> {
         "status": run.status,
         "readings": readings,
         "steps": run.steps,
-        "dt": run.dt,
+        "dt": spec.sim.dt(),
         "wall_seconds": run.wall_seconds,
         "ns_per_particle_step": run.wall_seconds * 1e9 / (run.steps.max(1) as f64 * n),
         "bonds_broken": run.events.len(),
         "controller": {
-            "stiffness": run.control.stiffness,
-            "time_constant": run.control.time_constant,
-            "main_phase_from_step": run.control.main_from.map(|m| m.0),
+            "stiffness": run.loading.stiffness,
+            "time_constant": run.loading.time_constant,
+            "main_phase_from_step": run.loading.main_from.map(|m| m.0),
         },
         "protocol": protocol,
         "specimen": spec.info,
@@ -269,29 +277,41 @@ pub fn run(a: LoadArgs) -> anyhow::Result<()> {
 fn curve_figure(
     rows: &[CellRow],
     test: &CellTest,
+    title: &str,
     dir: &std::path::Path,
 ) -> anyhow::Result<[PathBuf; 2]> {
     let pts = |f: fn(&CellRow) -> f64| rows.iter().map(|r| (r.strain, f(r))).collect::<Vec<_>>();
-    let (g, _) = test.gauge();
+    let (g, sign) = test.gauge();
     let name = shsdem::experiment::cell_loading::COMPONENTS[g];
-    let x = || Axis::linear(if g == 4 { "γ_xz" } else { "ε_zz" });
+    // the test's strain and stress are positive along it: extension plots -eps_zz
+    let minus = if sign < 0.0 { "−" } else { "" };
+    let strain_label = if g == 4 {
+        "γ_xz".to_string()
+    } else {
+        format!("{minus}ε_zz")
+    };
+    let x = || Axis::linear(strain_label.clone());
     let main = Panel::new(
-        format!("{}: σ_{name}", test.name()),
+        format!("{}: {minus}σ_{name}", test.name()),
         x(),
         Axis::linear("stress (Pa)"),
     )
     .with(Layer::new(
-        format!("σ_{name}"),
+        format!("{minus}σ_{name}"),
         pts(|r| r.stress),
         Mark::Line,
-    ));
+    ))
+    .legend(Legend::UpperLeft);
     let normal = Panel::new("normal stresses", x(), Axis::linear("stress (Pa)"))
         .with(Layer::new("σ_xx", pts(|r| r.stress_xx), Mark::Line))
         .with(Layer::new("σ_yy", pts(|r| r.stress_yy), Mark::Line))
-        .with(Layer::new("σ_zz", pts(|r| r.stress_zz), Mark::Line));
-    let chart = Chart::new(
-        format!("shsdem load --test {}", test.name()),
-        vec![main, normal],
-    );
+        .with(Layer::new("σ_zz", pts(|r| r.stress_zz), Mark::Line))
+        // extension: the stresses fall from zero, the lower left is free
+        .legend(if sign < 0.0 {
+            Legend::LowerLeft
+        } else {
+            Legend::UpperLeft
+        });
+    let chart = Chart::new(title, vec![main, normal]);
     Ok(save_chart(&chart, &dir.join("curve"))?)
 }

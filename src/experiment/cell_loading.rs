@@ -10,10 +10,10 @@
 //! `fix deform/pressure` with `max/rate`, YADE `PeriTriaxController`).
 //! The gain comes from the network itself: M_c, the affine stiffness of the
 //! component (bonds and touching contacts, each k_n n_c^4 |d|^2 / V and its
-//! shear part; an upper bound of the true tangent), and a time constant of
-//! `control_time_factor` times the time a wave at that stiffness takes
-//! across the cell, so that the loop is slower than the cell's own response
-//! whatever the packing (a softer network only makes it slower).
+//! shear part; an upper bound of the true tangent), scaled by the measured
+//! softening (the secant of a reference component over its affine
+//! stiffness), and a time constant of `control_time_factor` times the time
+//! a wave at that softened stiffness takes across the cell.
 //!
 //! Conventions: normal strains and stresses are compression positive
 //! (eps_xx = 1 - l_x / l_x0, as `compress`); shear strains are engineering
@@ -22,10 +22,7 @@
 //! physics sign), so a shear curve rises. Strain rates are of these
 //! engineering strains.
 
-use super::driver::{
-    BondStressSnapshot, DriverSettings, EventRow, Interval, Labels, Loading, Observer, Row,
-    RunStatus, drive,
-};
+use super::driver::{DriverRun, DriverSettings, Interval, Labels, Loading, Observer, Row, drive};
 use super::params::{AnalysisParams, BondParams, Until};
 use super::probes::{Coordination, FailureCount, MechanicalEnergy};
 use super::setup::Member;
@@ -542,22 +539,20 @@ impl CellLoading {
 
     /// Set the velocity gradient for `controls` from the stress `stress`
     /// (updating the integrals by `dt_control`, s); returns the largest
-    /// |error| (Pa), the largest relative to its target (at least 1 Pa) and
-    /// whether a component hit the cap.
+    /// |error| (Pa) and whether a component hit the cap.
     fn update<B: BondLaw, C: ContactLaw>(
         &self,
         sim: &mut System<C, B>,
         state: &mut ControlState,
         stress: &[f64; 6],
         dt_control: f64,
-    ) -> (f64, f64, bool) {
+    ) -> (f64, bool) {
         let controls = self.controls(state);
         let stiffness = state.stiffness.expect("controller started");
         let tau = state.time_constant;
         let h = sim.periodic_box().matrix();
         let mut l = Matrix3::zeros();
         let mut worst = 0.0f64;
-        let mut worst_rel = 0.0f64;
         let mut capped = false;
         for c in 0..6 {
             let rate = match controls[c] {
@@ -565,7 +560,6 @@ impl CellLoading {
                 Control::Stress(target) => {
                     let e = target - stress[c];
                     worst = worst.max(e.abs());
-                    worst_rel = worst_rel.max(e.abs() / target.abs().max(1.0));
                     state.integral[c] += e * dt_control;
                     let m = stiffness[c] * state.softening;
                     let raw = (e + state.integral[c] / (2.0 * tau)) / (m * tau);
@@ -588,7 +582,7 @@ impl CellLoading {
         }
         sim.set_velocity_gradient(l)
             .expect("a cell specimen takes any upper triangular gradient");
-        (worst, worst_rel, capped)
+        (worst, capped)
     }
 }
 
@@ -682,8 +676,7 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for CellLoading {
         }
     }
 
-    fn after_row(&self, rows: &[CellRow], state: &mut ControlState) {
-        let _ = rows;
+    fn after_row(&self, _: &[CellRow], state: &mut ControlState) {
         state.at_cap = false;
     }
 
@@ -699,7 +692,7 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for CellLoading {
         self.soften(sim, state, &stress);
         let dt_control = self.protocol.control_steps as f64 * sim.dt();
         let controls = self.controls(state);
-        let (error, _, capped) = self.update(sim, state, &stress, dt_control);
+        let (error, capped) = self.update(sim, state, &stress, dt_control);
         state.error = error;
         state.at_cap |= capped;
         if state.main_from.is_none() {
@@ -732,26 +725,9 @@ impl<B: BondLaw, C: ContactLaw> Loading<B, C> for CellLoading {
     }
 }
 
-/// Everything a cell run measured.
-#[derive(Debug, Clone)]
-pub struct CellRun {
-    /// The curve.
-    pub rows: Vec<CellRow>,
-    /// Every failure.
-    pub events: Vec<EventRow>,
-    /// Bond stresses at requested strains (none requested by `load` yet).
-    pub snapshots: Vec<BondStressSnapshot>,
-    /// How it ended.
-    pub status: RunStatus,
-    /// Steps done.
-    pub steps: u64,
-    /// Time step, s.
-    pub dt: f64,
-    /// Wall-clock time of the stepping, s.
-    pub wall_seconds: f64,
-    /// The controller's state at the end.
-    pub control: ControlState,
-}
+/// Everything a cell run measured (the controller's state at the end in
+/// `loading`).
+pub type CellRun = DriverRun<CellRow, ControlState>;
 
 /// Run `protocol` on the cell `sim` (labels: `packing_index`).
 pub fn load_cell<B: BondLaw, C: ContactLaw>(
@@ -778,15 +754,7 @@ pub fn load_cell<B: BondLaw, C: ContactLaw>(
         member: &member,
         packing_index,
     };
-    let run = drive(sim, &loading, labels, &settings, stop, observer, None);
-    Ok(CellRun {
-        rows: run.rows,
-        events: run.events,
-        snapshots: run.snapshots,
-        status: run.status,
-        steps: run.steps,
-        dt: sim.dt(),
-        wall_seconds: run.wall_seconds,
-        control: run.loading,
-    })
+    Ok(drive(
+        sim, &loading, labels, &settings, stop, observer, None,
+    ))
 }

@@ -93,7 +93,8 @@ pub fn prepare_cell_with_laws<B: BondLaw, C: ContactLaw>(
         .bonds_by_gap(params.compression.bond_gap_ratio)
         .build_with(contact, bond)?;
     let bonds: Vec<(usize, usize)> = sim.bonds().map(|b| (b.i as usize, b.j as usize)).collect();
-    let largest = largest_cluster(n, &bonds);
+    let nowhere = vec![false; n];
+    let (_, largest) = super::setup::clusters(n, &bonds, &nowhere, &nowhere);
     let v_sphere = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let phi0 = n as f64 * v_sphere / bx.volume();
     let z_c0 = 2.0 * bonds.len() as f64 / n as f64;
@@ -123,27 +124,4 @@ pub fn prepare_cell(packing: &Packing, params: &ExperimentParams) -> Result<Cell
         LinearContact::from_params(params.contact.linear()),
         ParallelBond::from_params(&params.bond.beam()),
     )
-}
-
-/// Spheres in the largest bonded cluster.
-fn largest_cluster(n: usize, bonds: &[(usize, usize)]) -> usize {
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    for &(i, j) in bonds {
-        let (a, b) = (root(&mut parent, i), root(&mut parent, j));
-        if a != b {
-            parent[a.max(b)] = a.min(b);
-        }
-    }
-    let mut size = vec![0usize; n];
-    for i in 0..n {
-        size[root(&mut parent, i)] += 1;
-    }
-    size.into_iter().max().unwrap_or(0)
 }

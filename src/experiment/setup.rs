@@ -86,7 +86,12 @@ fn union_find_root(parent: &mut [usize], mut i: usize) -> usize {
 
 /// Bonded clusters: (spanning between the `bottom` and `top` sets, largest
 /// cluster size).
-fn clusters(n: usize, bonds: &[(usize, usize)], bottom: &[bool], top: &[bool]) -> (bool, usize) {
+pub(super) fn clusters(
+    n: usize,
+    bonds: &[(usize, usize)],
+    bottom: &[bool],
+    top: &[bool],
+) -> (bool, usize) {
     let mut parent: Vec<usize> = (0..n).collect();
     for &(i, j) in bonds {
         let (a, b) = (

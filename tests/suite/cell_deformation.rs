@@ -57,6 +57,15 @@ pub fn stiffnesses(m: &MaterialParams) -> (f64, f64) {
     (kn, kb)
 }
 
+/// The contact dashpot c_n = 2 beta sqrt(m_c kn) of two lattice spheres
+/// of mass `mass`, beta = -ln e / sqrt(pi^2 + ln^2 e).
+pub fn dashpot(m: &MaterialParams, mass: f64) -> f64 {
+    let (kn, _) = stiffnesses(m);
+    let l = m.restitution.ln();
+    let beta = -l / (PI * PI + l * l).sqrt();
+    2.0 * beta * (0.5 * mass * kn).sqrt()
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
 }
@@ -147,13 +156,7 @@ fn a_lattice_under_uniaxial_strain_follows_the_closed_form() {
     let a = sim.periodic_box().lengths[2] / 4.0;
     let strain = 1.0 - sim.periodic_box().lengths[2] / lz0;
     assert!(rel(strain, 1e-3) < 1e-3, "strain {strain}");
-    let mass = sim.state().mass[0];
-    let beta = {
-        let l = m.restitution.ln();
-        -l / (PI * PI + l * l).sqrt()
-    };
-    let cn = 2.0 * beta * (0.5 * mass * kn).sqrt();
-    let dashpot = cn * rate * a;
+    let dashpot = dashpot(&m, sim.state().mass[0]) * rate * a;
     let want = ((kn + kb) * (a0 - a) + dashpot) / (a0 * a0);
     let s = sim.cell_stress();
     println!(

@@ -3,7 +3,7 @@
 //! moduli, a stress-controlled face holding its target, tension up to the
 //! simultaneous failure of the axial bonds.
 
-use crate::cell_deformation::{R, lattice, stiffnesses};
+use crate::cell_deformation::{dashpot, lattice, stiffnesses};
 use shsdem::dem::MaterialParams;
 use shsdem::experiment::cell_loading::{CellProtocol, CellRun, CellTest, load_cell};
 use shsdem::experiment::{AnalysisParams, BondParams, Silent};
@@ -14,13 +14,7 @@ use std::sync::atomic::AtomicBool;
 fn run(test: CellTest, strain_max: f64, steps: f64) -> (CellRun, f64, f64, f64) {
     let (mut sim, a) = lattice(4, 1);
     let rate = strain_max / (steps * sim.dt());
-    let m = MaterialParams::default();
-    let (kn, _) = stiffnesses(&m);
-    let beta = {
-        let l = m.restitution.ln();
-        -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
-    };
-    let cn = 2.0 * beta * (0.5 * sim.state().mass[0] * kn).sqrt();
+    let cn = dashpot(&MaterialParams::default(), sim.state().mass[0]);
     let mut protocol = CellProtocol::new(test, rate, strain_max);
     protocol.output_strain_interval = strain_max / 20.0;
     let index: Vec<usize> = (0..sim.state().len()).collect();
@@ -103,7 +97,8 @@ fn tension_lattice_until_the_axial_bonds_fail() {
     let m = MaterialParams::default();
     let (_, kb) = stiffnesses(&m);
     let fail = m.tensile_strength / m.bond_modulus;
-    let (r, a, rate, _) = run(CellTest::Tension { confined: false }, 1.5 * fail, 6000.0);
+    let steps = 6000.0;
+    let (r, a, _, _) = run(CellTest::Tension { confined: false }, 1.5 * fail, steps);
     let before: Vec<_> = r
         .rows
         .iter()
@@ -125,12 +120,12 @@ fn tension_lattice_until_the_axial_bonds_fail() {
         .map(|e| e.strain)
         .fold(f64::INFINITY, f64::min);
     let last = r.events.iter().map(|e| e.strain).fold(0.0, f64::max);
-    // within one step's strain of the closed form
-    let step_strain = rate * r.dt;
+    // within one step's strain of the closed form (the run's rate is
+    // strain_max / (steps dt))
+    let step_strain = 1.5 * fail / steps;
     println!(
         "failures between {first:.6e} and {last:.6e}, closed form {fail:.6e} (a step: {step_strain:.1e})"
     );
     assert!((first - fail).abs() < step_strain + 1e-4 * fail);
     assert!((last - first).abs() < step_strain);
-    let _ = R;
 }
